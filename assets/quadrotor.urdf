@@ -1,0 +1,2 @@
+<?xml version="1.0"?>
+<robot name="quadrotor"><link name="body"><inertial><origin xyz="0 0 0"/><mass value="1.5"/><inertia ixx="0.01205" iyy="0.01205" izz="0.0225" ixy="0" ixz="0" iyz="0"/></inertial><visual><geometry><box size="0.3 0.3 0.08"/></geometry><material name="orange"><color rgba="1 0.5 0 1"/></material></visual><collision><geometry><box size="0.3 0.3 0.08"/></geometry></collision></link></robot>

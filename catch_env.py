@@ -1,0 +1,475 @@
+"""Sec. 3.1 and Appendix D: the catch task, N scenes of UR10-on-deck + quadrotor in one client.
+
+One PyBullet DIRECT client (GUI optional) holds all N scenes on a grid; each scene has its own
+origin and every position the agents see is relative to it. The API is PettingZoo's parallel
+style, batched: ``reset() -> obs`` and ``step(actions) -> obs, rewards, terminated,
+truncated, info`` with ``obs``/``actions`` dicts keyed ``drone``, ``arm``, ``wind`` of (N, dim)
+arrays (layouts: DESIGN 3, named slices below) and ``rewards`` keyed by team ``A``, ``B``.
+Each env resets on its own when its episode ends; ``info["final_obs"]`` keeps the last
+observation of an ended episode for bootstrapping at a time-out.
+
+One control step (dt = 0.02 s, DESIGN 2):
+1. wind velocity from ``wind.py`` (the wind agent's action for ``harl-ac``, stochastic else),
+   quadratic drag on the drone from the relative air velocity;
+2. drone: collective thrust + body rates through the rate controller (below);
+   arm: joint position targets q_0 + ``ARM_ACTION_SCALE_RAD`` * a (held at q_0 in stage 0);
+   deck: ``sea.py`` offsets move the arm's base (stage 3 only);
+3. one physics step; read the state once into named arrays;
+4. outcome (DESIGN 4), reward terms (``rewards.py``), auto-reset, observations.
+
+Rate controller (Implementation detail: the paper does not give its controller): thrust
+T = m g (1 + a_0), so a zero action hovers; body-rate targets w* = max_rate * a_1..3; body
+torque tau = I k (w* - w) + w x I w with k = ``Quadrotor.rate_gain_per_s``.
+
+| symbol               | code name            | units |
+|----------------------|----------------------|-------|
+| dt                   | ``CONTROL_DT_S``     | s     |
+| p, q, v, w (drone)   | ``drone_pos`` ...    | m, -, m/s, rad/s (env frame; quaternions x y z w) |
+| goal                 | ``goal``             | m: ``GOAL_ABOVE_EE_M`` above the flange |
+| capture point        | ``capture``          | m: ``Quadrotor.capture_offset_m`` below the centre |
+| F_wind               | ``wind_force``       | N     |
+"""
+
+import numpy as np
+import pybullet as p
+
+import rewards
+import robots
+from curriculum import STAGES, get_stage
+from robots import ARM_DEFAULT_Q, QUADROTOR
+from sea import Sea
+from wind import WIND, AdversarialWind, StochasticWind, drag_force
+
+CONTROL_DT_S = 0.02  # Appendix B / DESIGN 2: 50 Hz control
+PHYSICS_SUBSTEPS = 1  # DESIGN 11: 1/50 s x 1 is stable here and the fastest
+EPISODE_STEPS = 250  # Appendix B: 5 s episodes
+GRAVITY_MPS2 = 9.81
+SCENE_SPACING_M = 20.0  # grid pitch: no scene can reach another (bounds 2.5 m, reach 1.5 m)
+GOAL_ABOVE_EE_M = 0.4  # DESIGN 4: "a point just above the end effector" (world up)
+CAPTURE_RADIUS_M = 0.5  # Sec. 3.1: 0.5 m bubble
+CAPTURE_SPEED_MPS = 3.0  # Sec. 3.1: speed < 3 m/s
+CAPTURE_HOLD_STEPS = 150  # Sec. 3.1: 3 s at 50 Hz
+ARM_ACTION_SCALE_RAD = 0.5  # Implementation detail: joint target = q_0 + 0.5 rad * a
+ARM_POSITION_GAIN = 0.3  # Implementation detail: tracks targets to ~0.01 rad at dt 0.02 s
+ARM_SAFE_LINKS = (3, 4, 5, 6)  # Implementation detail: the wrist and tool may touch the drone (the catch)
+METHODS = ("harl-ac", "dr", "baseline-ss4")
+CRASH_CAUSES = ("none", "bounds", "deck", "arm", "flip")
+
+
+def layout(*fields):
+    """Named index slices of an observation or action layout: name -> slice, and the size."""
+    slices, start = {}, 0
+    for name, size in fields:
+        slices[name] = slice(start, start + size)
+        start += size
+    return slices, start
+
+
+# DESIGN 3: observation layouts (23 / 37 / 19) and action layouts (4 / 6 / 3).
+DRONE_OBS, DRONE_OBS_DIM = layout(("pos", 3), ("quat", 4), ("lin_vel", 3), ("ang_vel", 3),
+                                  ("prev_action", 4), ("ee_pos", 3), ("wind_force", 3))
+ARM_OBS, ARM_OBS_DIM = layout(("joint_pos", 6), ("joint_vel", 6), ("ee_pos", 3), ("ee_quat", 4),
+                              ("ee_lin_vel", 3), ("ee_ang_vel", 3), ("prev_action", 6),
+                              ("drone_pos", 3), ("wind", 3))
+WIND_OBS, WIND_OBS_DIM = layout(("goal_delta", 3), ("drone_lin_vel", 3), ("drone_ang_vel", 3),
+                                ("drone_quat", 4), ("ee_pos", 3), ("mean_wind", 3))
+DRONE_ACT, DRONE_ACT_DIM = layout(("thrust", 1), ("body_rates", 3))
+ARM_ACT, ARM_ACT_DIM = layout(("joint_targets", 6))
+WIND_ACT, WIND_ACT_DIM = layout(("wind", 3))
+OBS_DIMS = {"drone": DRONE_OBS_DIM, "arm": ARM_OBS_DIM, "wind": WIND_OBS_DIM}
+ACT_DIMS = {"drone": DRONE_ACT_DIM, "arm": ARM_ACT_DIM, "wind": WIND_ACT_DIM}
+
+
+def quat_to_matrix(q):
+    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) in PyBullet's x y z w order."""
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    R = np.empty(q.shape[:1] + (3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    return R
+
+
+def matrix_to_quat(R):
+    """Unit quaternions (N, 4), x y z w with w >= 0, of rotation matrices (N, 3, 3)."""
+    w = np.sqrt(np.maximum(0.0, 1 + R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2])) / 2
+    x = np.sqrt(np.maximum(0.0, 1 + R[:, 0, 0] - R[:, 1, 1] - R[:, 2, 2])) / 2
+    y = np.sqrt(np.maximum(0.0, 1 - R[:, 0, 0] + R[:, 1, 1] - R[:, 2, 2])) / 2
+    z = np.sqrt(np.maximum(0.0, 1 - R[:, 0, 0] - R[:, 1, 1] + R[:, 2, 2])) / 2
+    x = np.copysign(x, R[:, 2, 1] - R[:, 1, 2])
+    y = np.copysign(y, R[:, 0, 2] - R[:, 2, 0])
+    z = np.copysign(z, R[:, 1, 0] - R[:, 0, 1])
+    return np.stack([x, y, z, w], axis=1)
+
+
+def deck_rotation(roll, pitch):
+    """Deck attitude R = Ry(pitch) Rx(roll), (N, 3, 3), from the sea's roll and pitch (rad)."""
+    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    R = np.zeros(roll.shape + (3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cp, sp * sr, sp * cr
+    R[:, 1, 1], R[:, 1, 2] = cr, -sr
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -sp, cp * sr, cp * cr
+    return R
+
+
+def sample_spawn(rng, n, radius_range_m):
+    """Table 1 spawn: offsets from the goal, distance uniform in the stage's range, direction
+    uniform on the upper half sphere (Implementation detail: never below the goal, where the
+    arm stands)."""
+    direction = rng.standard_normal((n, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    direction[:, 2] = np.abs(direction[:, 2])
+    radius = rng.uniform(radius_range_m[0], radius_range_m[1], size=(n, 1))
+    return radius * direction
+
+
+def rate_controller(R, ang_vel_world, rate_target_body, quad=QUADROTOR):
+    """Implementation detail: body-rate P controller with gyroscopic feed-forward -> world torque."""
+    inertia = quad.inertia_kgm2
+    w_body = np.einsum("nji,nj->ni", R, ang_vel_world)  # R^T w
+    tau_body = inertia * quad.rate_gain_per_s * (rate_target_body - w_body)
+    tau_body += np.cross(w_body, inertia * w_body)
+    return np.einsum("nij,nj->ni", R, tau_body)
+
+
+def thrust_from_action(a_thrust, quad=QUADROTOR):
+    """Implementation detail: collective thrust T = m g (1 + a) in [0, T_max]; a = 0 hovers."""
+    return np.clip(quad.mass_kg * GRAVITY_MPS2 * (1.0 + a_thrust), 0.0, quad.max_thrust_n)
+
+
+class CatchEnv:
+    """N scenes of the catch task in one PyBullet client (Sec. 3.1, Appendix D)."""
+
+    def __init__(self, num_envs, stage=0, method="harl-ac", seed=0, sigma=None, gui=False,
+                 reward_weights=rewards.REWARD_WEIGHTS):
+        if method not in METHODS:
+            raise ValueError(f"method {method!r} is not one of {METHODS}.")
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be at least 1, got {num_envs}.")
+        if abs(CONTROL_DT_S / PHYSICS_SUBSTEPS * PHYSICS_SUBSTEPS - CONTROL_DT_S) > 1e-12:
+            raise ValueError("the physics step must divide the control step exactly.")
+        self.num_envs, self.method, self.weights = num_envs, method, reward_weights
+        self.rng = np.random.default_rng(seed)
+        self.client = p.connect(p.GUI if gui else p.DIRECT)
+        c = self.client
+        p.setGravity(0, 0, -GRAVITY_MPS2, physicsClientId=c)
+        p.setPhysicsEngineParameter(fixedTimeStep=CONTROL_DT_S, numSubSteps=PHYSICS_SUBSTEPS,
+                                    deterministicOverlappingPairs=1, physicsClientId=c)
+        side = int(np.ceil(np.sqrt(num_envs)))
+        grid = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1)
+        self.origins = np.zeros((num_envs, 3))
+        self.origins[:, :2] = grid.reshape(-1, 2)[:num_envs] * SCENE_SPACING_M
+        self.arm_ids, self.drone_ids = [], []
+        for o in self.origins:
+            arm = p.loadURDF(robots.UR10_URDF, o.tolist(), useFixedBase=True, physicsClientId=c)
+            drone = p.loadURDF(robots.QUADROTOR_URDF, (o + [0, 0, 3]).tolist(), physicsClientId=c)
+            # Collision groups: drones meet arms (group 1) but never each other; scenes are
+            # SCENE_SPACING_M apart, so no drone can reach another scene's arm.
+            for link in range(-1, 7):
+                p.setCollisionFilterGroupMask(arm, link, 1, 2, physicsClientId=c)
+            p.setCollisionFilterGroupMask(drone, -1, 2, 1, physicsClientId=c)
+            p.changeDynamics(drone, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+            self.arm_ids.append(arm)
+            self.drone_ids.append(drone)
+        self.body_env = {b: i for i, b in enumerate(self.drone_ids)}
+        self.body_env.update({b: i for i, b in enumerate(self.arm_ids)})
+        self.wind = AdversarialWind(num_envs) if method == "harl-ac" else StochasticWind(num_envs)
+        self.sea = Sea(num_envs)
+        ee_pos, _ = robots.ur10_fk(ARM_DEFAULT_Q)
+        self.nominal_goal = ee_pos[0] + [0.0, 0.0, GOAL_ABOVE_EE_M]  # base frame
+        self.nonfinite_resets = 0
+        self._alloc()
+        self.set_stage(stage, sigma)
+
+    # ----------------------------------------------------------------- set-up and reset
+    def _alloc(self):
+        n = self.num_envs
+        z3 = lambda: np.zeros((n, 3))  # noqa: E731
+        self.drone_pos, self.drone_vel, self.drone_angvel = z3(), z3(), z3()
+        self.drone_quat = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+        self.q, self.qd = np.tile(ARM_DEFAULT_Q, (n, 1)), np.zeros((n, 6))
+        self.prev_drone_action, self.prev_arm_action = np.zeros((n, 4)), np.zeros((n, 6))
+        self.wind_vel, self.wind_force = z3(), z3()
+        self.deck_offset, self.deck_rate = np.zeros((n, 5)), np.zeros((n, 5))
+        self.steps = np.zeros(n, dtype=int)
+        self.hold = np.zeros(n, dtype=int)
+
+    def set_stage(self, stage, sigma=None):
+        """Switch every env to a curriculum stage (Table 1) and reset them all.
+
+        ``sigma`` is the Dryden intensity; by default the stage's Table 1 value. Episodes in
+        progress are dropped (they report no outcome).
+        """
+        self.stage_cfg = get_stage(stage)
+        self.stage = stage
+        self.sigma = self.stage_cfg.sigma if sigma is None else float(sigma)
+        self._reset_envs(np.arange(self.num_envs))
+
+    def reset(self):
+        """Reset every env; returns the observation dict."""
+        self.set_stage(self.stage, self.sigma)
+        return self._observe()
+
+    def _reset_envs(self, ids):
+        c, cfg = self.client, self.stage_cfg
+        spawn = sample_spawn(self.rng, len(ids), cfg.spawn_radius_m)
+        yaw = self.rng.uniform(-0.5, 0.5, size=len(ids))
+        self.sea.reset(ids, self.rng)
+        self.wind.reset(ids)
+        for k, i in enumerate(ids):
+            o = self.origins[i]
+            p.resetBasePositionAndOrientation(self.arm_ids[i], o.tolist(), [0, 0, 0, 1], physicsClientId=c)
+            for j, qj in enumerate(ARM_DEFAULT_Q):
+                p.resetJointState(self.arm_ids[i], j, qj, 0.0, physicsClientId=c)
+            self._arm_targets(i, ARM_DEFAULT_Q)
+            start = o + self.nominal_goal + spawn[k]
+            quat = p.getQuaternionFromEuler([0.0, 0.0, yaw[k]])
+            p.resetBasePositionAndOrientation(self.drone_ids[i], start.tolist(), quat, physicsClientId=c)
+            p.resetBaseVelocity(self.drone_ids[i], [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        self.steps[ids] = 0
+        self.hold[ids] = 0
+        self.prev_drone_action[ids] = 0.0
+        self.prev_arm_action[ids] = 0.0
+        self.wind_vel[ids] = 0.0
+        self.wind_force[ids] = 0.0
+        self.deck_offset[ids] = 0.0
+        self.deck_rate[ids] = 0.0
+        self._read_state(ids)
+
+    def _arm_targets(self, i, q_target):
+        p.setJointMotorControlArray(
+            self.arm_ids[i], range(6), p.POSITION_CONTROL, targetPositions=list(q_target),
+            forces=robots.UR10_MAX_TORQUE_NM, positionGains=[ARM_POSITION_GAIN] * 6,
+            physicsClientId=self.client)
+
+    def _read_state(self, ids):
+        """Read the simulator once into the named state arrays (env frame) for envs ``ids``."""
+        c = self.client
+        for i in ids:
+            pos, quat = p.getBasePositionAndOrientation(self.drone_ids[i], physicsClientId=c)
+            vel, angvel = p.getBaseVelocity(self.drone_ids[i], physicsClientId=c)
+            self.drone_pos[i], self.drone_quat[i] = pos, quat
+            self.drone_vel[i], self.drone_angvel[i] = vel, angvel
+            js = p.getJointStates(self.arm_ids[i], range(6), physicsClientId=c)
+            self.q[i] = [s[0] for s in js]
+            self.qd[i] = [s[1] for s in js]
+        self.drone_pos[ids] -= self.origins[ids]
+
+    # ----------------------------------------------------------------- kinematics
+    def _arm_kinematics(self):
+        """End-effector pose and velocity in the env frame from joint states and deck motion."""
+        deck_R = deck_rotation(self.deck_offset[:, 3], self.deck_offset[:, 4])
+        frames = robots.ur10_frames(self.q)  # (N, 7, 4, 4) base frame
+        ee_base, R_base = frames[:, 6, :3, 3], frames[:, 6, :3, :3]
+        J = robots.ur10_jacobian(self.q)
+        twist = np.einsum("nij,nj->ni", J, self.qd)  # (N, 6) base frame
+        r = np.einsum("nij,nj->ni", deck_R, ee_base)
+        ee_pos = self.deck_offset[:, :3] + r
+        ee_R = deck_R @ R_base
+        roll_rate, pitch_rate = self.deck_rate[:, 3], self.deck_rate[:, 4]
+        deck_w = np.zeros_like(r)
+        deck_w[:, 0], deck_w[:, 2] = roll_rate * np.cos(self.deck_offset[:, 4]), -roll_rate * np.sin(self.deck_offset[:, 4])
+        deck_w[:, 1] = pitch_rate
+        ee_vel = self.deck_rate[:, :3] + np.cross(deck_w, r) + np.einsum("nij,nj->ni", deck_R, twist[:, :3])
+        ee_angvel = deck_w + np.einsum("nij,nj->ni", deck_R, twist[:, 3:])
+        return ee_pos, ee_R, ee_vel, ee_angvel
+
+    # ----------------------------------------------------------------- the control step
+    def _check_actions(self, actions):
+        out = {}
+        agents = ("drone", "arm", "wind") if self.method == "harl-ac" else ("drone", "arm")
+        for agent in agents:
+            if agent not in actions:
+                raise KeyError(f"actions has no {agent!r} entry; expected keys {agents}.")
+            a = np.asarray(actions[agent], dtype=float)
+            if a.shape != (self.num_envs, ACT_DIMS[agent]):
+                raise ValueError(f"actions[{agent!r}] has shape {a.shape}; expected "
+                                 f"({self.num_envs}, {ACT_DIMS[agent]}).")
+            out[agent] = np.clip(a, -1.0, 1.0)  # DESIGN 12: clip before mapping
+        return out
+
+    def _apply_wind(self, actions):
+        """Step 1: wind velocity (Appendix A) and its drag on the drone (DESIGN 5)."""
+        if self.method == "harl-ac":
+            self.wind_vel = self.wind.step(actions["wind"], self.sigma, self.stage, self.rng)
+        else:
+            self.wind_vel = self.wind.step(self.sigma, self.stage, self.rng)
+        self.wind_force = drag_force(self.wind_vel, self.drone_vel, QUADROTOR.cda_m2)
+
+    def _apply_controls(self, a):
+        """Step 2: drone thrust and rate-controller torque, arm joint targets, deck motion."""
+        c = self.client
+        R = quat_to_matrix(self.drone_quat)
+        thrust = thrust_from_action(a["drone"][:, 0])
+        force = R[:, :, 2] * thrust[:, None] + self.wind_force
+        rates = a["drone"][:, 1:] * np.asarray(QUADROTOR.max_rate_radps)
+        torque = rate_controller(R, self.drone_angvel, rates)
+        pos = self.drone_pos + self.origins
+        for i, d in enumerate(self.drone_ids):
+            p.applyExternalForce(d, -1, force[i].tolist(), pos[i].tolist(), p.WORLD_FRAME, physicsClientId=c)
+            p.applyExternalTorque(d, -1, torque[i].tolist(), p.WORLD_FRAME, physicsClientId=c)
+        if not self.stage_cfg.arm_frozen:
+            targets = ARM_DEFAULT_Q + ARM_ACTION_SCALE_RAD * a["arm"]
+            for i in range(self.num_envs):
+                self._arm_targets(i, targets[i])
+        if self.stage_cfg.ocean:
+            wind_speed = np.linalg.norm(self.wind_vel, axis=1)
+            offset, _ = self.sea.step(wind_speed, self.steps * CONTROL_DT_S, self.stage)
+            # Implementation detail: the deck's velocity is that of the teleported base over
+            # the step (a finite difference), so it also holds the change of the wave
+            # amplitudes as the sea state U rises or falls.
+            self.deck_rate = (offset - self.deck_offset) / CONTROL_DT_S
+            self.deck_offset = offset
+            quat = matrix_to_quat(deck_rotation(self.deck_offset[:, 3], self.deck_offset[:, 4]))
+            base = self.origins + self.deck_offset[:, :3]
+            for i, arm in enumerate(self.arm_ids):
+                p.resetBasePositionAndOrientation(arm, base[i].tolist(), quat[i].tolist(), physicsClientId=c)
+
+    def _contacts(self):
+        """Crash causes from the contact list: 'deck' (arm root link) or 'arm' (links 0-4)."""
+        deck, arm = np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool)
+        for cp in p.getContactPoints(physicsClientId=self.client):
+            body_a, body_b, link_a, link_b = cp[1], cp[2], cp[3], cp[4]
+            if body_a in self.body_env and self.drone_ids[self.body_env[body_a]] == body_a:
+                body_a, body_b, link_a, link_b = body_b, body_a, link_b, link_a
+            i = self.body_env.get(body_b)
+            if i is None or self.drone_ids[i] != body_b:
+                continue
+            if link_a == -1:
+                deck[i] = True
+            elif link_a not in ARM_SAFE_LINKS:
+                arm[i] = True
+        return deck, arm
+
+    def step(self, actions):
+        """One control step of every env; see the module docstring for the order."""
+        a = self._check_actions(actions)
+        self._apply_wind(a)
+        self._apply_controls(a)
+        p.stepSimulation(physicsClientId=self.client)
+        self.steps += 1
+        all_ids = np.arange(self.num_envs)
+        self._read_state(all_ids)
+        kinematics = self._arm_kinematics()
+        ee_pos, ee_R = kinematics[:2]
+        R = quat_to_matrix(self.drone_quat)
+        goal = ee_pos + [0.0, 0.0, GOAL_ABOVE_EE_M]
+        capture = self.drone_pos - QUADROTOR.capture_offset_m * R[:, :, 2]
+        dist = np.linalg.norm(capture - goal, axis=1)
+        speed = np.linalg.norm(self.drone_vel, axis=1)
+
+        # DESIGN 4: outcome rules, one outcome per episode; success wins over a crash.
+        inside = (dist < CAPTURE_RADIUS_M) & (speed < CAPTURE_SPEED_MPS)
+        self.hold = np.where(inside, self.hold + 1, 0)
+        success = self.hold >= CAPTURE_HOLD_STEPS
+        cause = self._crash_cause(R)
+        crash = (cause > 0) & ~success
+        timeout = (self.steps >= EPISODE_STEPS) & ~success & ~crash
+        nonfinite = ~(np.isfinite(self.drone_pos).all(1) & np.isfinite(self.drone_vel).all(1)
+                      & np.isfinite(self.q).all(1) & np.isfinite(self.qd).all(1))
+        success, crash, timeout = success & ~nonfinite, crash & ~nonfinite, timeout & ~nonfinite
+
+        state = {"dist_m": dist, "drone_vel": self.drone_vel, "drone_up": R[:, :, 2],
+                 "ee_axis": ee_R[:, :, 2], "joint_dev": self.q - ARM_DEFAULT_Q, "joint_vel": self.qd,
+                 "arm_action": a["arm"], "prev_arm_action": self.prev_arm_action,
+                 "wind_force": self.wind_force, "step": self.steps, "episode_steps": EPISODE_STEPS,
+                 "success": success, "crash": crash, "timeout": timeout}
+        r_a, r_b, terms = rewards.team_rewards(state, CONTROL_DT_S, self.weights)
+        r_a, r_b = np.where(nonfinite, 0.0, r_a), np.where(nonfinite, 0.0, r_b)
+        self.prev_drone_action, self.prev_arm_action = a["drone"], a["arm"]
+
+        obs = self._observe(kinematics)
+        done = success | crash | timeout | nonfinite
+        info = {"success": success, "crash": crash, "timeout": timeout,
+                "crash_cause": np.where(crash, cause, 0), "nonfinite": nonfinite,
+                "episode_length": np.where(done, self.steps, 0), "distance": dist,
+                "wind": self.wind_vel.copy(), "reward_terms": terms,
+                "final_obs": {k: v.copy() for k, v in obs.items()}}
+        ids = np.flatnonzero(done)
+        if len(ids):
+            self.nonfinite_resets += int(nonfinite.sum())
+            self._reset_envs(ids)
+            obs = self._observe()
+        info["nonfinite_resets"] = self.nonfinite_resets
+        terminated = success | crash | nonfinite
+        return obs, {"A": r_a, "B": r_b}, terminated, timeout, info
+
+    def _crash_cause(self, R):
+        """DESIGN 4: crash causes, as indices into CRASH_CAUSES (0 = none)."""
+        cfg = self.stage_cfg
+        rel = self.drone_pos - self.deck_offset[:, :3] - self.nominal_goal
+        out = (np.abs(rel[:, :2]) > cfg.bounds_half_m).any(1) | (rel[:, 2] > cfg.bounds_half_m)
+        out |= self.drone_pos[:, 2] < self.deck_offset[:, 2]  # below the deck's top
+        deck, arm = self._contacts()
+        flip = R[:, 2, 2] < 0.0  # body z axis pointing down
+        cause = np.zeros(self.num_envs, dtype=int)
+        for k, flag in ((4, flip), (3, arm), (2, deck), (1, out)):
+            cause = np.where(flag, k, cause)
+        return cause
+
+    def _observe(self, kinematics=None):
+        """DESIGN 3: the three agents' observations from the named state arrays."""
+        ee_pos, ee_R, ee_vel, ee_angvel = kinematics or self._arm_kinematics()
+        n = self.num_envs
+        drone = np.empty((n, DRONE_OBS_DIM))
+        for name, value in (("pos", self.drone_pos), ("quat", self.drone_quat),
+                            ("lin_vel", self.drone_vel), ("ang_vel", self.drone_angvel),
+                            ("prev_action", self.prev_drone_action), ("ee_pos", ee_pos),
+                            ("wind_force", self.wind_force)):
+            drone[:, DRONE_OBS[name]] = value
+        arm = np.empty((n, ARM_OBS_DIM))
+        for name, value in (("joint_pos", self.q), ("joint_vel", self.qd), ("ee_pos", ee_pos),
+                            ("ee_quat", matrix_to_quat(ee_R)), ("ee_lin_vel", ee_vel),
+                            ("ee_ang_vel", ee_angvel), ("prev_action", self.prev_arm_action),
+                            ("drone_pos", self.drone_pos), ("wind", self.wind_vel)):
+            arm[:, ARM_OBS[name]] = value
+        wind = np.empty((n, WIND_OBS_DIM))
+        goal = ee_pos + [0.0, 0.0, GOAL_ABOVE_EE_M]
+        for name, value in (("goal_delta", goal - self.drone_pos), ("drone_lin_vel", self.drone_vel),
+                            ("drone_ang_vel", self.drone_angvel), ("drone_quat", self.drone_quat),
+                            ("ee_pos", ee_pos), ("mean_wind", self.wind.mean_wind)):
+            wind[:, WIND_OBS[name]] = value
+        return {"drone": drone, "arm": arm, "wind": wind}
+
+    def close(self):
+        if p.isConnected(self.client):
+            p.disconnect(self.client)
+
+
+# Implementation detail: gains of the classical reference controller (not in the paper).
+SCRIPTED_KP, SCRIPTED_KD, SCRIPTED_KATT = 4.0, 3.0, 8.0
+SCRIPTED_MAX_TILT_RAD = 0.6
+
+
+def scripted_policy(obs, quad=QUADROTOR):
+    """Classical reference: a PD drone controller flying the capture point to the goal.
+
+    The drone's desired acceleration is a PD law on the capture point's error to the goal
+    (``GOAL_ABOVE_EE_M`` above the observed flange), plus gravity, minus the observed wind
+    force over the mass; its direction is the desired body z axis (tilt limited), its
+    projection on the body z axis the collective thrust, and a P law on the tilt error gives
+    the body rates. The arm holds its upright pose (action 0) and the wind action is 0.
+    Returns an action dict for ``CatchEnv.step``.
+    """
+    d = obs["drone"]
+    n = len(d)
+    R = quat_to_matrix(d[:, DRONE_OBS["quat"]])
+    capture = d[:, DRONE_OBS["pos"]] - quad.capture_offset_m * R[:, :, 2]
+    goal = d[:, DRONE_OBS["ee_pos"]] + [0.0, 0.0, GOAL_ABOVE_EE_M]
+    acc = SCRIPTED_KP * (goal - capture) - SCRIPTED_KD * d[:, DRONE_OBS["lin_vel"]]
+    acc -= d[:, DRONE_OBS["wind_force"]] / quad.mass_kg
+    horizontal = np.linalg.norm(acc[:, :2], axis=1, keepdims=True)
+    acc[:, 2] = np.maximum(acc[:, 2] + GRAVITY_MPS2, 0.2 * GRAVITY_MPS2)
+    limit = np.tan(SCRIPTED_MAX_TILT_RAD) * acc[:, 2:3]
+    acc[:, :2] *= np.minimum(1.0, limit / np.maximum(horizontal, 1e-9))
+    z_des = acc / np.linalg.norm(acc, axis=1, keepdims=True)
+    thrust = quad.mass_kg * np.sum(acc * R[:, :, 2], axis=1)
+    z_des_body = np.einsum("nji,nj->ni", R, z_des)  # R^T z_des
+    tilt_axis = np.cross([0.0, 0.0, 1.0], z_des_body)  # body frame rotation towards z_des
+    rates = np.zeros((n, 3))
+    rates[:, :2] = SCRIPTED_KATT * tilt_axis[:, :2]
+    drone = np.zeros((n, DRONE_ACT_DIM))
+    drone[:, 0] = thrust / (quad.mass_kg * GRAVITY_MPS2) - 1.0
+    drone[:, 1:] = rates / np.asarray(quad.max_rate_radps)
+    return {"drone": np.clip(drone, -1, 1), "arm": np.zeros((n, ARM_ACT_DIM)),
+            "wind": np.zeros((n, WIND_ACT_DIM))}

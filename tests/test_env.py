@@ -1,0 +1,360 @@
+"""The catch environment, stepped in real PyBullet (Sec. 3.1, Appendix D, DESIGN 3-4)."""
+
+import numpy as np
+import pybullet as p
+import pytest
+
+import catch_env as ce
+import robots
+from wind import drag_force
+from robots import ARM_DEFAULT_Q, QUADROTOR
+
+
+def random_actions(rng, n, scale=1.0):
+    return {k: rng.uniform(-scale, scale, (n, d)) for k, d in ce.ACT_DIMS.items()}
+
+
+def hover(n):
+    return {k: np.zeros((n, d)) for k, d in ce.ACT_DIMS.items()}
+
+
+@pytest.fixture
+def env_factory():
+    made = []
+
+    def make(*args, **kwargs):
+        env = ce.CatchEnv(*args, **kwargs)
+        made.append(env)
+        return env
+
+    yield make
+    for env in made:
+        env.close()
+
+
+def place_drone(env, i, offset_from_goal, vel=(0.0, 0.0, 0.0)):
+    """Teleport drone i to an offset from its goal (env frame), level, with a velocity."""
+    ee = robots.ur10_fk(env.q[i])[0][0] + env.deck_offset[i, :3]
+    capture_at = ee + [0.0, 0.0, ce.GOAL_ABOVE_EE_M] + np.asarray(offset_from_goal)
+    centre = capture_at + [0.0, 0.0, QUADROTOR.capture_offset_m]
+    p.resetBasePositionAndOrientation(env.drone_ids[i], (env.origins[i] + centre).tolist(),
+                                      [0, 0, 0, 1], physicsClientId=env.client)
+    p.resetBaseVelocity(env.drone_ids[i], list(vel), [0, 0, 0], physicsClientId=env.client)
+    env._read_state([i])
+
+
+# ---------------------------------------------------------------- robots
+def test_fk_matches_pybullet_on_random_angles():
+    """NumPy DH forward kinematics equals PyBullet's flange pose to < 1 mm (and 1e-6 in R)."""
+    c = p.connect(p.DIRECT)
+    try:
+        arm = p.loadURDF(robots.UR10_URDF, useFixedBase=True, physicsClientId=c)
+        rng = np.random.default_rng(0)
+        qs = rng.uniform(-2 * np.pi, 2 * np.pi, (200, 6))
+        pos, R = robots.ur10_fk(qs)
+        for q, pos_k, R_k in zip(qs, pos, R):
+            for j in range(6):
+                p.resetJointState(arm, j, q[j], physicsClientId=c)
+            s = p.getLinkState(arm, 6, computeForwardKinematics=1, physicsClientId=c)
+            assert np.abs(np.array(s[4]) - pos_k).max() < 1e-3
+            R_pb = np.array(p.getMatrixFromQuaternion(s[5])).reshape(3, 3)
+            assert np.abs(R_pb - R_k).max() < 1e-6
+    finally:
+        p.disconnect(c)
+
+
+def test_jacobian_matches_finite_difference():
+    rng = np.random.default_rng(1)
+    q = rng.uniform(-np.pi, np.pi, (5, 6))
+    qd = rng.standard_normal((5, 6))
+    h = 1e-6
+    v_fd = (robots.ur10_fk(q + h * qd)[0] - robots.ur10_fk(q - h * qd)[0]) / (2 * h)
+    v = np.einsum("nij,nj->ni", robots.ur10_jacobian(q)[:, :3], qd)
+    np.testing.assert_allclose(v, v_fd, atol=1e-6)
+
+
+def test_committed_urdfs_are_the_tables():
+    """assets/*.urdf are exactly what robots.py writes from its tables (one source of numbers)."""
+    with open(robots.UR10_URDF) as f:
+        assert f.read() == robots.ur10_urdf()
+    with open(robots.QUADROTOR_URDF) as f:
+        assert f.read() == robots.quadrotor_urdf()
+
+
+def test_quaternion_round_trip():
+    rng = np.random.default_rng(2)
+    q = rng.standard_normal((50, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q *= np.sign(q[:, 3:4])
+    np.testing.assert_allclose(ce.matrix_to_quat(ce.quat_to_matrix(q)), q, atol=1e-9)
+    R_pb = np.array([p.getMatrixFromQuaternion(x) for x in q]).reshape(-1, 3, 3)
+    np.testing.assert_allclose(ce.quat_to_matrix(q), R_pb, atol=1e-9)
+
+
+# ---------------------------------------------------------------- layouts and state
+def test_layout_sizes_are_design_section_3():
+    assert (ce.DRONE_OBS_DIM, ce.ARM_OBS_DIM, ce.WIND_OBS_DIM) == (23, 37, 19)
+    assert (ce.DRONE_ACT_DIM, ce.ARM_ACT_DIM, ce.WIND_ACT_DIM) == (4, 6, 3)
+    assert ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM == 60
+
+
+@pytest.mark.parametrize("stage", [1, 3])
+def test_every_obs_field_is_the_simulator_state_it_names(env_factory, stage):
+    n = 4
+    env = env_factory(n, stage=stage, method="harl-ac", seed=3)
+    rng = np.random.default_rng(3)
+    obs = env.reset()
+    assert {k: v.shape for k, v in obs.items()} == {"drone": (n, 23), "arm": (n, 37), "wind": (n, 19)}
+    c = env.client
+    for _ in range(30):
+        v_before = env.drone_vel.copy()
+        act = random_actions(rng, n, 0.3)
+        obs, rew, term, trunc, info = env.step(act)
+        if (term | trunc).any():
+            continue
+        d, a, w = obs["drone"], obs["arm"], obs["wind"]
+        for i in range(n):
+            o = env.origins[i]
+            pos, quat = p.getBasePositionAndOrientation(env.drone_ids[i], physicsClientId=c)
+            vel, angvel = p.getBaseVelocity(env.drone_ids[i], physicsClientId=c)
+            np.testing.assert_allclose(d[i, ce.DRONE_OBS["pos"]], np.array(pos) - o, atol=1e-9)
+            np.testing.assert_allclose(d[i, ce.DRONE_OBS["quat"]], quat, atol=1e-12)
+            np.testing.assert_allclose(d[i, ce.DRONE_OBS["lin_vel"]], vel, atol=1e-12)
+            np.testing.assert_allclose(d[i, ce.DRONE_OBS["ang_vel"]], angvel, atol=1e-12)
+            js = p.getJointStates(env.arm_ids[i], range(6), physicsClientId=c)
+            np.testing.assert_allclose(a[i, ce.ARM_OBS["joint_pos"]], [s[0] for s in js])
+            np.testing.assert_allclose(a[i, ce.ARM_OBS["joint_vel"]], [s[1] for s in js])
+            ls = p.getLinkState(env.arm_ids[i], 6, computeLinkVelocity=1,
+                                computeForwardKinematics=1, physicsClientId=c)
+            ee = np.array(ls[4]) - o
+            for field in (d[i, ce.DRONE_OBS["ee_pos"]], a[i, ce.ARM_OBS["ee_pos"]], w[i, ce.WIND_OBS["ee_pos"]]):
+                np.testing.assert_allclose(field, ee, atol=1e-6)
+            q_ee = a[i, ce.ARM_OBS["ee_quat"]]
+            assert abs(abs(np.dot(q_ee, ls[5])) - 1.0) < 1e-6  # same rotation (q ~ -q)
+            if stage < 3:  # with a teleported deck PyBullet's link velocity omits the deck's
+                np.testing.assert_allclose(a[i, ce.ARM_OBS["ee_lin_vel"]], ls[6], atol=1e-6)
+                np.testing.assert_allclose(a[i, ce.ARM_OBS["ee_ang_vel"]], ls[7], atol=1e-6)
+            np.testing.assert_allclose(a[i, ce.ARM_OBS["drone_pos"]], np.array(pos) - o, atol=1e-9)
+        np.testing.assert_array_equal(d[:, ce.DRONE_OBS["prev_action"]], np.clip(act["drone"], -1, 1))
+        np.testing.assert_array_equal(a[:, ce.ARM_OBS["prev_action"]], np.clip(act["arm"], -1, 1))
+        np.testing.assert_array_equal(a[:, ce.ARM_OBS["wind"]], info["wind"])
+        np.testing.assert_allclose(d[:, ce.DRONE_OBS["wind_force"]],
+                                   drag_force(info["wind"], v_before, QUADROTOR.cda_m2))
+        np.testing.assert_array_equal(w[:, ce.WIND_OBS["mean_wind"]], env.wind.mean_wind)
+        goal = w[:, ce.WIND_OBS["ee_pos"]] + [0, 0, ce.GOAL_ABOVE_EE_M]
+        np.testing.assert_allclose(w[:, ce.WIND_OBS["goal_delta"]], goal - d[:, ce.DRONE_OBS["pos"]])
+
+
+def test_ee_velocity_with_deck_motion_matches_finite_difference(env_factory):
+    """In stage 3 the EE velocity adds the deck's motion: it matches the step's change of EE position
+    (the deck velocity is the teleported base's over the step, so the match is first order)."""
+    env = env_factory(2, stage=3, method="dr", seed=4, sigma=7.0)
+    obs = env.reset()
+    for k in range(120):
+        prev = obs["arm"].copy()
+        obs, _, term, trunc, _ = env.step(hover(2))
+        if (term | trunc).any() or k < 5:
+            continue
+        fd = (obs["arm"][:, ce.ARM_OBS["ee_pos"]] - prev[:, ce.ARM_OBS["ee_pos"]]) / ce.CONTROL_DT_S
+        np.testing.assert_allclose(obs["arm"][:, ce.ARM_OBS["ee_lin_vel"]], fd, atol=0.02)
+    assert np.abs(env.deck_offset).max() > 0.0
+
+
+# ---------------------------------------------------------------- outcome rules
+def test_hold_149_steps_is_not_success_150_is(env_factory):
+    env = env_factory(1, stage=1, method="dr", seed=5)
+    env.reset()
+    place_drone(env, 0, (0.1, 0.0, 0.0))
+    for k in range(1, 151):
+        _, rew, term, trunc, info = env.step(hover(1))
+        if k < 150:
+            assert not info["success"][0] and not term[0], f"ended early at step {k}"
+    assert info["success"][0] and term[0] and not trunc[0]
+    assert info["episode_length"][0] == 150
+    assert info["reward_terms"]["magnet_reward"][0] == pytest.approx(1000.0)
+
+
+@pytest.mark.parametrize("speed, succeeds", [(3.1, False), (2.9, True)])
+def test_speed_limit_inside_the_sphere(env_factory, speed, succeeds):
+    """Inside the sphere at 3.1 m/s never counts; at 2.9 m/s it does (speed, not squared)."""
+    env = env_factory(1, stage=1, method="dr", seed=6)
+    env.reset()
+    for _ in range(160):
+        place_drone(env, 0, (0.0, 0.0, 0.0), vel=(speed, 0.0, 0.0))
+        _, _, term, _, info = env.step(hover(1))
+        assert not info["crash"][0]
+        if term[0]:
+            break
+    assert bool(info["success"][0]) is succeeds
+
+
+def test_leaving_bounds_is_a_crash(env_factory):
+    env = env_factory(2, stage=0, method="dr", seed=7)
+    env.reset()
+    half = env.stage_cfg.bounds_half_m
+    place_drone(env, 0, (half + 0.2, 0.0, 0.0))
+    place_drone(env, 1, (0.0, 0.0, half - 0.3))
+    _, rew, term, trunc, info = env.step(hover(2))
+    assert info["crash"][0] and term[0] and ce.CRASH_CAUSES[info["crash_cause"][0]] == "bounds"
+    assert not info["crash"][1]
+    assert info["reward_terms"]["crash_penalty"][0] < 0 and info["reward_terms"]["wind_crash_bonus"][0] > 0
+
+
+def test_flip_is_a_crash(env_factory):
+    env = env_factory(1, stage=1, method="dr", seed=8)
+    env.reset()
+    place_drone(env, 0, (0.6, 0.0, 0.0))
+    p.resetBasePositionAndOrientation(env.drone_ids[0], (env.origins[0] + env.drone_pos[0]).tolist(),
+                                      p.getQuaternionFromEuler([np.pi, 0, 0]), physicsClientId=env.client)
+    env._read_state([0])
+    _, _, term, _, info = env.step(hover(1))
+    assert info["crash"][0] and ce.CRASH_CAUSES[info["crash_cause"][0]] == "flip"
+
+
+def test_touching_the_forearm_is_a_crash(env_factory):
+    env = env_factory(1, stage=1, method="dr", seed=9)
+    env.reset()
+    forearm_mid = robots.ur10_frames(ARM_DEFAULT_Q)[0, 2:4, :3, 3].mean(0)  # on link 2
+    p.resetBasePositionAndOrientation(env.drone_ids[0], (env.origins[0] + forearm_mid + [0.1, 0, 0]).tolist(),
+                                      [0, 0, 0, 1], physicsClientId=env.client)
+    env._read_state([0])
+    _, _, term, _, info = env.step(hover(1))
+    assert info["crash"][0] and ce.CRASH_CAUSES[info["crash_cause"][0]] == "arm"
+
+
+def test_250_steps_is_a_timeout_and_a_truncation(env_factory):
+    env = env_factory(1, stage=1, method="dr", seed=10)
+    env.reset()
+    place_drone(env, 0, (0.9, 0.0, 0.0))  # outside the sphere, inside the bounds: hovers
+    for k in range(1, 251):
+        obs, rew, term, trunc, info = env.step(hover(1))
+        assert not term[0]
+        assert bool(trunc[0]) is (k == 250)
+    assert info["timeout"][0] and info["episode_length"][0] == 250
+    assert info["reward_terms"]["wind_attrition"][0] == pytest.approx(8.0)
+    # the final observation is the ended episode's; the returned one is a fresh episode
+    assert not np.array_equal(info["final_obs"]["drone"], obs["drone"])
+
+
+def run_scripted(env, episodes):
+    """Run the scripted controller until `episodes` episodes ended; return outcome counts."""
+    obs = env.reset()
+    counts = {"success": 0, "crash": 0, "timeout": 0}
+    while sum(counts.values()) < episodes:
+        obs, _, term, trunc, info = env.step(ce.scripted_policy(obs))
+        ended = term | trunc
+        flags = np.stack([info["success"], info["crash"], info["timeout"]])
+        assert np.array_equal(flags.sum(0), ended.astype(int)), "each ended episode has one outcome"
+        for k in counts:
+            counts[k] += int(info[k].sum())
+    total = sum(counts.values())
+    return {k: v / total for k, v in counts.items()}
+
+
+def test_scripted_controller_solves_stage_1_and_degrades_with_sigma(env_factory):
+    rates = run_scripted(env_factory(64, stage=1, method="dr", seed=11), 300)
+    assert sum(rates.values()) == pytest.approx(1.0)
+    assert rates["success"] >= 0.9, rates
+    easy = run_scripted(env_factory(64, stage=3, method="dr", seed=12, sigma=4.0), 200)["success"]
+    hard = run_scripted(env_factory(64, stage=3, method="dr", seed=12, sigma=7.0), 200)["success"]
+    harder = run_scripted(env_factory(64, stage=3, method="dr", seed=12, sigma=16.0), 200)["success"]
+    assert easy > hard > harder, (easy, hard, harder)
+
+
+# ---------------------------------------------------------------- stage gating
+def test_no_wind_in_stages_0_and_1_even_with_wind_actions(env_factory):
+    for stage in (0, 1):
+        env = env_factory(3, stage=stage, method="harl-ac", seed=13)
+        env.reset()
+        for _ in range(20):
+            act = hover(3)
+            act["wind"][:] = 1.0
+            _, _, _, _, info = env.step(act)
+            assert np.array_equal(info["wind"], np.zeros((3, 3)))
+    env = env_factory(3, stage=2, method="harl-ac", seed=13)
+    env.reset()
+    act = hover(3)
+    act["wind"][:] = 1.0
+    _, _, _, _, info = env.step(act)
+    assert np.abs(info["wind"]).max() > 0.0
+
+
+def test_no_deck_motion_before_stage_3(env_factory):
+    for stage in (0, 1, 2):
+        env = env_factory(2, stage=stage, method="dr", seed=14)
+        env.reset()
+        for _ in range(30):
+            env.step(hover(2))
+        for i in range(2):
+            base, orn = p.getBasePositionAndOrientation(env.arm_ids[i], physicsClientId=env.client)
+            assert np.array_equal(np.array(base), env.origins[i]) and orn == (0.0, 0.0, 0.0, 1.0)
+        assert np.array_equal(env.deck_offset, np.zeros((2, 5)))
+    env = env_factory(2, stage=3, method="dr", seed=14)
+    env.reset()
+    for _ in range(30):
+        env.step(hover(2))
+    base, _ = p.getBasePositionAndOrientation(env.arm_ids[0], physicsClientId=env.client)
+    assert np.abs(np.array(base) - env.origins[0]).max() > 1e-3
+
+
+def test_arm_is_frozen_upright_in_stage_0_and_moves_in_stage_1(env_factory):
+    moved = {}
+    for stage in (0, 1):
+        env = env_factory(2, stage=stage, method="dr", seed=15)
+        env.reset()
+        act = hover(2)
+        act["arm"][:] = 1.0
+        for _ in range(40):
+            env.step(act)
+        moved[stage] = np.abs(env.q - ARM_DEFAULT_Q).max()
+    assert moved[0] < 1e-3 and moved[1] > 0.3
+
+
+# ---------------------------------------------------------------- seeding and robustness
+def test_same_seed_same_trajectories(env_factory):
+    rollouts = []
+    for _ in range(2):
+        env = env_factory(4, stage=3, method="harl-ac", seed=16)
+        rng = np.random.default_rng(16)
+        obs = env.reset()
+        trace = [obs["drone"].copy()]
+        for _ in range(250):
+            obs, _, _, _, _ = env.step(random_actions(rng, 4, 0.3))
+            trace.append(np.concatenate([obs["drone"], obs["arm"], obs["wind"]], axis=1))
+        rollouts.append(trace)
+    for a, b in zip(*rollouts):
+        assert np.array_equal(a, b)
+
+
+def test_nonfinite_state_resets_only_that_env(env_factory):
+    env = env_factory(3, stage=1, method="dr", seed=17)
+    env.reset()
+    env.step(hover(3))
+    p.resetBaseVelocity(env.drone_ids[1], [float("nan")] * 3, [0, 0, 0], physicsClientId=env.client)
+    obs, rew, term, trunc, info = env.step(hover(3))
+    assert info["nonfinite"].tolist() == [False, True, False]
+    assert info["nonfinite_resets"] == 1 and term[1]
+    assert not (info["success"][1] or info["crash"][1] or info["timeout"][1])
+    assert all(np.isfinite(v).all() for v in obs.values()) and np.isfinite(rew["A"]).all()
+    obs, _, _, _, info = env.step(hover(3))
+    assert not info["nonfinite"].any()
+
+
+def test_scenes_never_touch_each_other(env_factory):
+    env = env_factory(9, stage=3, method="dr", seed=18, sigma=16.0)
+    obs = env.reset()
+    for _ in range(100):
+        obs, _, _, _, _ = env.step(random_actions(np.random.default_rng(0), 9))
+        for cp in p.getContactPoints(physicsClientId=env.client):
+            assert env.body_env[cp[1]] == env.body_env[cp[2]]
+
+
+def test_bad_actions_are_clear_errors(env_factory):
+    env = env_factory(2, stage=1, method="harl-ac", seed=19)
+    env.reset()
+    with pytest.raises(ValueError, match="shape"):
+        env.step({"drone": np.zeros((2, 3)), "arm": np.zeros((2, 6)), "wind": np.zeros((2, 3))})
+    with pytest.raises(KeyError, match="wind"):
+        env.step({"drone": np.zeros((2, 4)), "arm": np.zeros((2, 6))})
+    with pytest.raises(ValueError, match="method"):
+        ce.CatchEnv(1, method="ppo")
