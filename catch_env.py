@@ -314,7 +314,7 @@ class CatchEnv:
                 self._arm_targets(i, targets[i])
         if self.stage_cfg.ocean:
             wind_speed = np.linalg.norm(self.wind_vel, axis=1)
-            offset, _ = self.sea.step(wind_speed, self.steps * CONTROL_DT_S, self.stage)
+            offset = self.sea.step(wind_speed, self.steps * CONTROL_DT_S, self.stage)
             # Implementation detail: the deck's velocity is that of the teleported base over
             # the step (a finite difference), so it also holds the change of the wave
             # amplitudes as the sea state U rises or falls.

@@ -1,0 +1,259 @@
+"""Sec. 3.1 and Appendix B: HAPPO with team-separated critics (HARL-A), in torch.
+
+Zhong et al. (2024) update a team's agents one after another in a fresh random order; each
+agent's clipped surrogate is weighted by the factor M, the product of the probability ratios
+of the agents updated before it in this round. Peterson et al. (2025, HARL-A) give each team
+its own critic: Team A (drone + arm) is judged on the 60-D concatenation of their
+observations, Team B (the wind) on its 19-D observation; each team's advantages come from
+its own critic and reward. Team B has one agent, so its update is plain PPO.
+
+| symbol                  | code name                  | units / shape |
+|-------------------------|----------------------------|---------------|
+| pi_i(a | o)             | ``Actor`` (diagonal Gaussian) | -          |
+| V_A(s), V_B(s)          | ``Critic``                 | return units  |
+| gamma, lambda           | ``gamma``, ``lam``         | -             |
+| A_t (GAE)               | ``adv`` (T, N)             | return units  |
+| r_t(theta) = pi/pi_old  | ``ratio``                  | -             |
+| M (HAPPO factor)        | ``factor`` (B,)            | -             |
+| epsilon (clip)          | ``clip``                   | -             |
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+
+@dataclass(frozen=True)
+class HAPPOConfig:
+    """Appendix B, Table 2: HAPPO hyperparameters (and the kit's implementation details)."""
+
+    hidden: tuple = (128, 128)  # actor and critic hidden layers
+    actor_lr: float = 5e-4
+    critic_lr: float = 5e-4
+    gamma: float = 0.99
+    lam: float = 0.95  # GAE lambda
+    clip: float = 0.2  # PPO clip range
+    epochs: int = 5  # PPO epochs
+    entropy_coef: float = 0.006
+    max_grad_norm: float = 10.0
+    value_norm: bool = True
+    feature_norm: bool = True
+    # Implementation detail: the paper does not give these; full-batch-ish updates spend
+    # the CPU where it pays (issue 4), and an initial std of ~0.6 does not flip the drone.
+    num_minibatches: int = 2
+    init_log_std: float = -0.5
+    value_loss_coef: float = 1.0  # clipped value loss (MAPPO style), on normalised returns
+
+
+class RunningNorm(nn.Module):
+    """Running mean / variance (parallel-batch Welford), kept as buffers so they are saved.
+
+    Used twice (Appendix B): feature normalisation of the inputs of every network, and
+    value normalisation of each critic's return targets.
+    """
+
+    def __init__(self, dim, eps=1e-5, clip=10.0):
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(dim, dtype=torch.float64))
+        self.register_buffer("var", torch.ones(dim, dtype=torch.float64))
+        self.register_buffer("count", torch.tensor(eps, dtype=torch.float64))
+        self.eps, self.clip = eps, clip
+
+    @torch.no_grad()
+    def update(self, x):
+        x = x.reshape(-1, self.mean.numel()).double()
+        n, mean, var = x.shape[0], x.mean(0), x.var(0, unbiased=False)
+        delta, total = mean - self.mean, self.count + n
+        self.mean += delta * n / total
+        self.var.copy_((self.var * self.count + var * n + delta**2 * self.count * n / total) / total)
+        self.count.copy_(total)
+
+    def normalize(self, x):
+        z = (x - self.mean.float()) / torch.sqrt(self.var.float() + self.eps)
+        return z.clamp(-self.clip, self.clip) if self.clip else z
+
+    def denormalize(self, z):
+        return z * torch.sqrt(self.var.float() + self.eps) + self.mean.float()
+
+
+def mlp(in_dim, hidden, out_dim, out_gain):
+    """[128, 128] ReLU MLP with orthogonal init: hidden gain sqrt(2), head gain ``out_gain``."""
+    layers, last = [], in_dim
+    for h in hidden:
+        lin = nn.Linear(last, h)
+        nn.init.orthogonal_(lin.weight, np.sqrt(2))
+        nn.init.zeros_(lin.bias)
+        layers += [lin, nn.ReLU()]
+        last = h
+    head = nn.Linear(last, out_dim)
+    nn.init.orthogonal_(head.weight, out_gain)
+    nn.init.zeros_(head.bias)
+    return nn.Sequential(*layers, head)
+
+
+class Actor(nn.Module):
+    """One agent's policy (no parameter sharing): diagonal Gaussian, state-independent log-std."""
+
+    def __init__(self, obs_dim, act_dim, cfg):
+        super().__init__()
+        self.obs_norm = RunningNorm(obs_dim, clip=10.0 if cfg.feature_norm else 0.0)
+        self.feature_norm = cfg.feature_norm
+        self.mean = mlp(obs_dim, cfg.hidden, act_dim, out_gain=0.01)
+        self.log_std = nn.Parameter(torch.full((act_dim,), cfg.init_log_std))
+
+    def dist(self, obs):
+        x = self.obs_norm.normalize(obs) if self.feature_norm else obs
+        return torch.distributions.Normal(self.mean(x), self.log_std.exp())
+
+    def log_prob(self, obs, act):
+        """Joint log-probability of the action vector (sum over its dimensions), (B,)."""
+        return self.dist(obs).log_prob(act).sum(-1)
+
+    @torch.no_grad()
+    def act(self, obs, deterministic=False):
+        d = self.dist(obs)
+        a = d.mean if deterministic else d.sample()
+        return a, d.log_prob(a).sum(-1)
+
+
+class Critic(nn.Module):
+    """A team's value function; predicts normalised returns, ``value`` gives return units."""
+
+    def __init__(self, obs_dim, cfg):
+        super().__init__()
+        self.obs_norm = RunningNorm(obs_dim, clip=10.0 if cfg.feature_norm else 0.0)
+        self.value_norm = RunningNorm(1, clip=0.0)
+        self.cfg = cfg
+        self.net = mlp(obs_dim, cfg.hidden, 1, out_gain=1.0)
+
+    def forward(self, obs):
+        """Normalised value prediction, (B,)."""
+        x = self.obs_norm.normalize(obs) if self.cfg.feature_norm else obs
+        return self.net(x).squeeze(-1)
+
+    @torch.no_grad()
+    def value(self, obs):
+        v = self(obs)
+        return self.value_norm.denormalize(v.unsqueeze(-1)).squeeze(-1) if self.cfg.value_norm else v
+
+
+def gae(rewards, values, next_values, dones, gamma, lam):
+    """Generalised advantage estimation over a (T, N) rollout (Appendix B: gamma, lambda).
+
+    ``next_values[t]`` is the value of the state after step t: V(s_{t+1}) inside an episode,
+    V(final observation) at a time-out (truncation: bootstrap), 0 at a termination.
+    ``dones[t]`` cuts the recursion at any episode end. Returns (advantages, returns).
+    """
+    T = rewards.shape[0]
+    adv = np.zeros_like(rewards)
+    last = np.zeros_like(rewards[0])
+    for t in reversed(range(T)):
+        delta = rewards[t] + gamma * next_values[t] - values[t]
+        last = delta + gamma * lam * (1.0 - dones[t]) * last
+        adv[t] = last
+    return adv, adv + values
+
+
+def ppo_clip_objective(logp_new, logp_old, adv, clip, factor=None):
+    """Clipped surrogate min(r A, clip(r) A), weighted per sample by the HAPPO factor M."""
+    ratio = torch.exp(logp_new - logp_old)
+    surr = torch.min(ratio * adv, torch.clamp(ratio, 1 - clip, 1 + clip) * adv)
+    return (surr if factor is None else factor * surr).mean()
+
+
+def value_loss(v_new, v_old, target, clip):
+    """Clipped value loss (MAPPO style) on normalised values: max of plain and clipped MSE."""
+    v_clipped = v_old + torch.clamp(v_new - v_old, -clip, clip)
+    return torch.max((v_new - target) ** 2, (v_clipped - target) ** 2).mean()
+
+
+class Team:
+    """A team's agents (actors), its critic and their optimisers."""
+
+    def __init__(self, name, agents, critic_dim, cfg):
+        """``agents``: dict agent name -> (obs_dim, act_dim)."""
+        self.name, self.cfg = name, cfg
+        self.actors = {a: Actor(o, d, cfg) for a, (o, d) in agents.items()}
+        self.critic = Critic(critic_dim, cfg)
+        self.actor_opts = {a: torch.optim.Adam(m.parameters(), lr=cfg.actor_lr, eps=1e-5)
+                           for a, m in self.actors.items()}
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, eps=1e-5)
+
+    def modules(self):
+        return {**{f"actor_{a}": m for a, m in self.actors.items()}, "critic": self.critic}
+
+    def state_dict(self):
+        out = {k: m.state_dict() for k, m in self.modules().items()}
+        out.update({f"opt_{a}": o.state_dict() for a, o in self.actor_opts.items()})
+        out["opt_critic"] = self.critic_opt.state_dict()
+        return out
+
+    def load_state_dict(self, state):
+        for k, m in self.modules().items():
+            m.load_state_dict(state[k])
+        for a, o in self.actor_opts.items():
+            o.load_state_dict(state[f"opt_{a}"])
+        self.critic_opt.load_state_dict(state["opt_critic"])
+
+
+def _minibatches(n, num_minibatches, gen):
+    perm = torch.randperm(n, generator=gen)
+    return torch.chunk(perm, num_minibatches)
+
+
+def _step(opt, params, loss, max_grad_norm):
+    opt.zero_grad()
+    loss.backward()
+    nn.utils.clip_grad_norm_(params, max_grad_norm)
+    opt.step()
+
+
+def happo_update(team, batch, gen, trainable=None):
+    """One HAPPO update of a team (Zhong et al. 2024, Alg. 1; HARL-A team critic).
+
+    ``batch``: dict with ``obs`` (agent -> (B, obs)), ``act`` (agent -> (B, act)),
+    ``logp`` (agent -> (B,)), ``critic_obs`` (B, c), ``adv`` (B,), ``ret`` (B,) in return
+    units, ``v_old`` (B,) in return units. ``trainable``: the agents that learn (stage 0
+    freezes the arm); ``gen`` a torch.Generator for the agent order and the minibatches.
+    Returns a dict of losses for logging.
+    """
+    cfg = team.cfg
+    agents = list(team.actors) if trainable is None else [a for a in team.actors if a in trainable]
+    adv = batch["adv"]
+    adv = (adv - adv.mean()) / (adv.std() + 1e-8)  # Implementation detail: per-team adv norm
+    n = adv.shape[0]
+    factor = torch.ones(n)
+    logs = {}
+    order = [agents[i] for i in torch.randperm(len(agents), generator=gen).tolist()]
+    for agent in order:
+        actor, opt = team.actors[agent], team.actor_opts[agent]
+        obs, act, logp_old = batch["obs"][agent], batch["act"][agent], batch["logp"][agent]
+        for _ in range(cfg.epochs):
+            for idx in _minibatches(n, cfg.num_minibatches, gen):
+                d = actor.dist(obs[idx])
+                logp = d.log_prob(act[idx]).sum(-1)
+                surr = ppo_clip_objective(logp, logp_old[idx], adv[idx], cfg.clip, factor[idx])
+                entropy = d.entropy().sum(-1).mean()
+                _step(opt, actor.parameters(), -(surr + cfg.entropy_coef * entropy), cfg.max_grad_norm)
+        with torch.no_grad():
+            logp_new = actor.log_prob(obs, act)
+            factor = factor * torch.exp(logp_new - logp_old)  # M <- M * pi_new / pi_old
+        logs[f"{agent}_policy_loss"] = -float(surr)
+        logs[f"{agent}_entropy"] = float(entropy)
+        logs[f"{agent}_approx_kl"] = float((logp_old - logp_new).mean())
+    critic = team.critic
+    with torch.no_grad():
+        if cfg.value_norm:
+            critic.value_norm.update(batch["ret"].unsqueeze(-1))
+            target = critic.value_norm.normalize(batch["ret"].unsqueeze(-1)).squeeze(-1)
+            v_old = critic.value_norm.normalize(batch["v_old"].unsqueeze(-1)).squeeze(-1)
+        else:
+            target, v_old = batch["ret"], batch["v_old"]
+    for _ in range(cfg.epochs):
+        for idx in _minibatches(n, cfg.num_minibatches, gen):
+            loss = cfg.value_loss_coef * value_loss(critic(batch["critic_obs"][idx]), v_old[idx], target[idx], cfg.clip)
+            _step(team.critic_opt, critic.parameters(), loss, cfg.max_grad_norm)
+    logs["value_loss"] = float(loss)
+    return logs
