@@ -21,6 +21,15 @@ Rate controller (Implementation detail: the paper does not give its controller):
 T = m g (1 + a_0), so a zero action hovers; body-rate targets w* = max_rate * a_1..3; body
 torque tau = I k (w* - w) + w x I w with k = ``Quadrotor.rate_gain_per_s``.
 
+Arm servo (Implementation detail): the UR10 is driven as an ideal joint servo, a first-order
+lag towards the joint targets (``ARM_SERVO_TAU_S``) limited to the UR10's joint speeds,
+integrated in NumPy and set as a kinematic pose in PyBullet before each physics step, where
+its links collide with the drone. An industrial arm's own controller tracks joint targets far
+faster than a 50 Hz policy acts; simulating PyBullet motor constraints for it instead cost
+more than the rest of the scene (bench/bench_env.py). So that gravity does not move the
+motorless links within a step, the world has no gravity and the drone's weight is applied
+as an external force with its thrust.
+
 | symbol               | code name            | units |
 |----------------------|----------------------|-------|
 | dt                   | ``CONTROL_DT_S``     | s     |
@@ -36,7 +45,7 @@ import pybullet as p
 import rewards
 import robots
 from curriculum import STAGES, get_stage
-from robots import ARM_DEFAULT_Q, QUADROTOR
+from robots import ARM_DEFAULT_Q, QUADROTOR, cross
 from sea import Sea
 from wind import WIND, AdversarialWind, StochasticWind, drag_force
 
@@ -50,7 +59,7 @@ CAPTURE_RADIUS_M = 0.5  # Sec. 3.1: 0.5 m bubble
 CAPTURE_SPEED_MPS = 3.0  # Sec. 3.1: speed < 3 m/s
 CAPTURE_HOLD_STEPS = 150  # Sec. 3.1: 3 s at 50 Hz
 ARM_ACTION_SCALE_RAD = 0.5  # Implementation detail: joint target = q_0 + 0.5 rad * a
-ARM_POSITION_GAIN = 0.3  # Implementation detail: tracks targets to ~0.01 rad at dt 0.02 s
+ARM_SERVO_TAU_S = 0.1  # Implementation detail: time constant of the arm's joint servo
 ARM_SAFE_LINKS = (3, 4, 5, 6)  # Implementation detail: the wrist and tool may touch the drone (the catch)
 METHODS = ("harl-ac", "dr", "baseline-ss4")
 CRASH_CAUSES = ("none", "bounds", "deck", "arm", "flip")
@@ -80,14 +89,28 @@ OBS_DIMS = {"drone": DRONE_OBS_DIM, "arm": ARM_OBS_DIM, "wind": WIND_OBS_DIM}
 ACT_DIMS = {"drone": DRONE_ACT_DIM, "arm": ARM_ACT_DIM, "wind": WIND_ACT_DIM}
 
 
+def _quadratic_form_of_rotation():
+    """M (16, 9) with R.flat = (q outer q).flat @ M for a unit quaternion q = (x, y, z, w)."""
+    x, y, z, w = range(4)
+    entries = [  # R_ij as sum of coefficient * q_a * q_b (homogeneous: valid for |q| = 1)
+        [(1, x, x), (-1, y, y), (-1, z, z), (1, w, w)], [(2, x, y), (-2, z, w)], [(2, x, z), (2, y, w)],
+        [(2, x, y), (2, z, w)], [(-1, x, x), (1, y, y), (-1, z, z), (1, w, w)], [(2, y, z), (-2, x, w)],
+        [(2, x, z), (-2, y, w)], [(2, y, z), (2, x, w)], [(-1, x, x), (-1, y, y), (1, z, z), (1, w, w)],
+    ]
+    M = np.zeros((4, 4, 9))
+    for k, terms in enumerate(entries):
+        for coef, a, b in terms:
+            M[a, b, k] += coef
+    return M.reshape(16, 9)
+
+
+_QUAT_TO_MATRIX = _quadratic_form_of_rotation()
+
+
 def quat_to_matrix(q):
     """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) in PyBullet's x y z w order."""
-    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    R = np.empty(q.shape[:1] + (3, 3))
-    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-    return R
+    qq = (q[:, :, None] * q[:, None, :]).reshape(-1, 16)
+    return (qq @ _QUAT_TO_MATRIX).reshape(-1, 3, 3)
 
 
 def matrix_to_quat(R):
@@ -123,13 +146,28 @@ def sample_spawn(rng, n, radius_range_m):
     return radius * direction
 
 
+def matvec(M, v):
+    """Batched matrix-vector product (N, i, j) x (N, j) -> (N, i)."""
+    return (M @ v[..., None])[..., 0]
+
+
 def rate_controller(R, ang_vel_world, rate_target_body, quad=QUADROTOR):
     """Implementation detail: body-rate P controller with gyroscopic feed-forward -> world torque."""
     inertia = quad.inertia_kgm2
-    w_body = np.einsum("nji,nj->ni", R, ang_vel_world)  # R^T w
+    w_body = matvec(R.transpose(0, 2, 1), ang_vel_world)  # R^T w
     tau_body = inertia * quad.rate_gain_per_s * (rate_target_body - w_body)
-    tau_body += np.cross(w_body, inertia * w_body)
-    return np.einsum("nij,nj->ni", R, tau_body)
+    tau_body += cross(w_body, inertia * w_body)
+    return matvec(R, tau_body)
+
+
+def arm_servo_step(q, q_target, dt=CONTROL_DT_S, tau=ARM_SERVO_TAU_S,
+                   qd_max=np.asarray(robots.UR10_MAX_SPEED_RADPS)):
+    """Implementation detail: joint servo q' = q + (1 - e^(-dt/tau))(q* - q), speed-limited.
+
+    Returns the new joint positions and the joint velocities over the step, each (N, 6).
+    """
+    dq = np.clip((1.0 - np.exp(-dt / tau)) * (q_target - q), -qd_max * dt, qd_max * dt)
+    return q + dq, dq / dt
 
 
 def thrust_from_action(a_thrust, quad=QUADROTOR):
@@ -152,7 +190,7 @@ class CatchEnv:
         self.rng = np.random.default_rng(seed)
         self.client = p.connect(p.GUI if gui else p.DIRECT)
         c = self.client
-        p.setGravity(0, 0, -GRAVITY_MPS2, physicsClientId=c)
+        p.setGravity(0, 0, 0, physicsClientId=c)  # the drone's weight is an external force
         p.setPhysicsEngineParameter(fixedTimeStep=CONTROL_DT_S, numSubSteps=PHYSICS_SUBSTEPS,
                                     deterministicOverlappingPairs=1, physicsClientId=c)
         side = int(np.ceil(np.sqrt(num_envs)))
@@ -169,6 +207,8 @@ class CatchEnv:
                 p.setCollisionFilterGroupMask(arm, link, 1, 2, physicsClientId=c)
             p.setCollisionFilterGroupMask(drone, -1, 2, 1, physicsClientId=c)
             p.changeDynamics(drone, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+            p.setJointMotorControlArray(arm, range(6), p.VELOCITY_CONTROL, forces=[0.0] * 6,
+                                        physicsClientId=c)  # no motors: a kinematic servo
             self.arm_ids.append(arm)
             self.drone_ids.append(drone)
         self.body_env = {b: i for i, b in enumerate(self.drone_ids)}
@@ -178,6 +218,9 @@ class CatchEnv:
         ee_pos, _ = robots.ur10_fk(ARM_DEFAULT_Q)
         self.nominal_goal = ee_pos[0] + [0.0, 0.0, GOAL_ABOVE_EE_M]  # base frame
         self.nonfinite_resets = 0
+        self._joints = list(range(6))
+        self._default_pose = [[x] for x in ARM_DEFAULT_Q.tolist()]
+        self._zero_vel = [[0.0]] * 6
         self._alloc()
         self.set_stage(stage, sigma)
 
@@ -219,13 +262,12 @@ class CatchEnv:
         for k, i in enumerate(ids):
             o = self.origins[i]
             p.resetBasePositionAndOrientation(self.arm_ids[i], o.tolist(), [0, 0, 0, 1], physicsClientId=c)
-            for j, qj in enumerate(ARM_DEFAULT_Q):
-                p.resetJointState(self.arm_ids[i], j, qj, 0.0, physicsClientId=c)
-            self._arm_targets(i, ARM_DEFAULT_Q)
+            self._set_arm_pose(i, self._default_pose)
             start = o + self.nominal_goal + spawn[k]
             quat = p.getQuaternionFromEuler([0.0, 0.0, yaw[k]])
             p.resetBasePositionAndOrientation(self.drone_ids[i], start.tolist(), quat, physicsClientId=c)
             p.resetBaseVelocity(self.drone_ids[i], [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        self.q[ids], self.qd[ids] = ARM_DEFAULT_Q, 0.0
         self.steps[ids] = 0
         self.hold[ids] = 0
         self.prev_drone_action[ids] = 0.0
@@ -236,24 +278,24 @@ class CatchEnv:
         self.deck_rate[ids] = 0.0
         self._read_state(ids)
 
-    def _arm_targets(self, i, q_target):
-        p.setJointMotorControlArray(
-            self.arm_ids[i], range(6), p.POSITION_CONTROL, targetPositions=list(q_target),
-            forces=robots.UR10_MAX_TORQUE_NM, positionGains=[ARM_POSITION_GAIN] * 6,
-            physicsClientId=self.client)
+    def _set_arm_pose(self, i, pose):
+        """Set arm i's joints kinematically; ``pose`` is a list of six one-element lists."""
+        p.resetJointStatesMultiDof(self.arm_ids[i], self._joints, pose, self._zero_vel,
+                                   physicsClientId=self.client)
 
     def _read_state(self, ids):
-        """Read the simulator once into the named state arrays (env frame) for envs ``ids``."""
+        """Read the drone's state once into the named arrays (env frame) for envs ``ids``.
+
+        The arm's joint state is the servo's own (``q``, ``qd``), set into PyBullet each step.
+        """
         c = self.client
-        for i in ids:
-            pos, quat = p.getBasePositionAndOrientation(self.drone_ids[i], physicsClientId=c)
-            vel, angvel = p.getBaseVelocity(self.drone_ids[i], physicsClientId=c)
-            self.drone_pos[i], self.drone_quat[i] = pos, quat
-            self.drone_vel[i], self.drone_angvel[i] = vel, angvel
-            js = p.getJointStates(self.arm_ids[i], range(6), physicsClientId=c)
-            self.q[i] = [s[0] for s in js]
-            self.qd[i] = [s[1] for s in js]
-        self.drone_pos[ids] -= self.origins[ids]
+        poses = [p.getBasePositionAndOrientation(self.drone_ids[i], physicsClientId=c) for i in ids]
+        vels = [p.getBaseVelocity(self.drone_ids[i], physicsClientId=c) for i in ids]
+        self.drone_pos[ids] = np.array([x[0] for x in poses]) - self.origins[ids]
+        self.drone_quat[ids] = [x[1] for x in poses]
+        self.drone_vel[ids] = [x[0] for x in vels]
+        self.drone_angvel[ids] = [x[1] for x in vels]
+        self.drone_R = quat_to_matrix(self.drone_quat)
 
     # ----------------------------------------------------------------- kinematics
     def _arm_kinematics(self):
@@ -261,17 +303,17 @@ class CatchEnv:
         deck_R = deck_rotation(self.deck_offset[:, 3], self.deck_offset[:, 4])
         frames = robots.ur10_frames(self.q)  # (N, 7, 4, 4) base frame
         ee_base, R_base = frames[:, 6, :3, 3], frames[:, 6, :3, :3]
-        J = robots.ur10_jacobian(self.q)
-        twist = np.einsum("nij,nj->ni", J, self.qd)  # (N, 6) base frame
-        r = np.einsum("nij,nj->ni", deck_R, ee_base)
+        twist = matvec(robots.ur10_jacobian(frames), self.qd)  # (N, 6) base frame
+        r = matvec(deck_R, ee_base)
         ee_pos = self.deck_offset[:, :3] + r
         ee_R = deck_R @ R_base
         roll_rate, pitch_rate = self.deck_rate[:, 3], self.deck_rate[:, 4]
-        deck_w = np.zeros_like(r)
-        deck_w[:, 0], deck_w[:, 2] = roll_rate * np.cos(self.deck_offset[:, 4]), -roll_rate * np.sin(self.deck_offset[:, 4])
+        deck_w = np.zeros_like(r)  # w of R = Ry(pitch) Rx(roll): pitch' e_y + Ry(pitch) roll' e_x
+        deck_w[:, 0] = roll_rate * np.cos(self.deck_offset[:, 4])
         deck_w[:, 1] = pitch_rate
-        ee_vel = self.deck_rate[:, :3] + np.cross(deck_w, r) + np.einsum("nij,nj->ni", deck_R, twist[:, :3])
-        ee_angvel = deck_w + np.einsum("nij,nj->ni", deck_R, twist[:, 3:])
+        deck_w[:, 2] = -roll_rate * np.sin(self.deck_offset[:, 4])
+        ee_vel = self.deck_rate[:, :3] + cross(deck_w, r) + matvec(deck_R, twist[:, :3])
+        ee_angvel = deck_w + matvec(deck_R, twist[:, 3:])
         return ee_pos, ee_R, ee_vel, ee_angvel
 
     # ----------------------------------------------------------------- the control step
@@ -298,20 +340,23 @@ class CatchEnv:
 
     def _apply_controls(self, a):
         """Step 2: drone thrust and rate-controller torque, arm joint targets, deck motion."""
-        c = self.client
-        R = quat_to_matrix(self.drone_quat)
+        c, R = self.client, self.drone_R
         thrust = thrust_from_action(a["drone"][:, 0])
         force = R[:, :, 2] * thrust[:, None] + self.wind_force
+        force[:, 2] -= QUADROTOR.mass_kg * GRAVITY_MPS2  # weight (the world has no gravity)
+        force = force.tolist()
         rates = a["drone"][:, 1:] * np.asarray(QUADROTOR.max_rate_radps)
-        torque = rate_controller(R, self.drone_angvel, rates)
-        pos = self.drone_pos + self.origins
+        torque = rate_controller(R, self.drone_angvel, rates).tolist()
+        pos = (self.drone_pos + self.origins).tolist()
+        frame = p.WORLD_FRAME
         for i, d in enumerate(self.drone_ids):
-            p.applyExternalForce(d, -1, force[i].tolist(), pos[i].tolist(), p.WORLD_FRAME, physicsClientId=c)
-            p.applyExternalTorque(d, -1, torque[i].tolist(), p.WORLD_FRAME, physicsClientId=c)
+            p.applyExternalForce(d, -1, force[i], pos[i], frame, physicsClientId=c)
+            p.applyExternalTorque(d, -1, torque[i], frame, physicsClientId=c)
         if not self.stage_cfg.arm_frozen:
-            targets = ARM_DEFAULT_Q + ARM_ACTION_SCALE_RAD * a["arm"]
+            self.q, self.qd = arm_servo_step(self.q, ARM_DEFAULT_Q + ARM_ACTION_SCALE_RAD * a["arm"])
+            pose = self.q[:, :, None].tolist()
             for i in range(self.num_envs):
-                self._arm_targets(i, targets[i])
+                self._set_arm_pose(i, pose[i])
         if self.stage_cfg.ocean:
             wind_speed = np.linalg.norm(self.wind_vel, axis=1)
             offset = self.sea.step(wind_speed, self.steps * CONTROL_DT_S, self.stage)
@@ -352,7 +397,7 @@ class CatchEnv:
         self._read_state(all_ids)
         kinematics = self._arm_kinematics()
         ee_pos, ee_R = kinematics[:2]
-        R = quat_to_matrix(self.drone_quat)
+        R = self.drone_R
         goal = ee_pos + [0.0, 0.0, GOAL_ABOVE_EE_M]
         capture = self.drone_pos - QUADROTOR.capture_offset_m * R[:, :, 2]
         dist = np.linalg.norm(capture - goal, axis=1)

@@ -85,25 +85,46 @@ QUADROTOR = Quadrotor()
 
 
 def dh_transform(theta, d, a, alpha):
-    """Standard DH: T = Rz(theta) Tz(d) Tx(a) Rx(alpha), batched over theta (N,) -> (N, 4, 4)."""
-    theta = np.asarray(theta, dtype=float)
-    ct, st = np.cos(theta), np.sin(theta)
+    """Standard DH: T = Rz(theta) Tz(d) Tx(a) Rx(alpha), batched over theta (...) -> (..., 4, 4)."""
+    K_cos, K_sin, K_one = _dh_factors(d, a, alpha)
+    theta = np.asarray(theta, dtype=float)[..., None, None]
+    return np.cos(theta) * K_cos + np.sin(theta) * K_sin + K_one
+
+
+def _dh_factors(d, a, alpha):
+    """Rz(theta) C = cos(theta) Ec C + sin(theta) Es C + E1 C with C = Tz(d) Tx(a) Rx(alpha):
+    the three constant (4, 4) factors, so that a batch of DH transforms is three array ops."""
     ca, sa = np.cos(alpha), np.sin(alpha)
-    T = np.zeros(theta.shape + (4, 4))
-    T[..., 0, 0], T[..., 0, 1], T[..., 0, 2], T[..., 0, 3] = ct, -st * ca, st * sa, a * ct
-    T[..., 1, 0], T[..., 1, 1], T[..., 1, 2], T[..., 1, 3] = st, ct * ca, -ct * sa, a * st
-    T[..., 2, 1], T[..., 2, 2], T[..., 2, 3] = sa, ca, d
-    T[..., 3, 3] = 1.0
-    return T
+    C = np.array([[1.0, 0.0, 0.0, a], [0.0, ca, -sa, 0.0], [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]])
+    Ec = np.diag([1.0, 1.0, 0.0, 0.0])
+    Es = np.zeros((4, 4))
+    Es[0, 1], Es[1, 0] = -1.0, 1.0
+    E1 = np.diag([0.0, 0.0, 1.0, 1.0])
+    return Ec @ C, Es @ C, E1 @ C
+
+
+_UR10_FACTORS = np.array([_dh_factors(*row) for row in UR10_DH]).transpose(1, 0, 2, 3)  # (3, 6, 4, 4)
+
+
+def cross(a, b):
+    """Cross product of (..., 3) arrays (np.cross is several times slower on small batches)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def ur10_frames(q):
     """UR10 forward kinematics: the 7 DH frames T_0^0 .. T_0^6 in the base frame, (N, 7, 4, 4)."""
-    q = np.atleast_2d(np.asarray(q, dtype=float))  # (N, 6)
+    q = np.atleast_2d(np.asarray(q, dtype=float))[:, :, None, None]  # (N, 6, 1, 1)
+    K_cos, K_sin, K_one = _UR10_FACTORS
+    links = np.cos(q) * K_cos + np.sin(q) * K_sin + K_one  # (N, 6, 4, 4): T_{i-1}^i
     frames = np.empty(q.shape[:1] + (7, 4, 4))
     frames[:, 0] = np.eye(4)
-    for i, (d, a, alpha) in enumerate(UR10_DH):
-        frames[:, i + 1] = frames[:, i] @ dh_transform(q[:, i], d, a, alpha)
+    frames[:, 1] = links[:, 0]
+    for i in range(1, 6):
+        frames[:, i + 1] = frames[:, i] @ links[:, i]
     return frames
 
 
@@ -113,14 +134,14 @@ def ur10_fk(q):
     return T[:, :3, 3], T[:, :3, :3]
 
 
-def ur10_jacobian(q):
-    """Geometric Jacobian of the flange in the base frame, (N, 6, 6): rows v (3) then w (3)."""
-    frames = ur10_frames(q)
+def ur10_jacobian(frames):
+    """Geometric Jacobian of the flange in the base frame from ``ur10_frames``: (N, 6, 6),
+    rows v (3) then w (3); column i is (z_i x (p_ee - p_i), z_i) for revolute joint i."""
     z = frames[:, :6, :3, 2]  # (N, 6, 3) joint axes
     p = frames[:, :6, :3, 3]  # (N, 6, 3) joint origins
     p_ee = frames[:, 6, None, :3, 3]  # (N, 1, 3)
-    J = np.empty(q.shape[:1] + (6, 6))
-    J[:, :3, :] = np.cross(z, p_ee - p).transpose(0, 2, 1)
+    J = np.empty(frames.shape[:1] + (6, 6))
+    J[:, :3, :] = cross(z, p_ee - p).transpose(0, 2, 1)
     J[:, 3:, :] = z.transpose(0, 2, 1)
     return J
 

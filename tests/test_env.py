@@ -43,6 +43,13 @@ def place_drone(env, i, offset_from_goal, vel=(0.0, 0.0, 0.0)):
     env._read_state([i])
 
 
+def rotation_vector(R):
+    """Axis * angle of a rotation matrix (the matrix logarithm), for angles below pi."""
+    angle = np.arccos(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))
+    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return skew / 2 if angle < 1e-9 else skew * angle / (2 * np.sin(angle))
+
+
 # ---------------------------------------------------------------- robots
 def test_fk_matches_pybullet_on_random_angles():
     """NumPy DH forward kinematics equals PyBullet's flange pose to < 1 mm (and 1e-6 in R)."""
@@ -69,7 +76,7 @@ def test_jacobian_matches_finite_difference():
     qd = rng.standard_normal((5, 6))
     h = 1e-6
     v_fd = (robots.ur10_fk(q + h * qd)[0] - robots.ur10_fk(q - h * qd)[0]) / (2 * h)
-    v = np.einsum("nij,nj->ni", robots.ur10_jacobian(q)[:, :3], qd)
+    v = np.einsum("nij,nj->ni", robots.ur10_jacobian(robots.ur10_frames(q))[:, :3], qd)
     np.testing.assert_allclose(v, v_fd, atol=1e-6)
 
 
@@ -107,7 +114,9 @@ def test_every_obs_field_is_the_simulator_state_it_names(env_factory, stage):
     assert {k: v.shape for k, v in obs.items()} == {"drone": (n, 23), "arm": (n, 37), "wind": (n, 19)}
     c = env.client
     for _ in range(30):
-        v_before = env.drone_vel.copy()
+        v_before, q_before = env.drone_vel.copy(), env.q.copy()
+        ee_before = obs["arm"][:, ce.ARM_OBS["ee_pos"]].copy()
+        R_before = ce.quat_to_matrix(obs["arm"][:, ce.ARM_OBS["ee_quat"]])
         act = random_actions(rng, n, 0.3)
         obs, rew, term, trunc, info = env.step(act)
         if (term | trunc).any():
@@ -122,8 +131,10 @@ def test_every_obs_field_is_the_simulator_state_it_names(env_factory, stage):
             np.testing.assert_allclose(d[i, ce.DRONE_OBS["lin_vel"]], vel, atol=1e-12)
             np.testing.assert_allclose(d[i, ce.DRONE_OBS["ang_vel"]], angvel, atol=1e-12)
             js = p.getJointStates(env.arm_ids[i], range(6), physicsClientId=c)
-            np.testing.assert_allclose(a[i, ce.ARM_OBS["joint_pos"]], [s[0] for s in js])
-            np.testing.assert_allclose(a[i, ce.ARM_OBS["joint_vel"]], [s[1] for s in js])
+            np.testing.assert_allclose(a[i, ce.ARM_OBS["joint_pos"]], [s[0] for s in js], atol=1e-12)
+            # the arm is a kinematic servo: its joint velocity is the pose change over the step
+            np.testing.assert_allclose(a[i, ce.ARM_OBS["joint_vel"]],
+                                       (a[i, ce.ARM_OBS["joint_pos"]] - q_before[i]) / ce.CONTROL_DT_S, atol=1e-9)
             ls = p.getLinkState(env.arm_ids[i], 6, computeLinkVelocity=1,
                                 computeForwardKinematics=1, physicsClientId=c)
             ee = np.array(ls[4]) - o
@@ -131,9 +142,14 @@ def test_every_obs_field_is_the_simulator_state_it_names(env_factory, stage):
                 np.testing.assert_allclose(field, ee, atol=1e-6)
             q_ee = a[i, ce.ARM_OBS["ee_quat"]]
             assert abs(abs(np.dot(q_ee, ls[5])) - 1.0) < 1e-6  # same rotation (q ~ -q)
-            if stage < 3:  # with a teleported deck PyBullet's link velocity omits the deck's
-                np.testing.assert_allclose(a[i, ce.ARM_OBS["ee_lin_vel"]], ls[6], atol=1e-6)
-                np.testing.assert_allclose(a[i, ce.ARM_OBS["ee_ang_vel"]], ls[7], atol=1e-6)
+            # the arm is kinematic in PyBullet (its link velocities are 0): the EE velocities
+            # must be the motion of the EE over the step (to first order in dt)
+            v_ee = a[i, ce.ARM_OBS["ee_lin_vel"]]
+            assert np.linalg.norm(v_ee - (ee - ee_before[i]) / ce.CONTROL_DT_S) <= 0.1 * np.linalg.norm(v_ee) + 0.03
+            R_new = np.array(p.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
+            w_ee = a[i, ce.ARM_OBS["ee_ang_vel"]]
+            w_fd = rotation_vector(R_new @ R_before[i].T) / ce.CONTROL_DT_S
+            assert np.linalg.norm(w_ee - w_fd) <= 0.1 * np.linalg.norm(w_ee) + 0.03
             np.testing.assert_allclose(a[i, ce.ARM_OBS["drone_pos"]], np.array(pos) - o, atol=1e-9)
         np.testing.assert_array_equal(d[:, ce.DRONE_OBS["prev_action"]], np.clip(act["drone"], -1, 1))
         np.testing.assert_array_equal(a[:, ce.ARM_OBS["prev_action"]], np.clip(act["arm"], -1, 1))

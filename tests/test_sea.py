@@ -64,7 +64,8 @@ def test_amplitudes_carry_the_sampled_energy(us):
     a = sea.wave_amplitudes(u)
     assert a.shape == (u.size, 8)
     expected = np.sum(sea.pierson_moskowitz(sea.FREQUENCIES, u[:, None]) * sea.D_OMEGA, axis=1)
-    np.testing.assert_allclose(np.sum(a ** 2 / 2, axis=1), expected, rtol=1e-12, atol=0)
+    # atol 1e-300: at tiny U the energy is subnormal, where float64 has no relative precision
+    np.testing.assert_allclose(np.sum(a ** 2 / 2, axis=1), expected, rtol=1e-12, atol=1e-300)
 
 
 def test_pm_is_exactly_zero_in_a_calm_sea_without_warnings():
