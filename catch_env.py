@@ -238,7 +238,7 @@ class CatchEnv:
         self.hold = np.zeros(n, dtype=int)
 
     def set_stage(self, stage, sigma=None):
-        """Switch every env to a curriculum stage (Table 1) and reset them all.
+        """Switch every env to a curriculum stage (Table 1), reset them all; returns the obs.
 
         ``sigma`` is the Dryden intensity; by default the stage's Table 1 value. Episodes in
         progress are dropped (they report no outcome).
@@ -247,11 +247,11 @@ class CatchEnv:
         self.stage = stage
         self.sigma = self.stage_cfg.sigma if sigma is None else float(sigma)
         self._reset_envs(np.arange(self.num_envs))
+        return self._observe()
 
     def reset(self):
         """Reset every env; returns the observation dict."""
-        self.set_stage(self.stage, self.sigma)
-        return self._observe()
+        return self.set_stage(self.stage, self.sigma)
 
     def _reset_envs(self, ids):
         c, cfg = self.client, self.stage_cfg

@@ -1,0 +1,418 @@
+"""HARL-AC teaching kit: training (Sec. 3.4-3.5, 4.1-4.2, Appendix B) and the command line.
+
+``python harlac.py train`` trains Team A (drone + arm) with HAPPO against the learned wind
+(Team B) under the 4-stage curriculum and the bidirectional sigma curriculum (method
+``harl-ac``); ``--method dr`` replaces the wind agent by the stochastic two-process Dryden
+wind with sigma fixed per stage (Sec. 4.1); ``--method baseline-ss4`` trains with no
+curriculum in the sea-state-4 conditions (DESIGN 7). A run folder holds ``config.json``,
+``progress.csv``, ``transitions.csv`` and checkpoints; ``--resume DIR`` continues a run.
+
+One iteration: ``rollout_steps`` control steps of all ``num_envs`` envs (sampled actions),
+finished episodes fed to the stage curriculum (batches of 512), GAE per team, one HAPPO
+update per team (stage 0: the drone alone), then the feature normalisers see the batch.
+"""
+
+import argparse
+import csv
+import dataclasses
+import json
+import os
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+import catch_env as ce
+from curriculum import STAGES, StageCurriculum, get_stage, sigma_update
+from happo import HAPPOConfig, Team, gae, happo_update
+
+
+@dataclass
+class TrainConfig:
+    """Everything that defines a training run; saved as the run's config.json."""
+
+    method: str = "harl-ac"  # harl-ac | dr | baseline-ss4
+    seed: int = 0  # seeds the envs, torch and the update order
+    total_steps: int = 20_000_000  # env steps (all envs together) to train for
+    num_envs: int = 64  # scenes stepped together in one PyBullet client
+    rollout_steps: int = 128  # control steps per env per iteration (T)
+    out: str = ""  # run folder; default runs/<method>-seed<seed>
+    torch_threads: int = 1  # one core steps PyBullet; torch is small at this batch
+    checkpoint_every: int = 25  # iterations between rolling checkpoints
+    happo: HAPPOConfig = field(default_factory=HAPPOConfig)
+
+    def __post_init__(self):
+        if self.method not in ce.METHODS:
+            raise ValueError(f"--method must be one of {', '.join(ce.METHODS)}; got {self.method!r}.")
+        for name in ("total_steps", "num_envs", "rollout_steps", "torch_threads", "checkpoint_every"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"--{name.replace('_', '-')} must be a positive integer.")
+        if isinstance(self.happo, dict):
+            self.happo = HAPPOConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in self.happo.items()})
+        if not self.out:
+            self.out = os.path.join("runs", f"{self.method}-seed{self.seed}")
+
+    @property
+    def steps_per_iter(self):
+        return self.num_envs * self.rollout_steps
+
+
+HELP = {
+    "method": "harl-ac (learned wind adversary + bidirectional sigma), dr (stochastic wind, "
+              "sigma fixed per stage) or baseline-ss4 (no curriculum, sea state 4)",
+    "seed": "random seed of the envs, torch and the HAPPO agent order",
+    "total_steps": "env steps to train for, all envs together",
+    "num_envs": "number of scenes simulated together",
+    "rollout_steps": "control steps per env per iteration; a batch is num_envs x rollout_steps",
+    "out": "run folder (default runs/<method>-seed<seed>)",
+    "torch_threads": "torch CPU threads",
+    "checkpoint_every": "iterations between rolling checkpoints",
+}
+
+TEAM_A_AGENTS = {"drone": (ce.DRONE_OBS_DIM, ce.DRONE_ACT_DIM), "arm": (ce.ARM_OBS_DIM, ce.ARM_ACT_DIM)}
+TEAM_B_AGENTS = {"wind": (ce.WIND_OBS_DIM, ce.WIND_ACT_DIM)}
+BASELINE_STAGE, BASELINE_SIGMA = 3, 4.0  # DESIGN 7: sea state 4 = sigma 4 DR wind with waves
+WINDOW_EPISODES = 512  # outcome rates in the log: the last 512 finished episodes
+
+
+def critic_obs(obs):
+    """Sec. 3.1: Team A's critic sees drone ++ arm (60-D); Team B's the wind obs (19-D)."""
+    return {"A": np.concatenate([obs["drone"], obs["arm"]], axis=1), "B": obs["wind"]}
+
+
+class Trainer:
+    """Holds the envs, the teams, the curricula and the run folder of one training run."""
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+        torch.manual_seed(cfg.seed)
+        torch.set_num_threads(cfg.torch_threads)
+        self.gen = torch.Generator().manual_seed(cfg.seed)
+        self.adversarial = cfg.method == "harl-ac"
+        self.teams = {"A": Team("A", TEAM_A_AGENTS, ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, cfg.happo)}
+        if self.adversarial:
+            self.teams["B"] = Team("B", TEAM_B_AGENTS, ce.WIND_OBS_DIM, cfg.happo)
+        self.curriculum = None if cfg.method == "baseline-ss4" else StageCurriculum()
+        self.stage = BASELINE_STAGE if self.curriculum is None else self.curriculum.stage
+        self.sigma = BASELINE_SIGMA if self.curriculum is None else get_stage(self.stage).sigma
+        self.env = ce.CatchEnv(cfg.num_envs, stage=self.stage, method=cfg.method, seed=cfg.seed,
+                               sigma=self.sigma)
+        self.iteration, self.env_step = 0, 0
+        self.window = deque(maxlen=WINDOW_EPISODES)
+
+    # ------------------------------------------------------------- acting
+    @torch.no_grad()
+    def act(self, obs, deterministic=False):
+        """Every agent's action for a dict of (N, obs) arrays: sampled, or the mean."""
+        actions = {}
+        for team in self.teams.values():
+            for name, actor in team.actors.items():
+                d = actor.dist(torch.as_tensor(obs[name], dtype=torch.float32))
+                actions[name] = (d.mean if deterministic else d.sample()).numpy()
+        return actions
+
+    @torch.no_grad()
+    def evaluate(self, batch):
+        """Log-probs of the taken actions and team values, batched over the whole rollout.
+
+        The policy and critic do not change during a rollout, so computing them here in one
+        pass over (T * N) samples gives the same numbers as step by step, for a fraction of
+        the cost.
+        """
+        flat = lambda x: torch.as_tensor(x.reshape(-1, x.shape[-1]), dtype=torch.float32)  # noqa: E731
+        shape = batch["done"].shape  # (T, N)
+        for team in self.teams.values():
+            for name, actor in team.actors.items():
+                logp = actor.log_prob(flat(batch["obs"][name]), flat(batch["act"][name]))
+                batch["logp"][name] = logp.numpy().reshape(shape)
+        for k, team in self.teams.items():
+            batch["value"][k] = team.critic.value(flat(batch["critic_obs"][k])).numpy().reshape(shape)
+            last = team.critic.value(flat(batch["last_critic_obs"][k])).numpy()
+            boot = np.zeros(shape, dtype=np.float32)
+            t_idx, n_idx = np.nonzero(batch["truncated"])
+            if len(t_idx):  # bootstrap at a time-out from the episode's last observation (DESIGN 4)
+                boot[t_idx, n_idx] = team.critic.value(flat(batch["final_critic_obs"][k])).numpy()
+            following = np.concatenate([batch["value"][k][1:], last[None]], axis=0)  # V(s_{t+1})
+            batch["next_value"][k] = np.where(batch["done"] > 0, boot, following)
+
+    # ------------------------------------------------------------- one iteration
+    def rollout(self, obs):
+        """T control steps of every env; returns the batch (numpy, (T, N, ...)), outcomes, obs."""
+        T = self.cfg.rollout_steps
+        agents = [a for t in self.teams.values() for a in t.actors]
+        obs_buf, act_buf = {a: [] for a in agents}, {a: [] for a in agents}
+        cobs_buf, rew_buf = {k: [] for k in self.teams}, {k: [] for k in self.teams}
+        final_cobs = {k: [] for k in self.teams}
+        done_buf, trunc_buf, terms, outcomes = [], [], {}, []
+        for _ in range(T):
+            actions = self.act(obs)
+            next_obs, rewards, terminated, truncated, info = self.env.step(actions)
+            c = critic_obs(obs)
+            for a in agents:
+                obs_buf[a].append(obs[a])
+                act_buf[a].append(actions[a])
+            if truncated.any():
+                final = critic_obs(info["final_obs"])
+            for k in self.teams:
+                cobs_buf[k].append(c[k])
+                rew_buf[k].append(rewards[k])
+                if truncated.any():
+                    final_cobs[k].append(final[k][truncated])
+            done_buf.append(terminated | truncated)
+            trunc_buf.append(truncated)
+            for name, v in info["reward_terms"].items():
+                terms[name] = terms.get(name, 0.0) + float(v.mean())
+            ended = np.flatnonzero(info["success"] | info["crash"] | info["timeout"])
+            outcomes += [(bool(info["success"][i]), bool(info["crash"][i]), bool(info["timeout"][i]))
+                         for i in ended]
+            obs = next_obs
+        last = critic_obs(obs)
+        batch = {"obs": {a: np.array(v) for a, v in obs_buf.items()},
+                 "act": {a: np.array(v) for a, v in act_buf.items()},
+                 "critic_obs": {k: np.array(v) for k, v in cobs_buf.items()},
+                 "reward": {k: np.array(v) for k, v in rew_buf.items()},
+                 "last_critic_obs": last,
+                 "final_critic_obs": {k: np.concatenate(v) if v else np.zeros((0, last[k].shape[1]))
+                                      for k, v in final_cobs.items()},
+                 "done": np.array(done_buf, dtype=np.float32), "truncated": np.array(trunc_buf),
+                 "logp": {}, "value": {}, "next_value": {}, "terms": {k: v / T for k, v in terms.items()}}
+        self.evaluate(batch)
+        return batch, outcomes, obs
+
+    def update(self, batch):
+        """GAE per team, then a HAPPO update per team; returns the loss logs."""
+        cfg, logs = self.cfg.happo, {}
+        flat = lambda x: torch.as_tensor(x.reshape(-1, *x.shape[2:]), dtype=torch.float32)  # noqa: E731
+        stage = get_stage(self.stage)
+        # Stage 0 trains the drone alone (Sec. 3.4). Implementation detail: the wind agent
+        # learns only where its wind blows (stages 2-3, Table 1); before that its actions
+        # have no effect and an update would only spend CPU.
+        trainable = {"drone"} if stage.arm_frozen else None
+        for k, team in self.teams.items():
+            if k == "B" and not stage.adversary:
+                continue
+            adv, ret = gae(batch["reward"][k], batch["value"][k], batch["next_value"][k], batch["done"],
+                           cfg.gamma, cfg.lam)
+            team_batch = {"obs": {a: flat(batch["obs"][a]) for a in team.actors},
+                          "act": {a: flat(batch["act"][a]) for a in team.actors},
+                          "logp": {a: flat(batch["logp"][a]) for a in team.actors},
+                          "critic_obs": flat(batch["critic_obs"][k]), "adv": flat(adv),
+                          "ret": flat(ret), "v_old": flat(batch["value"][k])}
+            for name, v in happo_update(team, team_batch, self.gen, trainable).items():
+                logs[f"{name}_{k}" if name == "value_loss" else name] = v
+            for a, actor in team.actors.items():  # normalisers see the batch after the update
+                actor.obs_norm.update(team_batch["obs"][a])
+            team.critic.obs_norm.update(team_batch["critic_obs"])
+        return logs
+
+    def advance_curriculum(self, outcomes):
+        """Feed finished episodes to the stage curriculum; adapt sigma (harl-ac); switch stage.
+
+        Returns the stage changes and, after a change (which resets every env), the new obs.
+        """
+        if self.curriculum is None:
+            return [], None
+        before = len(self.curriculum.history)
+        changes = self.curriculum.record(np.array([s for s, _, _ in outcomes], dtype=bool), self.env_step)
+        stage_cfg = get_stage(self.stage)
+        if self.adversarial and stage_cfg.adversary:
+            for batch in self.curriculum.history[before:]:
+                if batch["stage"] == self.stage:
+                    self.sigma = sigma_update(self.sigma, 1.0 - batch["success_rate"],
+                                              stage_cfg.sigma_min, stage_cfg.sigma_max)
+        self.env.sigma = self.sigma
+        if self.curriculum.stage != self.stage:
+            self.stage = self.curriculum.stage
+            self.sigma = get_stage(self.stage).sigma
+            return changes, self.env.set_stage(self.stage, self.sigma)
+        return changes, None
+
+    # ------------------------------------------------------------- checkpoints
+    def state_dict(self):
+        return {"teams": {k: t.state_dict() for k, t in self.teams.items()},
+                "curriculum": None if self.curriculum is None else self.curriculum.state_dict(),
+                "stage": self.stage, "sigma": self.sigma, "iteration": self.iteration,
+                "env_step": self.env_step, "window": [list(o) for o in self.window],
+                "torch_rng": torch.get_rng_state(), "gen": self.gen.get_state(),
+                "env_rng": json.dumps(self.env.rng.bit_generator.state)}
+
+    def load_state_dict(self, state):
+        for k, team in self.teams.items():
+            team.load_state_dict(state["teams"][k])
+        if self.curriculum is not None:
+            self.curriculum.load_state_dict(state["curriculum"])
+        self.stage, self.sigma = state["stage"], state["sigma"]
+        self.iteration, self.env_step = state["iteration"], state["env_step"]
+        self.window = deque((tuple(o) for o in state["window"]), maxlen=WINDOW_EPISODES)
+        torch.set_rng_state(state["torch_rng"])
+        self.gen.set_state(state["gen"])
+        self.env.rng.bit_generator.state = json.loads(state["env_rng"])
+
+    def save(self, name):
+        """Write a checkpoint atomically (a temporary file, then a rename)."""
+        path = os.path.join(self.cfg.out, name)
+        torch.save(self.state_dict(), path + ".tmp")
+        os.replace(path + ".tmp", path)
+        return path
+
+
+LOSS_KEYS = ("drone_policy_loss", "arm_policy_loss", "wind_policy_loss", "value_loss_A", "value_loss_B",
+             "drone_entropy", "arm_entropy", "wind_entropy", "drone_approx_kl", "arm_approx_kl", "wind_approx_kl")
+TIMING_KEYS = ("wall_s", "steps_per_s")  # the only columns that differ between same-seed runs
+PROGRESS_KEYS = (("iteration", "env_step", "stage", "sigma", "r_bar", "success", "crash", "timeout",
+                  "episodes") + tuple(f"r_{t}" for t in ce.rewards.TEAM_A_TERMS + ce.rewards.TEAM_B_TERMS)
+                 + LOSS_KEYS + TIMING_KEYS)
+TRANSITION_KEYS = ("batch", "env_step", "from_stage", "to_stage", "r_bar")
+
+
+def append_csv(path, keys, row):
+    new = not os.path.exists(path)
+    with open(path, "a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=keys)
+        if new:
+            writer.writeheader()
+        writer.writerow({k: row.get(k, "") for k in keys})
+
+
+def truncate_csv(path, keep):
+    """Drop rows after the last checkpointed iteration (a resumed run repeats none)."""
+    if not os.path.exists(path):
+        return
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    fields = rows[0].keys() if rows else None
+    with open(path, "w", newline="") as f:
+        if fields:
+            writer = csv.DictWriter(f, fieldnames=list(fields))
+            writer.writeheader()
+            writer.writerows(r for r in rows if keep(r))
+
+
+def config_to_json(cfg):
+    return json.dumps(dataclasses.asdict(cfg), indent=2, sort_keys=True)
+
+
+def train(cfg, resume=False, progress=True):
+    """Train one run to ``cfg.total_steps``; returns the Trainer. Ctrl-C saves and stops."""
+    from tqdm import tqdm
+
+    os.makedirs(cfg.out, exist_ok=True)
+    trainer = Trainer(cfg)
+    ckpt = os.path.join(cfg.out, "checkpoint.pt")
+    if resume:
+        trainer.load_state_dict(torch.load(ckpt, weights_only=True))
+        last = trainer.iteration
+        truncate_csv(os.path.join(cfg.out, "progress.csv"), lambda r: int(r["iteration"]) <= last)
+        truncate_csv(os.path.join(cfg.out, "transitions.csv"),
+                     lambda r: int(r["env_step"]) <= trainer.env_step)
+    with open(os.path.join(cfg.out, "config.json"), "w") as f:
+        f.write(config_to_json(cfg))
+    obs = trainer.env.set_stage(trainer.stage, trainer.sigma)
+    bar = tqdm(total=cfg.total_steps, initial=min(trainer.env_step, cfg.total_steps), unit="step",
+               unit_scale=True, disable=not progress, dynamic_ncols=True)
+    header = (f"{'iter':>6} {'env_step':>11} {'stage':>5} {'sigma':>6} {'r_bar':>5} {'succ':>5} "
+              f"{'crash':>5} {'tmout':>5} {'r_A':>7} {'steps/s':>8}")
+    bar.write(header)
+    start = time.perf_counter()
+    steps_at_start = trainer.env_step
+    try:
+        while trainer.env_step < cfg.total_steps:
+            t0 = time.perf_counter()
+            batch, outcomes, next_obs = trainer.rollout(obs)
+            logs = trainer.update(batch)
+            trainer.iteration += 1
+            trainer.env_step += cfg.steps_per_iter
+            trainer.window.extend(outcomes)
+            changes, reset_obs = trainer.advance_curriculum(outcomes)
+            obs = next_obs if reset_obs is None else reset_obs
+            row = progress_row(trainer, batch, logs, outcomes, time.perf_counter() - t0,
+                               time.perf_counter() - start)
+            append_csv(os.path.join(cfg.out, "progress.csv"), PROGRESS_KEYS, row)
+            for change in changes:
+                append_csv(os.path.join(cfg.out, "transitions.csv"), TRANSITION_KEYS, change)
+                trainer.save(f"checkpoint_stage{change['to_stage']}_step{change['env_step']}.pt")
+            if changes or trainer.iteration % cfg.checkpoint_every == 0:
+                trainer.save("checkpoint.pt")
+            bar.update(cfg.steps_per_iter)
+            bar.set_postfix_str(f"stage {row['stage']} S/C/T {row['success']:.2f}/{row['crash']:.2f}/"
+                                f"{row['timeout']:.2f} sigma {row['sigma']:.2f}")
+            bar.write(f"{row['iteration']:>6} {row['env_step']:>11,} {row['stage']:>5} {row['sigma']:>6.2f} "
+                      f"{row['r_bar']:>5.2f} {row['success']:>5.2f} {row['crash']:>5.2f} "
+                      f"{row['timeout']:>5.2f} {row['r_A']:>7.3f} {row['steps_per_s']:>8,.0f}")
+    except KeyboardInterrupt:
+        bar.write(f"interrupted: saving the last complete iteration ({trainer.iteration}) to {ckpt}")
+    finally:
+        trainer.save("checkpoint.pt")
+        bar.close()
+        trainer.env.close()
+    elapsed = time.perf_counter() - start
+    print(f"run folder {cfg.out}: {trainer.env_step:,} env steps, stage {trainer.stage}, "
+          f"{(trainer.env_step - steps_at_start) / max(elapsed, 1e-9):,.0f} steps/s over {elapsed / 60:.1f} min")
+    return trainer
+
+
+def progress_row(trainer, batch, logs, outcomes, iter_s, wall_s):
+    window = np.array(trainer.window, dtype=float).reshape(-1, 3)
+    rates = window.mean(0) if len(window) else np.full(3, np.nan)
+    row = {"iteration": trainer.iteration, "env_step": trainer.env_step, "stage": trainer.stage,
+           "sigma": trainer.sigma, "r_bar": trainer.curriculum.r_bar if trainer.curriculum else np.nan,
+           "success": rates[0], "crash": rates[1], "timeout": rates[2], "episodes": len(outcomes),
+           "steps_per_s": trainer.cfg.steps_per_iter / iter_s, "wall_s": wall_s}
+    row.update({f"r_{k}": v for k, v in batch["terms"].items()})
+    row["r_A"] = float(batch["reward"]["A"].mean())
+    row.update(logs)
+    return row
+
+
+def parse_train_args(argv):
+    parser = argparse.ArgumentParser(prog="harlac.py train", description="Train HARL-AC, DR or Baseline SS4 "
+                                     "(Sec. 3.4-4.2). Every flag defaults to the paper's / the kit's run.")
+    defaults = TrainConfig()
+    for f in dataclasses.fields(TrainConfig):
+        if f.name == "happo":
+            continue
+        flag = "--" + f.name.replace("_", "-")
+        kind = type(getattr(defaults, f.name))
+        extra = {"choices": ce.METHODS} if f.name == "method" else {}
+        parser.add_argument(flag, type=kind, default=None,
+                            help=f"{HELP[f.name]} (default: {getattr(defaults, f.name) or 'see above'})", **extra)
+    parser.add_argument("--resume", metavar="DIR", default=None,
+                        help="continue the run in DIR from its last checkpoint; other flags must match "
+                             "its config.json (only --total-steps may change)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar (the per-iteration lines stay)")
+    args = parser.parse_args(argv)
+    given = {k: v for k, v in vars(args).items() if v is not None and k not in ("resume", "no_progress")}
+    if args.resume:
+        path = os.path.join(args.resume, "config.json")
+        if not os.path.exists(os.path.join(args.resume, "checkpoint.pt")) or not os.path.exists(path):
+            parser.error(f"--resume {args.resume}: no config.json and checkpoint.pt there to resume from.")
+        with open(path) as f:
+            saved = json.load(f)
+        clash = {k: (saved[k], v) for k, v in given.items() if k != "total_steps" and saved.get(k) != v}
+        if clash:
+            parser.error("--resume: these flags differ from the run's config.json: " + ", ".join(
+                f"{k} (run: {a!r}, given: {b!r})" for k, (a, b) in clash.items()))
+        saved.update(given)
+        return TrainConfig(**saved), True, not args.no_progress
+    try:
+        return TrainConfig(**given), False, not args.no_progress
+    except ValueError as e:
+        parser.error(str(e))
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    commands = {"train": lambda rest: train(*parse_train_args(rest))}
+    if not argv or argv[0] in ("-h", "--help") or argv[0] not in commands:
+        print(__doc__.strip().splitlines()[0])
+        print("\nusage: python harlac.py train [--help] [flags]   train a run (see `train --help`)")
+        return 0 if (not argv or argv[0] in ("-h", "--help")) else 2
+    commands[argv[0]](argv[1:])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,466 @@
+"""Tests of happo.py: Sec. 3.1, Appendix B and DESIGN 9 (HAPPO, Zhong et al. 2024, Alg. 1).
+
+Layers: property tests of the pure functions against hand-written oracles (the clipped
+surrogate, GAE as a forward sum, parallel Welford against one-shot statistics); checks of
+the network set-up (orthogonal init, log-std); the HAPPO factor M read from inside
+``happo_update`` against one computed from the updated actors; a save/load round trip; and
+a small learning test on a one-step two-agent cooperative game.
+"""
+
+import copy
+import io
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import example, given
+from hypothesis import strategies as st
+
+import happo
+
+SMALL = happo.HAPPOConfig(hidden=(16, 16), epochs=2, num_minibatches=2)
+SEEDS = st.integers(0, 2**32 - 1)
+
+
+def make_batch(team, n, seed, critic_dim):
+    """A hand-made batch: random obs, actions sampled from the actors, random adv/returns."""
+    g = torch.Generator().manual_seed(seed)
+    obs = {a: torch.randn(n, m.obs_norm.mean.numel(), generator=g) for a, m in team.actors.items()}
+    act, logp = {}, {}
+    for a, m in team.actors.items():
+        act[a], logp[a] = m.act(obs[a])
+    return dict(obs=obs, act=act, logp=logp, critic_obs=torch.randn(n, critic_dim, generator=g),
+                adv=torch.randn(n, generator=g), ret=torch.randn(n, generator=g),
+                v_old=torch.randn(n, generator=g))
+
+
+def agent_order(seed, n_agents):
+    """The order ``happo_update`` draws: its first use of the generator is randperm(n_agents)."""
+    return torch.randperm(n_agents, generator=torch.Generator().manual_seed(seed)).tolist()
+
+
+def seed_with_order(order):
+    return next(s for s in range(100) if agent_order(s, len(order)) == order)
+
+
+@pytest.fixture
+def recorder(monkeypatch):
+    """Record every ``ppo_clip_objective`` call (logp_old, factor) and every minibatch index."""
+    calls, idxs = [], []
+    objective, minibatches = happo.ppo_clip_objective, happo._minibatches
+
+    def recording_objective(logp_new, logp_old, adv, clip, factor=None):
+        calls.append((logp_old.detach().clone(), None if factor is None else factor.detach().clone()))
+        return objective(logp_new, logp_old, adv, clip, factor)
+
+    def recording_minibatches(n, num_minibatches, gen):
+        chunks = minibatches(n, num_minibatches, gen)
+        idxs.extend(chunks)
+        return chunks
+
+    monkeypatch.setattr(happo, "ppo_clip_objective", recording_objective)
+    monkeypatch.setattr(happo, "_minibatches", recording_minibatches)
+    return calls, idxs
+
+
+def ratio(actor, batch, agent):
+    """pi_new / pi_old of one agent on the whole batch, detached."""
+    with torch.no_grad():
+        return torch.exp(actor.log_prob(batch["obs"][agent], batch["act"][agent]) - batch["logp"][agent])
+
+
+# --- HAPPO factor M (Zhong et al. 2024, Alg. 1) ------------------------------------------
+
+
+@pytest.mark.parametrize("order", [["x", "y"], ["y", "x"]])
+def test_factor_of_second_agent_is_ratio_of_first(recorder, order):
+    """Zhong et al. 2024, Alg. 1 / DESIGN 9: agents go in a random order; M starts at 1 for the
+    first agent and the second agent's surrogate is weighted by M = pi_new/pi_old of the first
+    agent after its update (detached). Checked for both orders."""
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    calls, idxs = recorder
+    team = happo.Team("A", {"x": (3, 1), "y": (2, 2)}, 5, SMALL)
+    batch = make_batch(team, 64, seed=1, critic_dim=5)
+    seed = seed_with_order([list(team.actors).index(a) for a in order])
+    happo.happo_update(team, batch, torch.Generator().manual_seed(seed))
+    per_agent = SMALL.epochs * SMALL.num_minibatches
+    assert len(calls) == 2 * per_agent
+    first, second = order
+    expected = ratio(team.actors[first], batch, first)  # the first actor is not touched again
+    assert (expected - 1).abs().max() > 1e-3  # the update moved the policy: M is not trivially 1
+    for k, (logp_old, factor) in enumerate(calls):
+        agent = first if k < per_agent else second
+        idx = idxs[k]
+        torch.testing.assert_close(logp_old, batch["logp"][agent][idx], rtol=0, atol=0)
+        want = torch.ones(len(idx)) if agent == first else expected[idx]
+        torch.testing.assert_close(factor, want, rtol=1e-6, atol=1e-7)
+
+
+def test_factor_of_third_agent_is_product_of_ratios(recorder):
+    """Zhong et al. 2024, Alg. 1: M is the running product over all agents updated before,
+    M_3 = (pi_1new/pi_1old) (pi_2new/pi_2old), not only the last agent's ratio."""
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    calls, idxs = recorder
+    team = happo.Team("A", {"x": (3, 1), "y": (2, 2), "z": (4, 1)}, 5, SMALL)
+    batch = make_batch(team, 64, seed=2, critic_dim=5)
+    seed = 0
+    order = [list(team.actors)[i] for i in agent_order(seed, 3)]
+    happo.happo_update(team, batch, torch.Generator().manual_seed(seed))
+    per_agent = SMALL.epochs * SMALL.num_minibatches
+    r1, r2 = (ratio(team.actors[a], batch, a) for a in order[:2])
+    assert (r1 - 1).abs().max() > 1e-3 and (r2 - 1).abs().max() > 1e-3
+    for k in range(2 * per_agent, 3 * per_agent):
+        torch.testing.assert_close(calls[k][1], (r1 * r2)[idxs[k]], rtol=1e-6, atol=1e-7)
+
+
+def test_frozen_agent_gives_no_factor(recorder):
+    """DESIGN 9 / curriculum stage 0: an agent that does not learn has pi_new = pi_old, so the
+    learning agent's M is 1 and its parameters, and only its, change."""
+    torch.manual_seed(0)
+    calls, _ = recorder
+    team = happo.Team("A", {"x": (3, 1), "y": (2, 2)}, 5, SMALL)
+    frozen = copy.deepcopy(team.actors["y"].state_dict())
+    happo.happo_update(team, make_batch(team, 32, seed=3, critic_dim=5), torch.Generator(), trainable={"x"})
+    assert all(torch.equal(f, torch.ones_like(f)) for _, f in calls)
+    assert len(calls) == SMALL.epochs * SMALL.num_minibatches
+    for k, v in team.actors["y"].state_dict().items():
+        assert torch.equal(v, frozen[k])
+
+
+# --- Clipped surrogate (PPO; HAPPO with one agent, Team B) -------------------------------
+
+
+def clipped_surrogate(r, adv, clip):
+    """Hand-written PPO objective per sample: min(r A, clip(r, 1-eps, 1+eps) A)."""
+    return np.minimum(r * adv, np.clip(r, 1 - clip, 1 + clip) * adv)
+
+
+SAMPLES = st.lists(st.tuples(st.floats(0.2, 3.0), st.floats(-5.0, 5.0), st.floats(0.1, 4.0)),
+                   min_size=1, max_size=40)
+
+
+@given(SAMPLES, st.floats(0.05, 0.5), SEEDS)
+@example([(1.5, 2.0, 1.0), (0.5, -2.0, 1.0)], 0.2, 0)  # both clipped regions
+@example([(1.5, -2.0, 1.0), (0.5, 2.0, 1.0)], 0.2, 0)  # both pessimistic unclipped regions
+def test_objective_is_ppo_clip(samples, clip, seed):
+    """Schulman et al. 2017 eq. 7 (HAPPO with a single agent, M = 1): the objective is
+    mean(min(r A, clip(r) A)) whether factor is None or ones; with M > 0 it is
+    mean(M min(r A, clip(r) A)) (Zhong et al. 2024, eq. of the HAPPO surrogate)."""
+    r, adv, m = (np.array(c, dtype=np.float64) for c in zip(*samples))
+    logp_old = np.random.default_rng(seed).uniform(-3.0, 3.0, r.shape)
+    args = [torch.tensor(x, dtype=torch.float32) for x in (logp_old + np.log(r), logp_old, adv)]
+    plain = happo.ppo_clip_objective(*args, clip)
+    ones = happo.ppo_clip_objective(*args, clip, torch.ones(len(r)))
+    weighted = happo.ppo_clip_objective(*args, clip, torch.tensor(m, dtype=torch.float32))
+    assert float(plain) == pytest.approx(clipped_surrogate(r, adv, clip).mean(), rel=1e-4, abs=1e-4)
+    assert float(ones) == float(plain)
+    assert float(weighted) == pytest.approx((m * clipped_surrogate(r, adv, clip)).mean(), rel=1e-4, abs=1e-4)
+
+
+@pytest.mark.parametrize("r, adv, value, grad", [
+    (1.5, 2.0, 1.2 * 2.0, 0.0),  # r > 1+eps, A > 0: clipped, no gradient
+    (0.5, -2.0, 0.8 * -2.0, 0.0),  # r < 1-eps, A < 0: clipped, no gradient
+    (1.5, -2.0, -3.0, -3.0),  # r > 1+eps, A < 0: unclipped (pessimistic), d/dlogp = r A
+    (0.5, 2.0, 1.0, 1.0),  # r < 1-eps, A > 0: unclipped
+    (1.1, 2.0, 2.2, 2.2),  # inside the trust region
+])
+def test_objective_regions_and_gradient(r, adv, value, grad):
+    """Schulman et al. 2017, Fig. 1: the clipped regions are flat (zero gradient), elsewhere
+    the objective is r A with gradient r A with respect to log pi (eps = 0.2)."""
+    logp_new = torch.tensor([np.log(r)], requires_grad=True)
+    obj = happo.ppo_clip_objective(logp_new, torch.zeros(1), torch.tensor([adv]), 0.2)
+    obj.backward()
+    assert float(obj) == pytest.approx(value, rel=1e-5)
+    assert float(logp_new.grad) == pytest.approx(grad, rel=1e-5, abs=1e-7)
+
+
+def test_single_agent_update_is_plain_ppo(recorder):
+    """Sec. 3.1 / DESIGN 9: Team B has one agent, so HAPPO is plain PPO: M = 1 and the actor
+    ends where a hand-written PPO loop (normalised adv, clipped surrogate, entropy bonus,
+    grad-norm clip, Adam) on the same minibatches takes it."""
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    calls, idxs = recorder
+    team = happo.Team("B", {"wind": (4, 3)}, 4, SMALL)
+    batch = make_batch(team, 48, seed=4, critic_dim=4)
+    actor = copy.deepcopy(team.actors["wind"])
+    opt = torch.optim.Adam(actor.parameters(), lr=SMALL.actor_lr, eps=1e-5)
+    happo.happo_update(team, batch, torch.Generator().manual_seed(0))
+    assert all(torch.equal(f, torch.ones_like(f)) for _, f in calls)
+    adv = (batch["adv"] - batch["adv"].mean()) / (batch["adv"].std() + 1e-8)
+    obs, act, logp_old = batch["obs"]["wind"], batch["act"]["wind"], batch["logp"]["wind"]
+    for idx in idxs[:len(calls)]:
+        d = actor.dist(obs[idx])
+        r = torch.exp(d.log_prob(act[idx]).sum(-1) - logp_old[idx])
+        surr = torch.min(r * adv[idx], torch.clamp(r, 1 - SMALL.clip, 1 + SMALL.clip) * adv[idx]).mean()
+        opt.zero_grad()
+        (-(surr + SMALL.entropy_coef * d.entropy().sum(-1).mean())).backward()
+        torch.nn.utils.clip_grad_norm_(actor.parameters(), SMALL.max_grad_norm)
+        opt.step()
+    for k, v in actor.state_dict().items():
+        torch.testing.assert_close(team.actors["wind"].state_dict()[k], v, rtol=1e-5, atol=1e-6)
+
+
+# --- GAE (Schulman et al. 2016; Appendix B gamma, lambda) --------------------------------
+
+
+def gae_forward_sum(rewards, values, next_values, dones, gamma, lam):
+    """Plain per-env loop: A_t = sum_l (gamma lam)^l delta_{t+l}, stopping after the first end."""
+    T, N = rewards.shape
+    adv = np.zeros((T, N))
+    for n in range(N):
+        for t in range(T):
+            for k in range(t, T):
+                delta = rewards[k, n] + gamma * next_values[k, n] - values[k, n]
+                adv[t, n] += (gamma * lam) ** (k - t) * delta
+                if dones[k, n]:
+                    break
+    return adv, adv + values
+
+
+@given(st.integers(1, 12), st.integers(1, 4), st.floats(0.0, 1.0), st.floats(0.0, 1.0), SEEDS)
+def test_gae_matches_per_env_loop(T, N, gamma, lam, seed):
+    """Schulman et al. 2016 eq. 16 with episode ends: the batched backward recursion equals
+    the forward sum per env; a truncation (done, next value V(final obs)) is bootstrapped, a
+    termination (done, next value 0) is not, and neither leaks across the episode end."""
+    rng = np.random.default_rng(seed)
+    rewards, values = rng.normal(size=(T, N)), rng.normal(size=(T, N))
+    dones = rng.random((T, N)) < 0.3
+    truncated = dones & (rng.random((T, N)) < 0.5)
+    next_values = np.zeros((T, N))
+    next_values[:-1] = values[1:]  # V(s_{t+1}) inside an episode
+    next_values[-1] = rng.normal(size=N)  # rollout end: bootstrap
+    next_values[dones] = 0.0  # termination
+    next_values[truncated] = rng.normal(size=truncated.sum())  # time-out: V(final obs)
+    adv, ret = happo.gae(rewards, values, next_values, dones.astype(np.float64), gamma, lam)
+    want_adv, want_ret = gae_forward_sum(rewards, values, next_values, dones, gamma, lam)
+    np.testing.assert_allclose(adv, want_adv, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(ret, want_ret, rtol=1e-9, atol=1e-9)
+
+
+def test_gae_hand_computed():
+    """Appendix B GAE on T=3, N=1, gamma=0.9, lam=0.8: step 0 inside the episode, step 1 a
+    time-out (bootstrapped from V(final obs) = 2), step 2 a termination (next value 0).
+    deltas: 1 + 0.9*1 - 0.5 = 1.4; 2 + 0.9*2 - 1 = 2.8; 3 - 1.5 = 1.5;
+    A = [1.4 + 0.72*2.8, 2.8, 1.5] = [3.416, 2.8, 1.5]; returns A + V = [3.916, 3.8, 3.0]."""
+    rewards, values = np.array([[1.0], [2.0], [3.0]]), np.array([[0.5], [1.0], [1.5]])
+    next_values, dones = np.array([[1.0], [2.0], [0.0]]), np.array([[0.0], [1.0], [1.0]])
+    adv, ret = happo.gae(rewards, values, next_values, dones, 0.9, 0.8)
+    np.testing.assert_allclose(adv[:, 0], [3.416, 2.8, 1.5], rtol=1e-12)
+    np.testing.assert_allclose(ret[:, 0], [3.916, 3.8, 3.0], rtol=1e-12)
+
+
+# --- Running normalisers (Appendix B: value and feature normalisation) ------------------
+
+BATCHES = st.lists(st.integers(1, 40), min_size=1, max_size=6)
+
+
+@given(BATCHES, st.integers(1, 4), st.floats(-50.0, 50.0), st.floats(0.01, 20.0), SEEDS)
+@example([1, 1, 1], 1, 0.0, 1.0, 0)
+def test_running_norm_is_welford(sizes, dim, loc, scale, seed):
+    """Appendix B value/feature normalisation via parallel Welford (Chan et al.): updating
+    with several batches gives the mean and (population) variance of their concatenation,
+    up to the eps-weighted prior (mean 0, var 1, count 1e-5) the norm starts from."""
+    rng = np.random.default_rng(seed)
+    batches = [rng.normal(loc, scale, (n, dim)) for n in sizes]
+    norm = happo.RunningNorm(dim)
+    for b in batches:
+        norm.update(torch.tensor(b))
+    x, eps = np.concatenate(batches), norm.eps
+    n = len(x)
+    mean = x.sum(0) / (n + eps)
+    var = (eps * (1.0 + mean**2) + ((x - mean) ** 2).sum(0)) / (n + eps)
+    np.testing.assert_allclose(norm.mean.numpy(), mean, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(norm.var.numpy(), var, rtol=1e-7, atol=1e-9)
+    assert float(norm.count) == pytest.approx(n + eps, rel=1e-12)
+    # against numpy alone: the prior moves the mean by <= eps |m| / n, the variance by
+    # <= eps (1 + m^2 + var) / n
+    m, v = x.mean(0), x.var(0)
+    np.testing.assert_allclose(norm.mean.numpy(), m, rtol=0, atol=2 * eps * np.abs(m).max() / n + 1e-15)
+    np.testing.assert_allclose(norm.var.numpy(), v, rtol=0, atol=2 * eps * (1 + m**2 + v).max() / n)
+
+
+@given(st.integers(1, 4), st.floats(-100.0, 100.0), st.floats(0.01, 50.0), SEEDS)
+def test_running_norm_round_trip(dim, loc, scale, seed):
+    """Appendix B value normalisation: the critic learns z = (G - mu) / sigma and reports
+    mu + sigma z, so with clip=0 denormalize(normalize(x)) = x; with clip=c, |z| <= c."""
+    rng = np.random.default_rng(seed)
+    x = torch.tensor(rng.normal(loc, scale, (30, dim)), dtype=torch.float32)
+    norm = happo.RunningNorm(dim, clip=0.0)
+    norm.update(x)
+    torch.testing.assert_close(norm.denormalize(norm.normalize(x)), x, rtol=1e-4, atol=1e-4 * scale)
+    clipped = happo.RunningNorm(dim, clip=1.0)
+    clipped.update(x)
+    z = clipped.normalize(x)
+    assert float(z.abs().max()) <= 1.0
+    if scale >= 0.1:  # var >> eps: a normal sample of 30 has |z| > 1 somewhere, so it is cut
+        assert float(z.abs().max()) == 1.0
+
+
+def test_critic_statistics_survive_save_and_load():
+    """DESIGN 9: the normalisers are buffers, so a Critic's state_dict carries the return
+    and feature statistics; a fresh critic loaded from it gives identical value() outputs."""
+    cfg = happo.HAPPOConfig(hidden=(16, 16))
+    torch.manual_seed(0)
+    critic = happo.Critic(5, cfg)
+    critic.obs_norm.update(torch.randn(200, 5) * 3.0 + 2.0)
+    critic.value_norm.update(torch.randn(200, 1) * 50.0 + 100.0)
+    buf = io.BytesIO()
+    torch.save(critic.state_dict(), buf)
+    buf.seek(0)
+    state = torch.load(buf, weights_only=True)
+    assert {"obs_norm.mean", "obs_norm.var", "obs_norm.count",
+            "value_norm.mean", "value_norm.var", "value_norm.count"} <= set(state)
+    torch.manual_seed(1)
+    fresh = happo.Critic(5, cfg)
+    obs = torch.randn(64, 5) * 3.0 + 2.0
+    assert not torch.allclose(fresh.value(obs), critic.value(obs))
+    fresh.load_state_dict(state)
+    assert torch.equal(fresh.value(obs), critic.value(obs))
+    assert float(critic.value(obs).mean()) == pytest.approx(100.0, abs=60.0)  # return units
+
+
+# --- Actor (Appendix B / DESIGN 9: orthogonal init, state-independent log-std) -----------
+
+
+@pytest.mark.parametrize("obs_dim, act_dim, hidden", [(5, 3, (64, 32)), (40, 1, (16, 8))])
+def test_actor_orthogonal_init(obs_dim, act_dim, hidden):
+    """DESIGN 9: orthogonal init with hidden gain sqrt(2) (W W^T or W^T W = 2 I on the smaller
+    dimension), zero biases, head gain 0.01 so the initial action means are tiny."""
+    torch.manual_seed(0)
+    actor = happo.Actor(obs_dim, act_dim, happo.HAPPOConfig(hidden=hidden))
+    linears = [m for m in actor.mean if isinstance(m, torch.nn.Linear)]
+    assert len(linears) == len(hidden) + 1
+    for lin, gain in zip(linears, [np.sqrt(2)] * len(hidden) + [0.01]):
+        w = lin.weight.detach().double()
+        gram = w @ w.T if w.shape[0] <= w.shape[1] else w.T @ w
+        torch.testing.assert_close(gram, gain**2 * torch.eye(len(gram), dtype=torch.float64),
+                                   rtol=0, atol=1e-5 * gain**2)
+        assert torch.equal(lin.bias, torch.zeros_like(lin.bias))
+    obs = torch.randn(256, obs_dim) * 4.0 + 1.0
+    actor.obs_norm.update(obs)
+    mu, _ = actor.act(obs, deterministic=True)
+    assert float(mu.abs().max()) < 0.05
+    with torch.no_grad():
+        h = actor.mean[:-1](actor.obs_norm.normalize(obs))
+    assert bool((mu.abs() <= 0.01 * h.norm(dim=-1, keepdim=True) + 1e-6).all())  # Cauchy-Schwarz
+
+
+@given(st.integers(1, 6), st.integers(1, 4), st.floats(-2.0, 0.5), SEEDS)
+def test_actor_log_std_and_log_prob(obs_dim, act_dim, init_log_std, seed):
+    """DESIGN 9: state-independent log-std, initialised to cfg.init_log_std; the joint
+    log-probability is the sum over dimensions of the Normal log-density
+    -0.5 ((a - mu) / sigma)^2 - log sigma - 0.5 log(2 pi)."""
+    torch.manual_seed(seed)
+    actor = happo.Actor(obs_dim, act_dim, happo.HAPPOConfig(hidden=(8,), init_log_std=init_log_std))
+    torch.testing.assert_close(actor.log_std.detach(), torch.full((act_dim,), init_log_std))
+    g = torch.Generator().manual_seed(seed)
+    obs, act = torch.randn(10, obs_dim, generator=g), torch.randn(10, act_dim, generator=g)
+    d = actor.dist(obs)
+    assert torch.equal(d.stddev, actor.log_std.exp().expand(10, act_dim))  # same for every obs
+    with torch.no_grad():
+        mu = actor.mean(actor.obs_norm.normalize(obs))
+        want = (-0.5 * ((act - mu) / np.exp(init_log_std)) ** 2 - init_log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
+        torch.testing.assert_close(actor.log_prob(obs, act), want, rtol=1e-5, atol=1e-5)
+    a, logp = actor.act(obs)
+    torch.testing.assert_close(logp, actor.log_prob(obs, a).detach())
+
+
+# --- Team checkpoint ----------------------------------------------------------------------
+
+
+def assert_nested_equal(a, b):
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for k in a:
+            assert_nested_equal(a[k], b[k])
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b)
+        for x, y in zip(a, b):
+            assert_nested_equal(x, y)
+    elif isinstance(a, torch.Tensor):
+        assert torch.equal(a, b)
+    else:
+        assert a == b
+
+
+def test_team_state_dict_round_trip():
+    """DESIGN 9 (checkpoints): a Team's state_dict restores every actor (deterministic actions
+    identical), the critic and its normalisers, and the Adam states, so training resumes
+    bit for bit: one more update from the loaded team equals one from the original."""
+    torch.set_num_threads(1)
+    agents = {"drone": (6, 2), "arm": (4, 3)}
+    torch.manual_seed(0)
+    team = happo.Team("A", agents, 10, SMALL)
+    for it in range(2):
+        batch = make_batch(team, 32, seed=it, critic_dim=10)
+        for a, m in team.actors.items():
+            m.obs_norm.update(batch["obs"][a])
+        happo.happo_update(team, batch, torch.Generator().manual_seed(it))
+    buf = io.BytesIO()
+    torch.save(team.state_dict(), buf)
+    buf.seek(0)
+    torch.manual_seed(1)
+    fresh = happo.Team("A", agents, 10, SMALL)
+    obs = {a: torch.randn(16, o) * 2.0 for a, (o, _) in agents.items()}
+    assert not torch.equal(fresh.actors["drone"].act(obs["drone"], True)[0], team.actors["drone"].act(obs["drone"], True)[0])
+    fresh.load_state_dict(torch.load(buf, weights_only=True))
+    for a in agents:
+        assert torch.equal(fresh.actors[a].act(obs[a], True)[0], team.actors[a].act(obs[a], True)[0])
+        assert fresh.actor_opts[a].state_dict()["state"]  # Adam moments present, not empty
+        assert_nested_equal(fresh.actor_opts[a].state_dict(), team.actor_opts[a].state_dict())
+    assert_nested_equal(fresh.critic_opt.state_dict(), team.critic_opt.state_dict())
+    critic_obs = torch.randn(16, 10)
+    assert torch.equal(fresh.critic.value(critic_obs), team.critic.value(critic_obs))
+    batch = make_batch(team, 32, seed=9, critic_dim=10)
+    for t in (team, fresh):
+        happo.happo_update(t, batch, torch.Generator().manual_seed(9))
+    for k, m in team.modules().items():
+        assert_nested_equal(fresh.modules()[k].state_dict(), m.state_dict())
+
+
+# --- Learning (Zhong et al. 2024: monotonic improvement of the joint return) -------------
+
+W_TARGET = torch.tensor([[1.0, -0.5, 0.0], [0.0, 0.5, -1.0]])  # t_i(o) = W_i . o, |W_i|^2 = 1.25
+
+
+def toy_batch(team, gen, n):
+    """One-step cooperative game: o ~ N(0, I_3) seen by both agents, team reward
+    r = -(a_x - t_x(o))^2 - (a_y - t_y(o))^2; one-step GAE (done = 1, next value 0)."""
+    o = torch.randn(n, 3, generator=gen)  # (B, 3)
+    critic_obs = torch.cat([o, o], 1)  # (B, 6): HARL-A team critic on the concatenated obs
+    for actor in team.actors.values():  # the trainer's order: norms first, then act
+        actor.obs_norm.update(o)
+    team.critic.obs_norm.update(critic_obs)
+    act, logp = {}, {}
+    for a, actor in team.actors.items():
+        act[a], logp[a] = actor.act(o)
+    target = o @ W_TARGET.T  # (B, 2)
+    reward = -((act["x"][:, 0] - target[:, 0]) ** 2) - (act["y"][:, 0] - target[:, 1]) ** 2
+    v = team.critic.value(critic_obs)
+    ones = np.ones((1, n))
+    adv, ret = happo.gae(reward.numpy()[None], v.numpy()[None], 0 * ones, ones, team.cfg.gamma, team.cfg.lam)
+    batch = dict(obs={"x": o, "y": o}, act=act, logp=logp, critic_obs=critic_obs,
+                 adv=torch.as_tensor(adv[0], dtype=torch.float32),
+                 ret=torch.as_tensor(ret[0], dtype=torch.float32), v_old=v)
+    return batch, float(reward.mean())
+
+
+def test_happo_learns_cooperative_toy_task():
+    """Zhong et al. 2024 (monotonic improvement) / Sec. 3.1: sequential updates raise the team
+    return. Initially E[r] = -(|W_x|^2 + |W_y|^2 + 2 sigma0^2) = -(2.5 + 2 e^-1) = -3.24.
+    A policy in which either agent ignores o scores at most -|W_i|^2 = -1.25 whatever the
+    other does, so a mean reward above -1.0 shows that both agents learned their target."""
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    team = happo.Team("A", {"x": (3, 1), "y": (3, 1)}, 6, happo.HAPPOConfig(hidden=(64, 64)))
+    gen = torch.Generator().manual_seed(0)
+    _, start = toy_batch(team, gen, 4096)
+    assert start == pytest.approx(-2.5 - 2 * np.exp(-1.0), abs=0.3)
+    for _ in range(30):
+        batch, _ = toy_batch(team, gen, 1024)
+        happo.happo_update(team, batch, gen)
+    _, end = toy_batch(team, gen, 4096)
+    assert end > -1.0, f"mean reward {start:.2f} -> {end:.2f}"

@@ -1,0 +1,85 @@
+"""`python harlac.py train` end to end on a tiny budget: the real loop, real PyBullet."""
+
+import csv
+import json
+import os
+
+import pytest
+import torch
+
+import harlac
+
+TINY = ["--num-envs", "4", "--rollout-steps", "16", "--checkpoint-every", "1"]
+
+
+def read_csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def run(out, *extra):
+    cfg, resume, progress = harlac.parse_train_args(TINY + ["--out", str(out), *extra])
+    return harlac.train(cfg, resume=resume, progress=False)
+
+
+def without_timing(rows):
+    return [{k: v for k, v in r.items() if k not in harlac.TIMING_KEYS} for r in rows]
+
+
+def test_train_writes_the_run_folder(tmp_path):
+    run(tmp_path, "--total-steps", "192", "--method", "harl-ac")
+    names = set(os.listdir(tmp_path))
+    assert {"config.json", "progress.csv", "checkpoint.pt"} <= names
+    with open(tmp_path / "config.json") as f:
+        cfg = json.load(f)
+    assert cfg["method"] == "harl-ac" and cfg["num_envs"] == 4 and cfg["happo"]["clip"] == 0.2
+    rows = read_csv(tmp_path / "progress.csv")
+    assert [int(r["iteration"]) for r in rows] == [1, 2, 3]
+    assert [int(r["env_step"]) for r in rows] == [64, 128, 192]
+    assert set(harlac.PROGRESS_KEYS) == set(rows[0])
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    assert state["iteration"] == 3 and state["env_step"] == 192
+
+
+def test_same_seed_same_progress(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    run(a, "--total-steps", "256", "--seed", "3")
+    run(b, "--total-steps", "256", "--seed", "3")
+    rows_a, rows_b = read_csv(a / "progress.csv"), read_csv(b / "progress.csv")
+    assert len(rows_a) == 4 and without_timing(rows_a) == without_timing(rows_b)
+    c = tmp_path / "c"
+    run(c, "--total-steps", "256", "--seed", "4")
+    assert without_timing(read_csv(c / "progress.csv")) != without_timing(rows_a)
+
+
+def test_resume_continues_without_losing_or_repeating_iterations(tmp_path):
+    run(tmp_path, "--total-steps", "128")
+    trainer = run(tmp_path, "--resume", str(tmp_path), "--total-steps", "256")
+    rows = read_csv(tmp_path / "progress.csv")
+    assert [int(r["iteration"]) for r in rows] == [1, 2, 3, 4]
+    assert trainer.iteration == 4 and trainer.env_step == 256
+
+
+def test_resume_with_another_config_is_a_clear_error(tmp_path, capsys):
+    run(tmp_path, "--total-steps", "64")
+    with pytest.raises(SystemExit):
+        harlac.parse_train_args(TINY + ["--resume", str(tmp_path), "--seed", "9"])
+    assert "seed" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        harlac.parse_train_args(["--resume", str(tmp_path / "nothing")])
+
+
+def test_bad_flags_are_clear_errors(capsys):
+    with pytest.raises(SystemExit):
+        harlac.parse_train_args(["--method", "ppo"])
+    with pytest.raises(SystemExit):
+        harlac.parse_train_args(["--num-envs", "0"])
+    assert "num-envs" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("method", ["dr", "baseline-ss4"])
+def test_other_methods_run(tmp_path, method):
+    trainer = run(tmp_path, "--total-steps", "64", "--method", method)
+    assert set(trainer.teams) == {"A"}
+    rows = read_csv(tmp_path / "progress.csv")
+    assert rows[0]["stage"] == ("3" if method == "baseline-ss4" else "0")
