@@ -60,7 +60,10 @@ class Stage:
     arm_frozen: bool  # Sec. 3.4: stage 0 freezes the arm upright, the drone pre-trains alone
     adversary: bool  # Sec. 3.4: "adversarial pressure is rolled out starting from stage 2"
     # Implementation detail: Sec. 3.5 names stage-specific [sigma_min, sigma_max] but gives
-    # no values; we use [0.5 sigma, 1.5 sigma] in stages 2-3 and (0, 0) where there is no wind.
+    # no values; we use [0.5 sigma, sigma] in stages 2-3 (Table 1's sigma is the cap) and
+    # (0, 0) where there is no wind. The paper's HARL-AC settles at 90.8 % training success,
+    # an adversary win rate under the band's 20 %, where the rule would raise sigma if it
+    # could: so sigma sat at its cap, and the cap is the sea state the stage stands for.
     sigma_min: float
     sigma_max: float
 
@@ -84,8 +87,8 @@ STAGES = (  # Table 1 as data
     #     index sigma ocean  spawn     spawn_radius_m  bounds arm_frozen adversary sigma_min sigma_max
     Stage(0,    0.0,  False, "tight",  (0.3, 0.8),     1.3,   True,      False,    0.0,      0.0),
     Stage(1,    0.0,  False, "normal", (0.0, 1.7),     2.5,   False,     False,    0.0,      0.0),
-    Stage(2,    4.0,  False, "normal", (0.0, 1.7),     2.5,   False,     True,     2.0,      6.0),
-    Stage(3,    7.0,  True,  "normal", (0.0, 1.7),     2.5,   False,     True,     3.5,      10.5),
+    Stage(2,    4.0,  False, "normal", (0.0, 1.7),     2.5,   False,     True,     2.0,      4.0),
+    Stage(3,    7.0,  True,  "normal", (0.0, 1.7),     2.5,   False,     True,     3.5,      7.0),
 )
 
 

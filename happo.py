@@ -113,9 +113,17 @@ class Actor(nn.Module):
 
     @torch.no_grad()
     def act(self, obs, deterministic=False):
-        d = self.dist(obs)
-        a = d.mean if deterministic else d.sample()
-        return a, d.log_prob(a).sum(-1)
+        """A sample of the policy (or its mean, for evaluation) and its log-probability.
+
+        Written out (mean + std * noise) rather than through ``dist``: a rollout calls this
+        every control step, where building a distribution object costs more than the MLP.
+        """
+        x = self.obs_norm.normalize(obs) if self.feature_norm else obs
+        mean = self.mean(x)
+        noise = torch.zeros_like(mean) if deterministic else torch.randn_like(mean)
+        a = mean + self.log_std.exp() * noise
+        logp = (-0.5 * noise**2 - self.log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
+        return a, logp
 
 
 class Critic(nn.Module):
@@ -240,8 +248,8 @@ def happo_update(team, batch, gen, trainable=None):
         with torch.no_grad():
             logp_new = actor.log_prob(obs, act)
             factor = factor * torch.exp(logp_new - logp_old)  # M <- M * pi_new / pi_old
-        logs[f"{agent}_policy_loss"] = -float(surr)
-        logs[f"{agent}_entropy"] = float(entropy)
+        logs[f"{agent}_policy_loss"] = -float(surr.detach())
+        logs[f"{agent}_entropy"] = float(entropy.detach())
         logs[f"{agent}_approx_kl"] = float((logp_old - logp_new).mean())
     critic = team.critic
     with torch.no_grad():
@@ -255,5 +263,5 @@ def happo_update(team, batch, gen, trainable=None):
         for idx in _minibatches(n, cfg.num_minibatches, gen):
             loss = cfg.value_loss_coef * value_loss(critic(batch["critic_obs"][idx]), v_old[idx], target[idx], cfg.clip)
             _step(team.critic_opt, critic.parameters(), loss, cfg.max_grad_norm)
-    logs["value_loss"] = float(loss)
+    logs["value_loss"] = float(loss.detach())
     return logs

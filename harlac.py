@@ -110,8 +110,7 @@ class Trainer:
         actions = {}
         for team in self.teams.values():
             for name, actor in team.actors.items():
-                d = actor.dist(torch.as_tensor(obs[name], dtype=torch.float32))
-                actions[name] = (d.mean if deterministic else d.sample()).numpy()
+                actions[name] = actor.act(torch.as_tensor(obs[name], dtype=torch.float32), deterministic)[0].numpy()
         return actions
 
     @torch.no_grad()

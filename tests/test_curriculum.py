@@ -49,7 +49,7 @@ def test_constants_match_the_paper():
 
 def test_stage_table_is_table_1():
     """Table 1, Sec. 3.4 and DESIGN 4/7: sigma 0/0/4/7, ocean only in 3, tight spawn only in 0,
-    arm frozen only in 0, adversary from stage 2, sigma bounds 0.5x/1.5x, bounds hold every spawn."""
+    arm frozen only in 0, adversary from stage 2, sigma bounds 0.5x/1x, bounds hold every spawn."""
     assert cur.NUM_STAGES == len(cur.STAGES) == 4
     assert [s.index for s in cur.STAGES] == [0, 1, 2, 3]
     assert [s.sigma for s in cur.STAGES] == [0, 0, 4, 7]
@@ -59,7 +59,7 @@ def test_stage_table_is_table_1():
     assert [s.bounds_half_m for s in cur.STAGES] == [1.3, 2.5, 2.5, 2.5]
     assert [s.arm_frozen for s in cur.STAGES] == [True, False, False, False]
     assert [s.adversary for s in cur.STAGES] == [False, False, True, True]
-    assert [(s.sigma_min, s.sigma_max) for s in cur.STAGES] == [(0, 0), (0, 0), (2, 6), (3.5, 10.5)]
+    assert [(s.sigma_min, s.sigma_max) for s in cur.STAGES] == [(0, 0), (0, 0), (2, 4), (3.5, 7)]
     for s in cur.STAGES:
         assert s.bounds_half_m > s.spawn_radius_m[1] + 0.3
 
@@ -233,9 +233,13 @@ def test_sigma_update_is_always_clamped(r_adv, sigma, lo, width):
 
 
 def test_sigma_update_tracks_the_target_win_rate():
-    """Sec. 3.5: 14 batches with the adversary losing raise sigma by 1.05^14, capped at sigma_max."""
+    """Sec. 3.5: batches with the adversary winning lower sigma by 0.95 each, floored at
+    sigma_min; batches with it losing raise it back by 1.05 each, capped at sigma_max."""
     s = cur.STAGES[3].sigma
     for _ in range(14):
+        s = cur.sigma_update(s, 0.5, cur.STAGES[3].sigma_min, cur.STAGES[3].sigma_max)
+    assert s == max(7.0 * 0.95 ** 14, 3.5) == 3.5
+    for _ in range(15):
         s = cur.sigma_update(s, 0.1, cur.STAGES[3].sigma_min, cur.STAGES[3].sigma_max)
-    assert s == min(7.0 * 1.05 ** 14, 10.5) == 10.5
+    assert s == min(3.5 * 1.05 ** 15, 7.0) == 7.0
     assert cur.sigma_update(7.0, 0.5, 3.5, 10.5) == pytest.approx(6.65)
