@@ -147,7 +147,7 @@ SAMPLES = st.lists(st.tuples(st.floats(0.2, 3.0), st.floats(-5.0, 5.0), st.float
 def test_objective_is_ppo_clip(samples, clip, seed):
     """Schulman et al. 2017 eq. 7 (HAPPO with a single agent, M = 1): the objective is
     mean(min(r A, clip(r) A)) whether factor is None or ones; with M > 0 it is
-    mean(M min(r A, clip(r) A)) (Zhong et al. 2024, eq. of the HAPPO surrogate)."""
+    mean(M min(r A, clip(r) A)) (the HAPPO surrogate of Zhong et al. 2024, Alg. 1)."""
     r, adv, m = (np.array(c, dtype=np.float64) for c in zip(*samples))
     logp_old = np.random.default_rng(seed).uniform(-3.0, 3.0, r.shape)
     args = [torch.tensor(x, dtype=torch.float32) for x in (logp_old + np.log(r), logp_old, adv)]
@@ -362,7 +362,8 @@ def test_actor_log_std_and_log_prob(obs_dim, act_dim, init_log_std, seed):
     assert torch.equal(d.stddev, actor.log_std.exp().expand(10, act_dim))  # same for every obs
     with torch.no_grad():
         mu = actor.mean(actor.obs_norm.normalize(obs))
-        want = (-0.5 * ((act - mu) / np.exp(init_log_std)) ** 2 - init_log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
+        z = (act - mu) / np.exp(init_log_std)
+        want = (-0.5 * z**2 - init_log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
         torch.testing.assert_close(actor.log_prob(obs, act), want, rtol=1e-5, atol=1e-5)
     a, logp = actor.act(obs)
     torch.testing.assert_close(logp, actor.log_prob(obs, a).detach())
@@ -405,7 +406,8 @@ def test_team_state_dict_round_trip():
     torch.manual_seed(1)
     fresh = happo.Team("A", agents, 10, SMALL)
     obs = {a: torch.randn(16, o) * 2.0 for a, (o, _) in agents.items()}
-    assert not torch.equal(fresh.actors["drone"].act(obs["drone"], True)[0], team.actors["drone"].act(obs["drone"], True)[0])
+    drone_mean = lambda t: t.actors["drone"].act(obs["drone"], deterministic=True)[0]  # noqa: E731
+    assert not torch.equal(drone_mean(fresh), drone_mean(team))
     fresh.load_state_dict(torch.load(buf, weights_only=True))
     for a in agents:
         assert torch.equal(fresh.actors[a].act(obs[a], True)[0], team.actors[a].act(obs[a], True)[0])
