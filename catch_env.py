@@ -44,10 +44,10 @@ import pybullet as p
 
 import rewards
 import robots
-from curriculum import STAGES, get_stage
+from curriculum import get_stage
 from robots import ARM_DEFAULT_Q, QUADROTOR, cross
 from sea import Sea
-from wind import WIND, AdversarialWind, StochasticWind, drag_force
+from wind import AdversarialWind, StochasticWind, drag_force
 
 CONTROL_DT_S = 0.02  # Appendix B / DESIGN 2: 50 Hz control
 PHYSICS_SUBSTEPS = 1  # DESIGN 11: 1/50 s x 1 is stable here and the fastest

@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 import catch_env as ce
-from curriculum import STAGES, StageCurriculum, get_stage, sigma_update
+from curriculum import StageCurriculum, get_stage, sigma_update
 from happo import HAPPOConfig, Team, gae, happo_update
 
 

@@ -217,7 +217,7 @@ def ur10_urdf():
         joint_origin = dh_transform(0.0, d, a, alpha)
     parts.append('<link name="ee_link"><inertial><origin xyz="0 0 0"/><mass value="0.01"/>'
                  '<inertia ixx="1e-6" iyy="1e-6" izz="1e-6" ixy="0" ixz="0" iyz="0"/></inertial>'
-                 f"</link>")
+                 "</link>")
     parts.append(f'<joint name="ee_fixed_joint" type="fixed"><parent link="{parent}"/>'
                  f'<child link="ee_link"/>{_origin(joint_origin)}</joint>')
     parts.append("</robot>")
