@@ -402,14 +402,61 @@ def parse_train_args(argv):
         parser.error(str(e))
 
 
+def eval_command(argv):
+    """`python harlac.py eval RUN_DIR`: Sec. 4.3 evaluation across sea states -> eval.csv."""
+    import evaluation
+
+    parser = argparse.ArgumentParser(prog="harlac.py eval", description="Evaluate a trained run (mean actions, "
+                                     "DR wind, no adversary, waves where the wind blows) at each sea state "
+                                     "(Sec. 4.3, Table 3; sigmas of DESIGN 8) and write eval.csv.")
+    parser.add_argument("run_dir", nargs="?", help="run folder of `harlac.py train` (its checkpoint.pt)")
+    parser.add_argument("--episodes", type=int, default=1024, help="episodes per sea state (default 1024)")
+    parser.add_argument("--sea-states", type=int, nargs="+", default=sorted(evaluation.SEA_STATE_SIGMA),
+                        choices=sorted(evaluation.SEA_STATE_SIGMA), metavar="S",
+                        help="sea states to evaluate, of 0 4 5 7 8 10 (default: all)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation envs (default 0)")
+    parser.add_argument("--num-envs", type=int, default=64, help="scenes simulated together (default 64)")
+    parser.add_argument("--policy", choices=("learned", "scripted"), default="learned",
+                        help="the run's learned Team A, or the classical scripted controller")
+    parser.add_argument("--out", default=None, help="where eval.csv goes (default: RUN_DIR; for "
+                        "--policy scripted without RUN_DIR: results/scripted)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    if args.episodes < 1 or args.num_envs < 1:
+        parser.error("--episodes and --num-envs must be positive.")
+    if args.policy == "scripted":
+        policy, out = ce.scripted_policy, args.out or args.run_dir or os.path.join("results", "scripted")
+    else:
+        if not args.run_dir:
+            parser.error("RUN_DIR is needed to evaluate a learned policy.")
+        try:
+            policy = evaluation.load_policy(args.run_dir)
+        except FileNotFoundError as e:
+            parser.error(str(e))
+        out = args.out or args.run_dir
+    rows = evaluation.evaluate(policy, args.sea_states, args.episodes, args.num_envs, args.seed,
+                               progress=not args.no_progress)
+    os.makedirs(out, exist_ok=True)
+    evaluation.write_eval_csv(os.path.join(out, "eval.csv"), rows)
+    print(evaluation.format_table(rows))
+    print(f"wrote {os.path.join(out, 'eval.csv')}")
+    return rows
+
+
+COMMANDS = {"train": lambda rest: train(*parse_train_args(rest)), "eval": eval_command}
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
-    commands = {"train": lambda rest: train(*parse_train_args(rest))}
-    if not argv or argv[0] in ("-h", "--help") or argv[0] not in commands:
+    if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
         print(__doc__.strip().splitlines()[0])
         print("\nusage: python harlac.py train [--help] [flags]   train a run (see `train --help`)")
-        return 0 if (not argv or argv[0] in ("-h", "--help")) else 2
-    commands[argv[0]](argv[1:])
+        print("       python harlac.py eval RUN_DIR [--help]      evaluate it across sea states")
+        if argv and argv[0] not in ("-h", "--help"):
+            print(f"\nunknown command {argv[0]!r}", file=sys.stderr)
+            return 2
+        return 0
+    COMMANDS[argv[0]](argv[1:])
     return 0
 
 

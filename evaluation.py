@@ -1,0 +1,115 @@
+"""Sec. 4.3 and Table 3: evaluating trained policies across sea states, in and out of distribution.
+
+The evaluation conditions are the same for every method (Sec. 5.2: "the same stochastic wind
+setup that was used to train the baseline DR"): stage 3 scenes (normal spawn and bounds, deck
+motion on), the two-process DR wind with the sea state's sigma (DESIGN 8), no adversary, no
+learning, and the policies' mean actions. With sigma 0 the wind is calm, so the sea filter
+stays at U = 0 and the deck does not move: "waves for sigma > 0".
+
+Each of the N envs plays exactly ceil(episodes / N) episodes and only those count, so that
+short episodes (crashes) are not over-represented by stopping at the first ``episodes``
+endings.
+
+| symbol               | code name            | units |
+|----------------------|----------------------|-------|
+| sea state -> sigma   | ``SEA_STATE_SIGMA``  | m/s   |
+| time to capture      | ``capture_time_s``   | s     |
+"""
+
+import csv
+import json
+import math
+import os
+
+import numpy as np
+import torch
+
+import catch_env as ce
+from happo import HAPPOConfig, Team
+
+SEA_STATE_SIGMA = {0: 0.0, 4: 4.0, 5: 7.0, 7: 16.0, 8: 25.0, 10: 40.0}  # DESIGN 8
+EVAL_STAGE = 3  # Table 3: evaluation in the full task (waves on where the wind blows)
+EVAL_KEYS = ("sea_state", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s")
+
+
+def load_policy(run_dir):
+    """Team A's actors from a run folder's final checkpoint: a function obs -> mean actions."""
+    ckpt, config = os.path.join(run_dir, "checkpoint.pt"), os.path.join(run_dir, "config.json")
+    for path in (ckpt, config):
+        if not os.path.exists(path):
+            raise FileNotFoundError(f"{path} is missing: is {run_dir} a run folder of `harlac.py train`?")
+    with open(config) as f:
+        happo_cfg = json.load(f)["happo"]
+    happo_cfg = HAPPOConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in happo_cfg.items()})
+    from harlac import TEAM_A_AGENTS  # the agent layout of training, in one place
+
+    team = Team("A", TEAM_A_AGENTS, ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, happo_cfg)
+    team.load_state_dict(torch.load(ckpt, weights_only=True)["teams"]["A"])
+
+    @torch.no_grad()
+    def policy(obs):
+        n = len(obs["drone"])
+        actions = {"wind": np.zeros((n, ce.WIND_ACT_DIM))}
+        for name, actor in team.actors.items():
+            actions[name] = actor.act(torch.as_tensor(obs[name], dtype=torch.float32), True)[0].numpy()
+        return actions
+
+    return policy
+
+
+def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None):
+    """Success, crash and timeout rates and the mean time to capture at one sea state."""
+    if sea_state not in SEA_STATE_SIGMA:
+        raise ValueError(f"unknown sea state {sea_state}; known: {sorted(SEA_STATE_SIGMA)} (DESIGN 8).")
+    sigma = SEA_STATE_SIGMA[sea_state]
+    quota = math.ceil(episodes / num_envs)
+    env = ce.CatchEnv(num_envs, stage=EVAL_STAGE, method="dr", seed=seed, sigma=sigma)
+    played = np.zeros(num_envs, dtype=int)
+    counts = {"success": 0, "crash": 0, "timeout": 0}
+    capture_steps = []
+    obs = env.reset()
+    try:
+        while (played < quota).any():
+            obs, _, _, _, info = env.step(policy(obs))
+            ended = info["success"] | info["crash"] | info["timeout"]
+            counted = ended & (played < quota)
+            for k in counts:
+                counts[k] += int((info[k] & counted).sum())
+            capture_steps += info["episode_length"][info["success"] & counted].tolist()
+            played += ended
+            if on_step is not None:
+                on_step(int(counted.sum()))
+    finally:
+        env.close()
+    total = sum(counts.values())
+    return {"sea_state": sea_state, "sigma": sigma, "episodes": total,
+            **{k: v / total for k, v in counts.items()},
+            "capture_time_s": float(np.mean(capture_steps)) * ce.CONTROL_DT_S if capture_steps else float("nan")}
+
+
+def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True):
+    """Evaluate a policy at every sea state; returns one row (dict) per sea state."""
+    from tqdm import tqdm
+
+    quota = math.ceil(episodes / num_envs) * num_envs
+    rows = []
+    with tqdm(total=quota * len(sea_states), unit="episode", disable=not progress) as bar:
+        for s in sea_states:
+            bar.set_postfix_str(f"sea state {s}")
+            rows.append(evaluate_sea_state(policy, s, episodes, num_envs, seed, bar.update))
+    return rows
+
+
+def write_eval_csv(path, rows):
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=EVAL_KEYS)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def format_table(rows):
+    lines = [f"{'sea state':>9} {'sigma':>6} {'episodes':>8} {'success':>8} {'crash':>6} {'timeout':>8} {'capture s':>9}"]
+    for r in rows:
+        lines.append(f"{r['sea_state']:>9} {r['sigma']:>6.1f} {r['episodes']:>8} {r['success']:>8.3f} "
+                     f"{r['crash']:>6.3f} {r['timeout']:>8.3f} {r['capture_time_s']:>9.2f}")
+    return "\n".join(lines)

@@ -1,0 +1,53 @@
+"""`python harlac.py eval`: Sec. 4.3 evaluation on a tiny trained run, real PyBullet."""
+
+import csv
+
+import numpy as np
+import pytest
+
+import evaluation
+import harlac
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    cfg, _, _ = harlac.parse_train_args(["--num-envs", "4", "--rollout-steps", "16", "--total-steps", "64",
+                                         "--out", str(out)])
+    harlac.train(cfg, progress=False)
+    return out
+
+
+def run_eval(run_dir, *extra):
+    return harlac.eval_command([str(run_dir), "--episodes", "8", "--num-envs", "4", "--no-progress",
+                                "--sea-states", "0", "5", *extra])
+
+
+def test_eval_rates_sum_to_one_and_repeat_with_the_seed(tiny_run):
+    rows = run_eval(tiny_run, "--seed", "1")
+    assert [r["sea_state"] for r in rows] == [0, 5] and [r["sigma"] for r in rows] == [0.0, 7.0]
+    for r in rows:
+        assert r["episodes"] == 8
+        assert r["success"] + r["crash"] + r["timeout"] == pytest.approx(1.0)
+    with open(tiny_run / "eval.csv") as f:
+        written = list(csv.DictReader(f))
+    assert [int(r["episodes"]) for r in written] == [8, 8]
+    np.testing.assert_equal(run_eval(tiny_run, "--seed", "1"), rows)  # NaN capture time == NaN
+
+
+def test_scripted_reference_row(tmp_path):
+    rows = harlac.eval_command(["--policy", "scripted", "--out", str(tmp_path), "--episodes", "8",
+                                "--num-envs", "4", "--sea-states", "0", "--no-progress"])
+    assert rows[0]["success"] == 1.0 and rows[0]["capture_time_s"] >= 3.0  # 150 steps held
+
+
+def test_unknown_sea_state_and_missing_checkpoint_are_one_line_errors(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        harlac.eval_command([str(tmp_path), "--sea-states", "6"])
+    assert "invalid choice: 6" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        harlac.eval_command([str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "checkpoint.pt is missing" in err[-1]
+    with pytest.raises(ValueError, match="unknown sea state"):
+        evaluation.evaluate_sea_state(None, 6, 1, 1, 0)
