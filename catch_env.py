@@ -221,6 +221,7 @@ class CatchEnv:
         self._joints = list(range(6))
         self._default_pose = [[x] for x in ARM_DEFAULT_Q.tolist()]
         self._zero_vel = [[0.0]] * 6
+        self._frozen_kinematics = None  # stage 0 (arm upright, deck still): computed once
         self._alloc()
         self.set_stage(stage, sigma)
 
@@ -300,10 +301,14 @@ class CatchEnv:
     # ----------------------------------------------------------------- kinematics
     def _arm_kinematics(self):
         """End-effector pose and velocity in the env frame from joint states and deck motion."""
+        if self.stage_cfg.arm_frozen and not self.stage_cfg.ocean:  # stage 0: all constant
+            if self._frozen_kinematics is None:
+                self._frozen_kinematics = self._base_kinematics()
+            return self._frozen_kinematics
+        if not self.stage_cfg.ocean:  # the deck stands still: the base frame is the env frame
+            return self._base_kinematics()
+        ee_base, R_base, v_base, w_base = self._base_kinematics()
         deck_R = deck_rotation(self.deck_offset[:, 3], self.deck_offset[:, 4])
-        frames = robots.ur10_frames(self.q)  # (N, 7, 4, 4) base frame
-        ee_base, R_base = frames[:, 6, :3, 3], frames[:, 6, :3, :3]
-        twist = matvec(robots.ur10_jacobian(frames), self.qd)  # (N, 6) base frame
         r = matvec(deck_R, ee_base)
         ee_pos = self.deck_offset[:, :3] + r
         ee_R = deck_R @ R_base
@@ -312,9 +317,15 @@ class CatchEnv:
         deck_w[:, 0] = roll_rate * np.cos(self.deck_offset[:, 4])
         deck_w[:, 1] = pitch_rate
         deck_w[:, 2] = -roll_rate * np.sin(self.deck_offset[:, 4])
-        ee_vel = self.deck_rate[:, :3] + cross(deck_w, r) + matvec(deck_R, twist[:, :3])
-        ee_angvel = deck_w + matvec(deck_R, twist[:, 3:])
+        ee_vel = self.deck_rate[:, :3] + cross(deck_w, r) + matvec(deck_R, v_base)
+        ee_angvel = deck_w + matvec(deck_R, w_base)
         return ee_pos, ee_R, ee_vel, ee_angvel
+
+    def _base_kinematics(self):
+        """Flange position, rotation, linear and angular velocity in the arm's base frame."""
+        frames = robots.ur10_frames(self.q)  # (N, 7, 4, 4)
+        twist = matvec(robots.ur10_jacobian(frames), self.qd)  # (N, 6)
+        return frames[:, 6, :3, 3], frames[:, 6, :3, :3], twist[:, :3], twist[:, 3:]
 
     # ----------------------------------------------------------------- the control step
     def _check_actions(self, actions):
