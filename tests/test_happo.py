@@ -172,7 +172,7 @@ def test_objective_regions_and_gradient(r, adv, value, grad):
     logp_new = torch.tensor([np.log(r)], requires_grad=True)
     obj = happo.ppo_clip_objective(logp_new, torch.zeros(1), torch.tensor([adv]), 0.2)
     obj.backward()
-    assert float(obj) == pytest.approx(value, rel=1e-5)
+    assert float(obj.detach()) == pytest.approx(value, rel=1e-5)
     assert float(logp_new.grad) == pytest.approx(grad, rel=1e-5, abs=1e-7)
 
 
