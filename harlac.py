@@ -17,6 +17,7 @@ import csv
 import dataclasses
 import json
 import os
+import signal
 import sys
 import time
 from collections import deque
@@ -294,6 +295,19 @@ def config_to_json(cfg):
     return json.dumps(dataclasses.asdict(cfg), indent=2, sort_keys=True)
 
 
+class StopRequest:
+    """SIGINT handler: the first Ctrl-C asks to stop after the current iteration (which is then
+    saved); a second one stops at once, keeping the last checkpoint as it is."""
+
+    def __init__(self):
+        self.requested = False
+
+    def __call__(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+
 def train(cfg, resume=False, progress=True):
     """Train one run to ``cfg.total_steps``; returns the Trainer. Ctrl-C saves and stops."""
     from tqdm import tqdm
@@ -317,8 +331,10 @@ def train(cfg, resume=False, progress=True):
     bar.write(header)
     start = time.perf_counter()
     steps_at_start = trainer.env_step
+    stop = StopRequest()
+    previous_handler = signal.signal(signal.SIGINT, stop)
     try:
-        while trainer.env_step < cfg.total_steps:
+        while trainer.env_step < cfg.total_steps and not stop.requested:
             t0 = time.perf_counter()
             batch, outcomes, next_obs = trainer.rollout(obs)
             logs = trainer.update(batch)
@@ -341,10 +357,15 @@ def train(cfg, resume=False, progress=True):
             bar.write(f"{row['iteration']:>6} {row['env_step']:>11,} {row['stage']:>5} {row['sigma']:>6.2f} "
                       f"{row['r_bar']:>5.2f} {row['success']:>5.2f} {row['crash']:>5.2f} "
                       f"{row['timeout']:>5.2f} {row['r_A']:>7.3f} {row['steps_per_s']:>8,.0f}")
-    except KeyboardInterrupt:
-        bar.write(f"interrupted: saving the last complete iteration ({trainer.iteration}) to {ckpt}")
-    finally:
         trainer.save("checkpoint.pt")
+        if stop.requested:
+            bar.write(f"interrupted: saved the last complete iteration ({trainer.iteration}) to {ckpt}; "
+                      f"continue with --resume {cfg.out}")
+    except KeyboardInterrupt:
+        bar.write(f"stopped at once: {ckpt} keeps its last save; --resume continues from there")
+        raise
+    finally:
+        signal.signal(signal.SIGINT, previous_handler)
         bar.close()
         trainer.env.close()
     elapsed = time.perf_counter() - start
@@ -456,7 +477,11 @@ def main(argv=None):
             print(f"\nunknown command {argv[0]!r}", file=sys.stderr)
             return 2
         return 0
-    COMMANDS[argv[0]](argv[1:])
+    try:
+        COMMANDS[argv[0]](argv[1:])
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
     return 0
 
 

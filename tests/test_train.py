@@ -83,3 +83,21 @@ def test_other_methods_run(tmp_path, method):
     assert set(trainer.teams) == {"A"}
     rows = read_csv(tmp_path / "progress.csv")
     assert rows[0]["stage"] == ("3" if method == "baseline-ss4" else "0")
+
+
+def test_ctrl_c_saves_the_last_complete_iteration(tmp_path):
+    """One Ctrl-C (SIGINT) finishes the iteration in progress, saves it, and returns."""
+    import signal
+    import threading
+
+    timer = threading.Timer(3.0, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        trainer = run(tmp_path, "--total-steps", "10000000")
+    finally:
+        timer.cancel()
+    assert 0 < trainer.env_step < 10_000_000
+    rows = read_csv(tmp_path / "progress.csv")
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    assert state["iteration"] == trainer.iteration == int(rows[-1]["iteration"]) == len(rows)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
