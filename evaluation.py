@@ -91,6 +91,7 @@ def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True):
     """Evaluate a policy at every sea state; returns one row (dict) per sea state."""
     from tqdm import tqdm
 
+    torch.set_num_threads(1)  # batches of N observations: threads only add overhead
     quota = math.ceil(episodes / num_envs) * num_envs
     rows = []
     with tqdm(total=quota * len(sea_states), unit="episode", disable=not progress) as bar:
