@@ -32,15 +32,19 @@ def env_factory():
         env.close()
 
 
-def place_drone(env, i, offset_from_goal, vel=(0.0, 0.0, 0.0)):
-    """Teleport drone i to an offset from its goal (env frame), level, with a velocity."""
-    ee = robots.ur10_fk(env.q[i])[0][0] + env.deck_offset[i, :3]
-    capture_at = ee + [0.0, 0.0, ce.GOAL_ABOVE_EE_M] + np.asarray(offset_from_goal)
-    centre = capture_at + [0.0, 0.0, QUADROTOR.capture_offset_m]
-    p.resetBasePositionAndOrientation(env.drone_ids[i], (env.origins[i] + centre).tolist(),
-                                      [0, 0, 0, 1], physicsClientId=env.client)
+def teleport_drone(env, i, pos, quat=(0.0, 0.0, 0.0, 1.0), vel=(0.0, 0.0, 0.0)):
+    """Put drone i at a position of its env frame with an attitude and a velocity."""
+    p.resetBasePositionAndOrientation(env.drone_ids[i], (env.origins[i] + pos).tolist(), list(quat),
+                                      physicsClientId=env.client)
     p.resetBaseVelocity(env.drone_ids[i], list(vel), [0, 0, 0], physicsClientId=env.client)
     env._read_state([i])
+
+
+def place_drone(env, i, offset_from_goal, vel=(0.0, 0.0, 0.0)):
+    """Teleport drone i, level, so that its capture point is at an offset from its goal."""
+    ee = robots.ur10_fk(env.q[i])[0][0] + env.deck_offset[i, :3]
+    capture_at = ee + [0.0, 0.0, ce.GOAL_ABOVE_EE_M] + np.asarray(offset_from_goal)
+    teleport_drone(env, i, capture_at + [0.0, 0.0, QUADROTOR.capture_offset_m], vel=vel)
 
 
 def rotation_vector(R):
@@ -220,9 +224,7 @@ def test_flip_is_a_crash(env_factory):
     env = env_factory(1, stage=1, method="dr", seed=8)
     env.reset()
     place_drone(env, 0, (0.6, 0.0, 0.0))
-    p.resetBasePositionAndOrientation(env.drone_ids[0], (env.origins[0] + env.drone_pos[0]).tolist(),
-                                      p.getQuaternionFromEuler([np.pi, 0, 0]), physicsClientId=env.client)
-    env._read_state([0])
+    teleport_drone(env, 0, env.drone_pos[0].copy(), quat=p.getQuaternionFromEuler([np.pi, 0, 0]))
     _, _, term, _, info = env.step(hover(1))
     assert info["crash"][0] and ce.CRASH_CAUSES[info["crash_cause"][0]] == "flip"
 
@@ -231,9 +233,7 @@ def test_touching_the_forearm_is_a_crash(env_factory):
     env = env_factory(1, stage=1, method="dr", seed=9)
     env.reset()
     forearm_mid = robots.ur10_frames(ARM_DEFAULT_Q)[0, 2:4, :3, 3].mean(0)  # on link 2
-    p.resetBasePositionAndOrientation(env.drone_ids[0], (env.origins[0] + forearm_mid + [0.1, 0, 0]).tolist(),
-                                      [0, 0, 0, 1], physicsClientId=env.client)
-    env._read_state([0])
+    teleport_drone(env, 0, forearm_mid + [0.1, 0, 0])
     _, _, term, _, info = env.step(hover(1))
     assert info["crash"][0] and ce.CRASH_CAUSES[info["crash_cause"][0]] == "arm"
 
