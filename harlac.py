@@ -397,8 +397,8 @@ def parse_train_args(argv):
         flag = "--" + f.name.replace("_", "-")
         kind = type(getattr(defaults, f.name))
         extra = {"choices": ce.METHODS} if f.name == "method" else {}
-        parser.add_argument(flag, type=kind, default=None,
-                            help=f"{HELP[f.name]} (default: {getattr(defaults, f.name) or 'see above'})", **extra)
+        shown = "" if f.name == "out" else f" (default: {getattr(defaults, f.name)})"
+        parser.add_argument(flag, type=kind, default=None, help=HELP[f.name] + shown, **extra)
     parser.add_argument("--resume", metavar="DIR", default=None,
                         help="continue the run in DIR from its last checkpoint; other flags must match "
                              "its config.json (only --total-steps may change)")
