@@ -166,8 +166,8 @@ class Trainer:
             for name, v in info["reward_terms"].items():
                 terms[name] = terms.get(name, 0.0) + float(v.mean())
             ended = np.flatnonzero(info["success"] | info["crash"] | info["timeout"])
-            outcomes += [(bool(info["success"][i]), bool(info["crash"][i]), bool(info["timeout"][i]))
-                         for i in ended]
+            outcomes += [(int(info["success"][i]), int(info["crash"][i]), int(info["timeout"][i]),
+                          int(info["crash_cause"][i])) for i in ended]
             obs = next_obs
         last = critic_obs(obs)
         batch = {"obs": {a: np.array(v) for a, v in obs_buf.items()},
@@ -216,7 +216,7 @@ class Trainer:
         if self.curriculum is None:
             return [], None
         before = len(self.curriculum.history)
-        changes = self.curriculum.record(np.array([s for s, _, _ in outcomes], dtype=bool), self.env_step)
+        changes = self.curriculum.record(np.array([o[0] for o in outcomes], dtype=bool), self.env_step)
         stage_cfg = get_stage(self.stage)
         if self.adversarial and stage_cfg.adversary:
             for batch in self.curriculum.history[before:]:
@@ -246,7 +246,7 @@ class Trainer:
             self.curriculum.load_state_dict(state["curriculum"])
         self.stage, self.sigma = state["stage"], state["sigma"]
         self.iteration, self.env_step = state["iteration"], state["env_step"]
-        self.window = deque((tuple(o) for o in state["window"]), maxlen=WINDOW_EPISODES)
+        self.window = deque((tuple(o) for o in state["window"]), maxlen=WINDOW_EPISODES)  # (s, c, t, cause)
         torch.set_rng_state(state["torch_rng"])
         self.gen.set_state(state["gen"])
         self.env.rng.bit_generator.state = json.loads(state["env_rng"])
@@ -262,8 +262,9 @@ class Trainer:
 LOSS_KEYS = ("drone_policy_loss", "arm_policy_loss", "wind_policy_loss", "value_loss_A", "value_loss_B",
              "drone_entropy", "arm_entropy", "wind_entropy", "drone_approx_kl", "arm_approx_kl", "wind_approx_kl")
 TIMING_KEYS = ("wall_s", "steps_per_s")  # the only columns that differ between same-seed runs
-PROGRESS_KEYS = (("iteration", "env_step", "stage", "sigma", "r_bar", "success", "crash", "timeout",
-                  "episodes") + tuple(f"r_{t}" for t in ce.rewards.TEAM_A_TERMS + ce.rewards.TEAM_B_TERMS)
+CRASH_KEYS = tuple(f"crash_{cause}" for cause in ce.CRASH_CAUSES[1:])  # bounds, deck, arm, flip
+PROGRESS_KEYS = (("iteration", "env_step", "stage", "sigma", "r_bar", "success", "crash", "timeout")
+                 + CRASH_KEYS + ("episodes",) + tuple(f"r_{t}" for t in ce.rewards.TEAM_A_TERMS + ce.rewards.TEAM_B_TERMS)
                  + LOSS_KEYS + TIMING_KEYS)
 TRANSITION_KEYS = ("batch", "env_step", "from_stage", "to_stage", "r_bar")
 
@@ -375,11 +376,13 @@ def train(cfg, resume=False, progress=True):
 
 
 def progress_row(trainer, batch, logs, outcomes, iter_s, wall_s):
-    window = np.array(trainer.window, dtype=float).reshape(-1, 3)
-    rates = window.mean(0) if len(window) else np.full(3, np.nan)
+    window = np.array(trainer.window, dtype=float).reshape(-1, 4)  # success, crash, timeout, cause
+    rates = window[:, :3].mean(0) if len(window) else np.full(3, np.nan)
+    causes = {key: float(np.mean(window[:, 3] == k)) if len(window) else np.nan
+              for k, key in enumerate(CRASH_KEYS, start=1)}
     row = {"iteration": trainer.iteration, "env_step": trainer.env_step, "stage": trainer.stage,
            "sigma": trainer.sigma, "r_bar": trainer.curriculum.r_bar if trainer.curriculum else np.nan,
-           "success": rates[0], "crash": rates[1], "timeout": rates[2], "episodes": len(outcomes),
+           "success": rates[0], "crash": rates[1], "timeout": rates[2], **causes, "episodes": len(outcomes),
            "steps_per_s": trainer.cfg.steps_per_iter / iter_s, "wall_s": wall_s}
     row.update({f"r_{k}": v for k, v in batch["terms"].items()})
     row["r_A"] = float(batch["reward"]["A"].mean())

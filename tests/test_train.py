@@ -101,3 +101,15 @@ def test_ctrl_c_saves_the_last_complete_iteration(tmp_path):
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert state["iteration"] == trainer.iteration == int(rows[-1]["iteration"]) == len(rows)
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+
+
+def test_crash_causes_add_up_to_the_crash_rate(tmp_path):
+    run(tmp_path, "--total-steps", "640")
+    checked = 0
+    for r in read_csv(tmp_path / "progress.csv"):
+        if r["crash"] not in ("", "nan"):
+            causes = sum(float(r[k]) for k in harlac.CRASH_KEYS)
+            assert causes == pytest.approx(float(r["crash"]))
+            assert float(r["success"]) + float(r["crash"]) + float(r["timeout"]) == pytest.approx(1.0)
+            checked += float(r["crash"]) > 0
+    assert checked > 0  # an untrained drone crashes: the split was exercised
