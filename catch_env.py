@@ -85,7 +85,6 @@ WIND_OBS, WIND_OBS_DIM = layout(("goal_delta", 3), ("drone_lin_vel", 3), ("drone
 DRONE_ACT, DRONE_ACT_DIM = layout(("thrust", 1), ("body_rates", 3))
 ARM_ACT, ARM_ACT_DIM = layout(("joint_targets", 6))
 WIND_ACT, WIND_ACT_DIM = layout(("wind", 3))
-OBS_DIMS = {"drone": DRONE_OBS_DIM, "arm": ARM_OBS_DIM, "wind": WIND_OBS_DIM}
 ACT_DIMS = {"drone": DRONE_ACT_DIM, "arm": ARM_ACT_DIM, "wind": WIND_ACT_DIM}
 
 
@@ -184,8 +183,9 @@ class CatchEnv:
             raise ValueError(f"method {method!r} is not one of {METHODS}.")
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}.")
-        if abs(CONTROL_DT_S / PHYSICS_SUBSTEPS * PHYSICS_SUBSTEPS - CONTROL_DT_S) > 1e-12:
-            raise ValueError("the physics step must divide the control step exactly.")
+        if not (isinstance(PHYSICS_SUBSTEPS, int) and PHYSICS_SUBSTEPS >= 1):
+            raise ValueError("PHYSICS_SUBSTEPS must be a whole number >= 1: the physics step "
+                             "CONTROL_DT_S / PHYSICS_SUBSTEPS must divide the control step exactly.")
         self.num_envs, self.method, self.weights = num_envs, method, reward_weights
         self.rng = np.random.default_rng(seed)
         self.client = p.connect(p.GUI if gui else p.DIRECT)
@@ -339,12 +339,14 @@ class CatchEnv:
                 raise ValueError(f"actions[{agent!r}] has shape {a.shape}; expected "
                                  f"({self.num_envs}, {ACT_DIMS[agent]}).")
             out[agent] = np.clip(a, -1.0, 1.0)  # DESIGN 12: clip before mapping
+        if self.stage_cfg.arm_frozen:  # stage 0: the arm holds upright whatever its actor says
+            out["arm"] = np.zeros_like(out["arm"])
         return out
 
     def _apply_wind(self, actions):
         """Step 1: wind velocity (Appendix A) and its drag on the drone (DESIGN 5)."""
         if self.method == "harl-ac":
-            self.wind_vel = self.wind.step(actions["wind"], self.sigma, self.stage, self.rng)
+            self.wind_vel = self.wind.step(actions["wind"][:, WIND_ACT["wind"]], self.sigma, self.stage, self.rng)
         else:
             self.wind_vel = self.wind.step(self.sigma, self.stage, self.rng)
         self.wind_force = drag_force(self.wind_vel, self.drone_vel, QUADROTOR.cda_m2)
@@ -352,11 +354,11 @@ class CatchEnv:
     def _apply_controls(self, a):
         """Step 2: drone thrust and rate-controller torque, arm joint targets, deck motion."""
         c, R = self.client, self.drone_R
-        thrust = thrust_from_action(a["drone"][:, 0])
+        thrust = thrust_from_action(a["drone"][:, DRONE_ACT["thrust"]][:, 0])
         force = R[:, :, 2] * thrust[:, None] + self.wind_force
         force[:, 2] -= QUADROTOR.mass_kg * GRAVITY_MPS2  # weight (the world has no gravity)
         force = force.tolist()
-        rates = a["drone"][:, 1:] * np.asarray(QUADROTOR.max_rate_radps)
+        rates = a["drone"][:, DRONE_ACT["body_rates"]] * np.asarray(QUADROTOR.max_rate_radps)
         torque = rate_controller(R, self.drone_angvel, rates).tolist()
         pos = (self.drone_pos + self.origins).tolist()
         frame = p.WORLD_FRAME
@@ -364,7 +366,8 @@ class CatchEnv:
             p.applyExternalForce(d, -1, force[i], pos[i], frame, physicsClientId=c)
             p.applyExternalTorque(d, -1, torque[i], frame, physicsClientId=c)
         if not self.stage_cfg.arm_frozen:
-            self.q, self.qd = arm_servo_step(self.q, ARM_DEFAULT_Q + ARM_ACTION_SCALE_RAD * a["arm"])
+            targets = ARM_DEFAULT_Q + ARM_ACTION_SCALE_RAD * a["arm"][:, ARM_ACT["joint_targets"]]
+            self.q, self.qd = arm_servo_step(self.q, targets)
             pose = self.q[:, :, None].tolist()
             for i in range(self.num_envs):
                 self._set_arm_pose(i, pose[i])
@@ -382,7 +385,7 @@ class CatchEnv:
                 p.resetBasePositionAndOrientation(arm, base[i].tolist(), quat[i].tolist(), physicsClientId=c)
 
     def _contacts(self):
-        """Crash causes from the contact list: 'deck' (arm root link) or 'arm' (links 0-4)."""
+        """Crash causes from the contact list: 'deck' (arm root link) or 'arm' (links 0-2)."""
         deck, arm = np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool)
         for cp in p.getContactPoints(physicsClientId=self.client):
             body_a, body_b, link_a, link_b = cp[1], cp[2], cp[3], cp[4]

@@ -254,9 +254,11 @@ def happo_update(team, batch, gen, trainable=None):
     critic = team.critic
     with torch.no_grad():
         if cfg.value_norm:
+            # the old predictions in the critic's own (pre-update) normalised units, so that
+            # the value clip is centred on what the critic output; then the new statistics
+            v_old = critic.value_norm.normalize(batch["v_old"].unsqueeze(-1)).squeeze(-1)
             critic.value_norm.update(batch["ret"].unsqueeze(-1))
             target = critic.value_norm.normalize(batch["ret"].unsqueeze(-1)).squeeze(-1)
-            v_old = critic.value_norm.normalize(batch["v_old"].unsqueeze(-1)).squeeze(-1)
         else:
             target, v_old = batch["ret"], batch["v_old"]
     for _ in range(cfg.epochs):

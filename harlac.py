@@ -8,8 +8,8 @@ curriculum in the sea-state-4 conditions (DESIGN 7). A run folder holds ``config
 ``progress.csv``, ``transitions.csv`` and checkpoints; ``--resume DIR`` continues a run.
 
 One iteration: ``rollout_steps`` control steps of all ``num_envs`` envs (sampled actions),
-finished episodes fed to the stage curriculum (batches of 512), GAE per team, one HAPPO
-update per team (stage 0: the drone alone), then the feature normalisers see the batch.
+GAE per team, one HAPPO update per team (stage 0: the drone alone), the feature normalisers
+see the batch, then the finished episodes go to the stage curriculum (batches of 512).
 """
 
 import argparse
@@ -414,11 +414,13 @@ def parse_train_args(argv):
             parser.error(f"--resume {args.resume}: no config.json and checkpoint.pt there to resume from.")
         with open(path) as f:
             saved = json.load(f)
-        clash = {k: (saved[k], v) for k, v in given.items() if k != "total_steps" and saved.get(k) != v}
+        clash = {k: (saved[k], v) for k, v in given.items()
+                 if k not in ("total_steps", "out") and saved.get(k) != v}
         if clash:
             parser.error("--resume: these flags differ from the run's config.json: " + ", ".join(
                 f"{k} (run: {a!r}, given: {b!r})" for k, (a, b) in clash.items()))
         saved.update(given)
+        saved["out"] = args.resume  # the folder given, wherever the run was started from
         return TrainConfig(**saved), True, not args.no_progress
     try:
         return TrainConfig(**given), False, not args.no_progress

@@ -44,6 +44,8 @@ class RewardWeights:
     wind_distance: float = 3.0  # B, always
     wind_instability: float = 2.0  # B, always
     wind_misalignment: float = 2.0  # B, always
+    # Implementation detail: paid on every crash (bounds, deck, arm, flip); the paper's
+    # condition reads "drone OOB", and any crash ends the episode the wind is paid to end.
     wind_crash_bonus: float = 25.0  # B, drone crashed
     wind_attrition: float = 8.0  # B, timeout without capture
     wind_force_penalty: float = 0.1  # B, always (penalty)

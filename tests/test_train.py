@@ -113,3 +113,13 @@ def test_crash_causes_add_up_to_the_crash_rate(tmp_path):
             assert float(r["success"]) + float(r["crash"]) + float(r["timeout"]) == pytest.approx(1.0)
             checked += float(r["crash"]) > 0
     assert checked > 0  # an untrained drone crashes: the split was exercised
+
+
+def test_resume_trains_in_the_folder_given_even_when_moved(tmp_path):
+    import shutil
+
+    run(tmp_path / "a", "--total-steps", "64")
+    shutil.move(str(tmp_path / "a"), str(tmp_path / "b"))
+    trainer = run(tmp_path / "b", "--resume", str(tmp_path / "b"), "--total-steps", "128")
+    assert trainer.env_step == 128 and not (tmp_path / "a").exists()
+    assert [int(r["iteration"]) for r in read_csv(tmp_path / "b" / "progress.csv")] == [1, 2]
