@@ -523,8 +523,8 @@ def scripted_policy(obs, quad=QUADROTOR):
     acc[:, :2] *= np.minimum(1.0, limit / np.maximum(horizontal, 1e-9))
     z_des = acc / np.linalg.norm(acc, axis=1, keepdims=True)
     thrust = quad.mass_kg * np.sum(acc * R[:, :, 2], axis=1)
-    z_des_body = np.einsum("nji,nj->ni", R, z_des)  # R^T z_des
-    tilt_axis = np.cross([0.0, 0.0, 1.0], z_des_body)  # body frame rotation towards z_des
+    z_des_body = matvec(R.transpose(0, 2, 1), z_des)  # R^T z_des
+    tilt_axis = cross(np.array([0.0, 0.0, 1.0]), z_des_body)  # body frame rotation towards z_des
     rates = np.zeros((n, 3))
     rates[:, :2] = SCRIPTED_KATT * tilt_axis[:, :2]
     drone = np.zeros((n, DRONE_ACT_DIM))
