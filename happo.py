@@ -44,6 +44,12 @@ class HAPPOConfig:
     # the CPU where it pays (issue 4), and an initial std of ~0.6 does not flip the drone.
     num_minibatches: int = 2
     init_log_std: float = -0.5
+    # Implementation detail: the Gaussian's mean is tanh of the MLP's output, so it stays in
+    # the action box [-1, 1] that the env clips to. With an unbounded mean, the mean drifted
+    # far outside the box (median |yaw-rate mean| 4.9 after stage 0, roll and pitch saturated
+    # half of the time), where the env no longer feels it and nothing pulls it back; the
+    # drone then flew bang-bang on its body rates and flipped (session 2 notes).
+    bounded_mean: bool = True
     value_loss_coef: float = 1.0  # clipped value loss (MAPPO style), on normalised returns
 
 
@@ -100,12 +106,17 @@ class Actor(nn.Module):
         super().__init__()
         self.obs_norm = RunningNorm(obs_dim, clip=10.0 if cfg.feature_norm else 0.0)
         self.feature_norm = cfg.feature_norm
-        self.mean = mlp(obs_dim, cfg.hidden, act_dim, out_gain=0.01)
+        self.bounded_mean = cfg.bounded_mean
+        self.mean_net = mlp(obs_dim, cfg.hidden, act_dim, out_gain=0.01)
         self.log_std = nn.Parameter(torch.full((act_dim,), cfg.init_log_std))
 
+    def mean(self, obs):
+        """The Gaussian's mean for raw observations (normalised here), (B, act)."""
+        m = self.mean_net(self.obs_norm.normalize(obs) if self.feature_norm else obs)
+        return torch.tanh(m) if self.bounded_mean else m
+
     def dist(self, obs):
-        x = self.obs_norm.normalize(obs) if self.feature_norm else obs
-        return torch.distributions.Normal(self.mean(x), self.log_std.exp())
+        return torch.distributions.Normal(self.mean(obs), self.log_std.exp())
 
     def log_prob(self, obs, act):
         """Joint log-probability of the action vector (sum over its dimensions), (B,)."""
@@ -118,8 +129,7 @@ class Actor(nn.Module):
         Written out (mean + std * noise) rather than through ``dist``: a rollout calls this
         every control step, where building a distribution object costs more than the MLP.
         """
-        x = self.obs_norm.normalize(obs) if self.feature_norm else obs
-        mean = self.mean(x)
+        mean = self.mean(obs)
         noise = torch.zeros_like(mean) if deterministic else torch.randn_like(mean)
         a = mean + self.log_std.exp() * noise
         logp = (-0.5 * noise**2 - self.log_std - 0.5 * np.log(2 * np.pi)).sum(-1)

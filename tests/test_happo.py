@@ -331,7 +331,7 @@ def test_actor_orthogonal_init(obs_dim, act_dim, hidden):
     dimension), zero biases, head gain 0.01 so the initial action means are tiny."""
     torch.manual_seed(0)
     actor = happo.Actor(obs_dim, act_dim, happo.HAPPOConfig(hidden=hidden))
-    linears = [m for m in actor.mean if isinstance(m, torch.nn.Linear)]
+    linears = [m for m in actor.mean_net if isinstance(m, torch.nn.Linear)]
     assert len(linears) == len(hidden) + 1
     for lin, gain in zip(linears, [np.sqrt(2)] * len(hidden) + [0.01]):
         w = lin.weight.detach().double()
@@ -344,8 +344,25 @@ def test_actor_orthogonal_init(obs_dim, act_dim, hidden):
     mu, _ = actor.act(obs, deterministic=True)
     assert float(mu.abs().max()) < 0.05
     with torch.no_grad():
-        h = actor.mean[:-1](actor.obs_norm.normalize(obs))
+        h = actor.mean_net[:-1](actor.obs_norm.normalize(obs))
     assert bool((mu.abs() <= 0.01 * h.norm(dim=-1, keepdim=True) + 1e-6).all())  # Cauchy-Schwarz
+
+
+@given(st.booleans(), st.floats(0.1, 100.0), SEEDS)
+def test_actor_mean_is_tanh_of_the_mlp(bounded, scale, seed):
+    """Implementation detail (HAPPOConfig.bounded_mean): the mean is tanh of the MLP output,
+    so it stays inside the action box [-1, 1] however large the MLP output grows; without
+    it the mean is the MLP output itself."""
+    torch.manual_seed(seed)
+    actor = happo.Actor(4, 3, happo.HAPPOConfig(hidden=(8,), bounded_mean=bounded))
+    with torch.no_grad():
+        actor.mean_net[-1].weight.mul_(scale * 100)  # a head that would drive the mean far out
+        obs = torch.randn(64, 4, generator=torch.Generator().manual_seed(seed)) * 3
+        raw = actor.mean_net(actor.obs_norm.normalize(obs))
+        mu, _ = actor.act(obs, deterministic=True)
+    torch.testing.assert_close(mu, torch.tanh(raw) if bounded else raw)
+    if bounded:
+        assert float(mu.abs().max()) <= 1.0
 
 
 @given(st.integers(1, 6), st.integers(1, 4), st.floats(-2.0, 0.5), SEEDS)
@@ -361,7 +378,7 @@ def test_actor_log_std_and_log_prob(obs_dim, act_dim, init_log_std, seed):
     d = actor.dist(obs)
     assert torch.equal(d.stddev, actor.log_std.exp().expand(10, act_dim))  # same for every obs
     with torch.no_grad():
-        mu = actor.mean(actor.obs_norm.normalize(obs))
+        mu = torch.tanh(actor.mean_net(actor.obs_norm.normalize(obs)))
         z = (act - mu) / np.exp(init_log_std)
         want = (-0.5 * z**2 - init_log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
         torch.testing.assert_close(actor.log_prob(obs, act), want, rtol=1e-5, atol=1e-5)
@@ -425,7 +442,8 @@ def test_team_state_dict_round_trip():
 
 # --- Learning (Zhong et al. 2024: monotonic improvement of the joint return) -------------
 
-W_TARGET = torch.tensor([[1.0, -0.5, 0.0], [0.0, 0.5, -1.0]])  # t_i(o) = W_i . o, |W_i|^2 = 1.25
+# t_i(o) = W_i . o with |W_i|^2 = 0.3125: targets mostly inside the action box [-1, 1] (tanh mean)
+W_TARGET = 0.5 * torch.tensor([[1.0, -0.5, 0.0], [0.0, 0.5, -1.0]])
 
 
 def toy_batch(team, gen, n):
@@ -452,17 +470,24 @@ def toy_batch(team, gen, n):
 
 def test_happo_learns_cooperative_toy_task():
     """Zhong et al. 2024 (monotonic improvement) / Sec. 3.1: sequential updates raise the team
-    return. Initially E[r] = -(|W_x|^2 + |W_y|^2 + 2 sigma0^2) = -(2.5 + 2 e^-1) = -3.24.
-    A policy in which either agent ignores o scores at most -|W_i|^2 = -1.25 whatever the
-    other does, so a mean reward above -1.0 shows that both agents learned their target."""
+    return. Initially E[r] = -(|W_x|^2 + |W_y|^2 + 2 sigma0^2) = -(0.625 + 2 e^-1) = -1.36.
+    An agent that ignores o has a mean-action error E[(mu_i - t_i)^2] >= |W_i|^2 = 0.3125,
+    so an error below a tenth of that shows that each agent learned its own target (the
+    sampled return is then bounded by the policies' remaining variance)."""
     torch.set_num_threads(1)
     torch.manual_seed(0)
     team = happo.Team("A", {"x": (3, 1), "y": (3, 1)}, 6, happo.HAPPOConfig(hidden=(64, 64)))
     gen = torch.Generator().manual_seed(0)
     _, start = toy_batch(team, gen, 4096)
-    assert start == pytest.approx(-2.5 - 2 * np.exp(-1.0), abs=0.3)
+    assert start == pytest.approx(-0.625 - 2 * np.exp(-1.0), abs=0.1)
     for _ in range(30):
         batch, _ = toy_batch(team, gen, 1024)
         happo.happo_update(team, batch, gen)
     _, end = toy_batch(team, gen, 4096)
-    assert end > -1.0, f"mean reward {start:.2f} -> {end:.2f}"
+    assert end > start + 0.5, f"mean reward {start:.3f} -> {end:.3f}"
+    o = torch.randn(4096, 3, generator=gen)
+    target = o @ W_TARGET.T  # (B, 2)
+    for i, agent in enumerate(("x", "y")):
+        mu = team.actors[agent].act(o, deterministic=True)[0][:, 0]
+        error = float(((mu - target[:, i]) ** 2).mean())
+        assert error < 0.1 * float(W_TARGET[i].square().sum()), f"agent {agent}: mean-action error {error:.4f}"
