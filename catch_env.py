@@ -442,7 +442,8 @@ class CatchEnv:
         info = {"success": success, "crash": crash, "timeout": timeout,
                 "crash_cause": np.where(crash, cause, 0), "nonfinite": nonfinite,
                 "episode_length": np.where(done, self.steps, 0), "distance": dist,
-                "wind": self.wind_vel.copy(), "reward_terms": terms,
+                "tilt_rad": np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)), "wind": self.wind_vel.copy(),
+                "reward_terms": terms,
                 "final_obs": {k: v.copy() for k, v in obs.items()}}
         ids = np.flatnonzero(done)
         if len(ids):

@@ -57,8 +57,12 @@ def load_policy(run_dir):
     return policy
 
 
-def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None):
-    """Success, crash and timeout rates and the mean time to capture at one sea state."""
+def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None, coverage=None):
+    """Success, crash and timeout rates and the mean time to capture at one sea state.
+
+    ``coverage`` (a ``coverage.Coverage``), if given, records every step as group
+    ``sea state S`` (Sec. 5.1: the states the policy visits there).
+    """
     if sea_state not in SEA_STATE_SIGMA:
         raise ValueError(f"unknown sea state {sea_state}; known: {sorted(SEA_STATE_SIGMA)} (DESIGN 8).")
     sigma = SEA_STATE_SIGMA[sea_state]
@@ -68,9 +72,13 @@ def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None
     counts = {"success": 0, "crash": 0, "timeout": 0}
     capture_steps = []
     obs = env.reset()
+    if coverage is not None:
+        coverage.new_episodes()
     try:
         while (played < quota).any():
             obs, _, _, _, info = env.step(policy(obs))
+            if coverage is not None:
+                coverage.record(f"sea state {sea_state}", info)
             ended = info["success"] | info["crash"] | info["timeout"]
             counted = ended & (played < quota)
             for k in counts:
@@ -87,7 +95,7 @@ def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None
             "capture_time_s": float(np.mean(capture_steps)) * ce.CONTROL_DT_S if capture_steps else float("nan")}
 
 
-def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True):
+def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True, coverage=None):
     """Evaluate a policy at every sea state; returns one row (dict) per sea state."""
     from tqdm import tqdm
 
@@ -97,13 +105,14 @@ def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True):
     with tqdm(total=quota * len(sea_states), unit="episode", disable=not progress) as bar:
         for s in sea_states:
             bar.set_postfix_str(f"sea state {s}")
-            rows.append(evaluate_sea_state(policy, s, episodes, num_envs, seed, bar.update))
+            rows.append(evaluate_sea_state(policy, s, episodes, num_envs, seed, bar.update, coverage))
     return rows
 
 
-def write_eval_csv(path, rows):
+def write_csv(path, keys, rows):
+    """Write rows (dicts) as CSV with the columns ``keys``: eval.csv, summary.csv."""
     with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=EVAL_KEYS)
+        writer = csv.DictWriter(f, fieldnames=keys)
         writer.writeheader()
         writer.writerows(rows)
 

@@ -27,6 +27,7 @@ import numpy as np
 import torch
 
 import catch_env as ce
+from coverage import Coverage
 from curriculum import StageCurriculum, get_stage, sigma_update
 from happo import HAPPOConfig, Team, gae, happo_update
 
@@ -103,6 +104,7 @@ class Trainer:
                                sigma=self.sigma)
         self.iteration, self.env_step = 0, 0
         self.window = deque(maxlen=WINDOW_EPISODES)
+        self.coverage = Coverage(ce.CONTROL_DT_S)  # Sec. 5.1: what Team A was exposed to, per stage
 
     # ------------------------------------------------------------- acting
     @torch.no_grad()
@@ -150,6 +152,7 @@ class Trainer:
         for _ in range(T):
             actions = self.act(obs)
             next_obs, rewards, terminated, truncated, info = self.env.step(actions)
+            self.coverage.record(f"stage {self.stage}", info)
             c = critic_obs(obs)
             for a in agents:
                 obs_buf[a].append(obs[a])
@@ -227,6 +230,7 @@ class Trainer:
         if self.curriculum.stage != self.stage:
             self.stage = self.curriculum.stage
             self.sigma = get_stage(self.stage).sigma
+            self.coverage.new_episodes()
             return changes, self.env.set_stage(self.stage, self.sigma)
         return changes, None
 
@@ -237,7 +241,7 @@ class Trainer:
                 "stage": self.stage, "sigma": self.sigma, "iteration": self.iteration,
                 "env_step": self.env_step, "window": [list(o) for o in self.window],
                 "torch_rng": torch.get_rng_state(), "gen": self.gen.get_state(),
-                "env_rng": json.dumps(self.env.rng.bit_generator.state)}
+                "env_rng": json.dumps(self.env.rng.bit_generator.state), "coverage": self.coverage.state_dict()}
 
     def load_state_dict(self, state):
         for k, team in self.teams.items():
@@ -250,12 +254,14 @@ class Trainer:
         torch.set_rng_state(state["torch_rng"])
         self.gen.set_state(state["gen"])
         self.env.rng.bit_generator.state = json.loads(state["env_rng"])
+        self.coverage.load_state_dict(state["coverage"])
 
     def save(self, name):
-        """Write a checkpoint atomically (a temporary file, then a rename)."""
+        """Write a checkpoint atomically (a temporary file, then a rename), and coverage.csv."""
         path = os.path.join(self.cfg.out, name)
         torch.save(self.state_dict(), path + ".tmp")
         os.replace(path + ".tmp", path)
+        self.coverage.write_csv(os.path.join(self.cfg.out, "coverage.csv"))
         return path
 
 
@@ -460,16 +466,58 @@ def eval_command(argv):
         except FileNotFoundError as e:
             parser.error(str(e))
         out = args.out or args.run_dir
+    coverage = Coverage(ce.CONTROL_DT_S)
     rows = evaluation.evaluate(policy, args.sea_states, args.episodes, args.num_envs, args.seed,
-                               progress=not args.no_progress)
+                               progress=not args.no_progress, coverage=coverage)
     os.makedirs(out, exist_ok=True)
-    evaluation.write_eval_csv(os.path.join(out, "eval.csv"), rows)
+    evaluation.write_csv(os.path.join(out, "eval.csv"), evaluation.EVAL_KEYS, rows)
+    coverage.write_csv(os.path.join(out, "eval_coverage.csv"))
     print(evaluation.format_table(rows))
     print(f"wrote {os.path.join(out, 'eval.csv')}")
     return rows
 
 
-COMMANDS = {"train": lambda rest: train(*parse_train_args(rest)), "eval": eval_command}
+def reproduce_command(argv):
+    """`python harlac.py reproduce`: Sec. 5 comparison, every method x seed, then summary.csv."""
+    import evaluation
+    import reproduce
+
+    parser = argparse.ArgumentParser(prog="harlac.py reproduce", description="Train and evaluate every method x "
+                                     "seed (each job an ordinary train / eval command, in worker processes), then "
+                                     "write OUT/summary.csv: median, mean and 95% CI over seeds beside the "
+                                     "paper's numbers. Finished jobs are skipped: rerun it to continue.")
+    parser.add_argument("--methods", nargs="+", choices=ce.METHODS, default=list(ce.METHODS),
+                        help="methods to train (default: all three)")
+    parser.add_argument("--seeds", type=int, default=5, help="seeds 0..K-1 per method (default 5)")
+    parser.add_argument("--workers", type=int, default=2, help="jobs run at once; one core each (default 2)")
+    parser.add_argument("--total-steps", type=int, default=TrainConfig.total_steps,
+                        help=f"training budget per run (default {TrainConfig.total_steps:,}, as `train`)")
+    parser.add_argument("--episodes", type=int, default=1024, help="eval episodes per sea state (default 1024)")
+    parser.add_argument("--sea-states", type=int, nargs="+", default=sorted(evaluation.SEA_STATE_SIGMA),
+                        choices=sorted(evaluation.SEA_STATE_SIGMA), metavar="S",
+                        help="sea states to evaluate, of 0 4 5 7 8 10 (default: all)")
+    parser.add_argument("--num-envs", type=int, default=TrainConfig.num_envs,
+                        help=f"scenes per run, for new runs and eval (default {TrainConfig.num_envs})")
+    parser.add_argument("--out", default="results", help="folder of the run folders <method>-seed<k> "
+                        "and summary.csv (default results)")
+    parser.add_argument("--summarize-only", action="store_true",
+                        help="run nothing; aggregate the run folders that exist into summary.csv")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    for name in ("seeds", "workers", "total_steps", "episodes", "num_envs"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name.replace('_', '-')} must be a positive integer.")
+    if args.summarize_only:
+        rows = reproduce.summarize(args.out, args.methods, args.seeds, args.sea_states)
+        evaluation.write_csv(os.path.join(args.out, "summary.csv"), reproduce.SUMMARY_KEYS, rows)
+        print(reproduce.format_summary(rows))
+        return rows
+    return reproduce.reproduce(args.methods, args.seeds, args.workers, args.total_steps, args.episodes,
+                               args.sea_states, args.out, args.num_envs, progress=not args.no_progress)
+
+
+COMMANDS = {"train": lambda rest: train(*parse_train_args(rest)), "eval": eval_command,
+            "reproduce": reproduce_command}
 
 
 def main(argv=None):
@@ -478,6 +526,7 @@ def main(argv=None):
         print(__doc__.strip().splitlines()[0])
         print("\nusage: python harlac.py train [--help] [flags]   train a run (see `train --help`)")
         print("       python harlac.py eval RUN_DIR [--help]      evaluate it across sea states")
+        print("       python harlac.py reproduce [--help]         every method x seed, then summary.csv")
         if argv and argv[0] not in ("-h", "--help"):
             print(f"\nunknown command {argv[0]!r}", file=sys.stderr)
             return 2

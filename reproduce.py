@@ -1,0 +1,260 @@
+"""Sec. 5.1-5.2: the multi-seed reproduction of the paper's comparison, and its statistics.
+
+``python harlac.py reproduce`` trains every method x seed and evaluates each run; every job
+is an ordinary ``harlac.py train`` / ``harlac.py eval`` command, run in worker processes.
+A rerun skips what is finished (a trained run's checkpoint has reached the step budget and
+its eval.csv covers the sea states and episodes asked for) and resumes what is not, so an
+interrupted reproduction continues where it stopped. Then ``summarize`` aggregates the runs
+into ``summary.csv``: per method and sea state the median, mean and 95% confidence interval
+over seeds of the success, crash and timeout rates; per method the stage-transition steps
+(Sec. 4.3: "a stage being progressed and never retreated to") and the final training rates.
+
+| symbol                         | code name              |
+|--------------------------------|------------------------|
+| mean +- t_{0.975, n-1} s / sqrt(n) | ``mean_ci``        |
+| t_{0.975, nu} (Student)        | ``t_quantile``         |
+| transition step of stage k -> k+1 | ``final_transition_steps`` |
+"""
+
+import csv
+import math
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+
+import numpy as np
+
+from evaluation import write_csv
+
+METHODS = ("harl-ac", "dr", "baseline-ss4")
+METRICS = ("success", "crash", "timeout")
+SUMMARY_KEYS = ("method", "kind", "key", "metric", "n", "median", "mean", "ci_low", "ci_high", "paper")
+HARLAC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "harlac.py")
+
+# Sec. 5.1-5.2, as the paper states them. Eval success in %: sea states 7/8/10 are medians
+# over runs; 0/4/5 are the in-distribution success rates of the text ("97.5% vs 95.4%, ...").
+# Transitions: mean env step in millions, of a 250 M budget. Training: settled success, %.
+PAPER_EVAL_SUCCESS = {"harl-ac": {0: 97.5, 4: 96.3, 5: 94.0, 7: 83.2, 8: 79.3, 10: 60.0},
+                      "dr": {0: 95.4, 4: 95.9, 5: 94.3, 7: 82.6, 8: 65.4, 10: 45.9},
+                      "baseline-ss4": {0: 81.9}}
+PAPER_TRANSITIONS_M = {"harl-ac": (37.0, 93.0, 108.0), "dr": (38.0, 94.0, 114.0)}
+PAPER_TOTAL_STEPS = 250_000_000
+PAPER_TRAIN_SUCCESS = {"harl-ac": 90.8, "dr": 94.3, "baseline-ss4": 91.0}
+
+
+# ----------------------------------------------------------------- statistics
+def t_quantile(p, df):
+    """Student's t quantile t_{p, df} (p > 0.5): bisection on the CDF, whose integral of the
+    density from 0 is taken with Simpson's rule on 4000 intervals (error well below 1e-8)."""
+    log_c = math.lgamma((df + 1) / 2) - math.lgamma(df / 2) - 0.5 * math.log(df * math.pi)
+
+    def cdf(t):
+        x = np.linspace(0.0, t, 4001)
+        f = np.exp(log_c - (df + 1) / 2 * np.log1p(x**2 / df))
+        h = t / 4000
+        return 0.5 + h / 3 * (f[0] + f[-1] + 4 * f[1:-1:2].sum() + 2 * f[2:-1:2].sum())
+
+    lo, hi = 0.0, 1.0
+    while cdf(hi) < p:
+        hi *= 2
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if cdf(mid) < p else (lo, mid)
+    return (lo + hi) / 2
+
+
+def mean_ci(values, level=0.95):
+    """Mean and the two-sided t confidence interval of the mean: (mean, low, high).
+
+    With one value the interval is undefined (NaN); with none, everything is NaN.
+    """
+    x = np.asarray([v for v in values if np.isfinite(v)], dtype=float)
+    if len(x) == 0:
+        return math.nan, math.nan, math.nan
+    m = float(x.mean())
+    if len(x) < 2:
+        return m, math.nan, math.nan
+    half = t_quantile(0.5 + level / 2, len(x) - 1) * float(x.std(ddof=1)) / math.sqrt(len(x))
+    return m, m - half, m + half
+
+
+def final_transition_steps(transitions):
+    """Sec. 4.3: the env step at which each stage k + 1 (k = 0, 1, 2) was entered for good,
+    i.e. the last k -> k + 1 transition after which the run never went below k + 1.
+
+    ``transitions``: rows of transitions.csv (dicts with from_stage, to_stage, env_step)
+    in order. Returns three env steps, NaN where the run did not keep the stage.
+    """
+    out = []
+    for target in (1, 2, 3):
+        step = math.nan
+        for r in transitions:
+            frm, to = int(r["from_stage"]), int(r["to_stage"])
+            if frm == target - 1 and to == target:
+                step = float(r["env_step"])
+            elif to < target:
+                step = math.nan  # retreated below the target: not kept
+        out.append(step)
+    return out
+
+
+# ----------------------------------------------------------------- run folders
+def run_dir(out, method, seed):
+    return os.path.join(out, f"{method}-seed{seed}")
+
+
+def read_csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def trained_steps(run):
+    """Env steps in a run's checkpoint.pt (0 if there is none)."""
+    path = os.path.join(run, "checkpoint.pt")
+    if not os.path.exists(path):
+        return 0
+    import torch
+
+    return int(torch.load(path, weights_only=True)["env_step"])
+
+
+def eval_covers(run, sea_states, episodes):
+    """Whether the run's eval.csv has every asked sea state with at least ``episodes``."""
+    path = os.path.join(run, "eval.csv")
+    if not os.path.exists(path):
+        return False
+    have = {int(r["sea_state"]): int(r["episodes"]) for r in read_csv(path)}
+    return all(have.get(s, 0) >= episodes for s in sea_states)
+
+
+def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=64):
+    """The ``harlac.py`` commands still needed for one method x seed (maybe none)."""
+    run, cmds = run_dir(out, method, seed), []
+    steps = trained_steps(run)
+    if steps < total_steps:
+        if steps:
+            cmds.append(["train", "--resume", run, "--total-steps", str(total_steps), "--no-progress"])
+        else:
+            cmds.append(["train", "--method", method, "--seed", str(seed), "--total-steps", str(total_steps),
+                         "--num-envs", str(num_envs), "--out", run, "--no-progress"])
+    if cmds or not eval_covers(run, sea_states, episodes):
+        cmds.append(["eval", run, "--episodes", str(episodes), "--num-envs", str(num_envs), "--no-progress",
+                     "--sea-states", *map(str, sea_states)])
+    return cmds
+
+
+def run_job(run, cmds, stop):
+    """Run one job's commands in order, logging to RUN/reproduce.log; returns an error or None."""
+    os.makedirs(run, exist_ok=True)
+    with open(os.path.join(run, "reproduce.log"), "a") as log:
+        for cmd in cmds:
+            if stop["requested"]:
+                return "not started: interrupted"
+            log.write(f"$ python harlac.py {' '.join(cmd)}\n")
+            log.flush()
+            rc = subprocess.run([sys.executable, HARLAC, *cmd], stdout=log, stderr=subprocess.STDOUT).returncode
+            if rc:
+                return f"`harlac.py {' '.join(cmd[:1])}` exited with {rc} (see {log.name})"
+    return None
+
+
+def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, num_envs=64, progress=True):
+    """Train and evaluate every method x seed (skipping finished work), then summarise."""
+    from tqdm import tqdm
+
+    jobs = [(m, s, job_commands(out, m, s, total_steps, episodes, sea_states, num_envs))
+            for m in methods for s in range(seeds)]
+    todo = [(m, s, c) for m, s, c in jobs if c]
+    print(f"{len(jobs)} jobs, {len(jobs) - len(todo)} finished already, {len(todo)} to run on {workers} workers")
+    stop, failures, start = {"requested": False}, [], time.perf_counter()
+    bar = tqdm(total=len(todo), unit="job", disable=not progress)
+    pool = ThreadPoolExecutor(max_workers=workers)
+    try:
+        futures = {pool.submit(run_job, run_dir(out, m, s), c, stop): (m, s) for m, s, c in todo}
+        for fut in as_completed(futures):
+            m, s = futures[fut]
+            error = fut.result()
+            bar.update()
+            bar.write(f"{m} seed {s}: {'done' if error is None else error} "
+                      f"({(time.perf_counter() - start) / 60:.1f} min)")
+            if error:
+                failures.append((m, s, error))
+    except KeyboardInterrupt:
+        stop["requested"] = True  # the children got the same Ctrl-C: train saves and stops
+        pool.shutdown(wait=True, cancel_futures=True)
+        bar.close()
+        print("interrupted: run the same command again to continue where it stopped", file=sys.stderr)
+        raise
+    pool.shutdown()
+    bar.close()
+    rows = summarize(out, methods, seeds, sea_states)
+    write_csv(os.path.join(out, "summary.csv"), SUMMARY_KEYS, rows)
+    print(format_summary(rows))
+    print(f"wrote {os.path.join(out, 'summary.csv')}; {(time.perf_counter() - start) / 60:.1f} min")
+    if failures:
+        raise RuntimeError(f"{len(failures)} job(s) failed: " + "; ".join(f"{m} seed {s}: {e}" for m, s, e in failures))
+    return rows
+
+
+# ----------------------------------------------------------------- aggregation
+def stats_row(method, kind, key, metric, values, paper=math.nan):
+    x = [v for v in values if np.isfinite(v)]
+    mean, lo, hi = mean_ci(x)
+    return {"method": method, "kind": kind, "key": key, "metric": metric, "n": len(x),
+            "median": float(np.median(x)) if x else math.nan, "mean": mean, "ci_low": lo, "ci_high": hi,
+            "paper": paper}
+
+
+def summarize(out, methods, seeds, sea_states):
+    """summary.csv rows from the run folders OUT/<method>-seed<k> that exist.
+
+    kind ``eval``: key = sea state, metric success / crash / timeout, rates in [0, 1];
+    kind ``transition``: key 0->1, 1->2, 2->3, metric env_step (runs that kept the stage);
+    kind ``train``: key final, the rates over the last 512 training episodes.
+    ``paper`` is the paper's number in the same units, where it gives one.
+    """
+    rows = []
+    for m in methods:
+        runs = [run_dir(out, m, s) for s in range(seeds)]
+        evals = [read_csv(os.path.join(r, "eval.csv")) for r in runs if os.path.exists(os.path.join(r, "eval.csv"))]
+        for s in sea_states:
+            for metric in METRICS:
+                values = [float(r[metric]) for e in evals for r in e if int(r["sea_state"]) == s]
+                paper = PAPER_EVAL_SUCCESS.get(m, {}).get(s, math.nan) / 100 if metric == "success" else math.nan
+                rows.append(stats_row(m, "eval", str(s), metric, values, paper))
+        trans = [final_transition_steps(read_csv(os.path.join(r, "transitions.csv")))
+                 for r in runs if os.path.exists(os.path.join(r, "transitions.csv"))]
+        for k in range(3):
+            paper = PAPER_TRANSITIONS_M[m][k] * 1e6 if m in PAPER_TRANSITIONS_M else math.nan
+            rows.append(stats_row(m, "transition", f"{k}->{k + 1}", "env_step", [t[k] for t in trans], paper))
+        finals = [read_csv(os.path.join(r, "progress.csv"))[-1] for r in runs
+                  if os.path.exists(os.path.join(r, "progress.csv"))]
+        for metric in METRICS:
+            paper = PAPER_TRAIN_SUCCESS.get(m, math.nan) / 100 if metric == "success" else math.nan
+            rows.append(stats_row(m, "train", "final", metric, [float(f[metric]) for f in finals], paper))
+    return rows
+
+
+def format_summary(rows):
+    """The summary as text: ours (median; mean [95% CI], n runs) beside the paper's number."""
+
+    def pct(r):
+        ci = "" if not np.isfinite(r["ci_low"]) else f" [{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}]"
+        paper = f"{100 * r['paper']:.1f}" if np.isfinite(r["paper"]) else "-"
+        return f"{100 * r['median']:6.1f}; {100 * r['mean']:5.1f}{ci} (n={r['n']}) | paper {paper}"
+
+    def steps(r):
+        if not r["n"]:
+            return "not kept by any run" + (f" | paper {r['paper'] / 1e6:.0f} M" if np.isfinite(r["paper"]) else "")
+        ci = "" if not np.isfinite(r["ci_low"]) else f" [{r['ci_low'] / 1e6:.2f}, {r['ci_high'] / 1e6:.2f}]"
+        paper = f"{r['paper'] / 1e6:.0f} M of 250 M" if np.isfinite(r["paper"]) else "-"
+        return f"mean {r['mean'] / 1e6:.2f} M{ci} (n={r['n']}) | paper {paper}"
+
+    lines = ["rates in %: median; mean [95% CI] over seeds (n runs) | the paper's number (Sec. 5.1-5.2)"]
+    for r in rows:
+        text = steps(r) if r["kind"] == "transition" else pct(r)
+        key = f"sea state {r['key']}" if r["kind"] == "eval" else r["key"]
+        lines.append(f"{r['method']:>12} {r['kind']:>10} {key:>12} {r['metric']:>8}: {text}")
+    return "\n".join(lines)

@@ -1,0 +1,70 @@
+"""Sec. 5.1-5.2: the reproduction command and its statistics."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+import harlac
+import reproduce
+
+
+@pytest.mark.parametrize("df, want", [(1, 12.7062), (2, 4.3027), (4, 2.7764), (9, 2.2622), (30, 2.0423),
+                                      (10_000, 1.9602)])
+def test_t_quantile_matches_the_printed_table(df, want):
+    """Student's t_{0.975, df} as printed in every statistics table (4 decimals)."""
+    assert reproduce.t_quantile(0.975, df) == pytest.approx(want, abs=6e-5)
+
+
+def test_mean_ci_hand_computed_example():
+    """x = 0.80, 0.90, 1.00: mean 0.9, s = 0.1, t_{0.975, 2} = 4.302653, so the half width is
+    4.302653 * 0.1 / sqrt(3) = 0.248414."""
+    mean, lo, hi = reproduce.mean_ci([0.8, 0.9, 1.0])
+    assert mean == pytest.approx(0.9)
+    assert (lo, hi) == pytest.approx((0.9 - 0.248414, 0.9 + 0.248414), abs=1e-6)
+    assert math.isnan(reproduce.mean_ci([0.5])[1]) and math.isnan(reproduce.mean_ci([])[0])
+
+
+def test_final_transition_steps_ignore_stages_that_were_not_kept():
+    """Sec. 4.3: a stage counts from the last entry after which the run never went below it;
+    the committed DR seed-0 run of session 1 entered stage 3 and fell back to stage 1."""
+    moves = [(0, 1, 4.67), (1, 2, 6.18), (2, 3, 11.28), (3, 2, 12.59), (2, 1, 13.18), (1, 2, 17.68), (2, 1, 18.85)]
+    rows = [{"from_stage": a, "to_stage": b, "env_step": s * 1e6} for a, b, s in moves]
+    steps = reproduce.final_transition_steps(rows)
+    assert steps[0] == 4.67e6 and math.isnan(steps[1]) and math.isnan(steps[2])
+    kept = rows[:6]  # had it stopped after the second 1 -> 2
+    assert reproduce.final_transition_steps(kept)[:2] == [4.67e6, 17.68e6]
+
+
+def test_reproduce_runs_skips_finished_jobs_and_summarises(tmp_path, capsys):
+    """2 methods x 2 seeds on a tiny budget, end to end through real train/eval commands; a
+    second call runs nothing and rewrites the same summary."""
+    argv = ["--methods", "harl-ac", "dr", "--seeds", "2", "--workers", "2", "--total-steps", "1024",
+            "--num-envs", "4", "--episodes", "4", "--sea-states", "0", "4", "--out", str(tmp_path), "--no-progress"]
+    rows = harlac.reproduce_command(argv)
+    out = capsys.readouterr().out
+    assert "4 jobs, 0 finished already, 4 to run" in out
+    for m in ("harl-ac", "dr"):
+        for s in (0, 1):
+            run = tmp_path / f"{m}-seed{s}"
+            for name in ("config.json", "progress.csv", "checkpoint.pt", "eval.csv", "eval_coverage.csv",
+                         "coverage.csv"):
+                assert (run / name).exists(), f"{run / name} missing"
+    with open(tmp_path / "summary.csv") as f:
+        written = list(csv.DictReader(f))
+    assert len(written) == len(rows) == 2 * (2 * 3 + 3 + 3)  # eval, transitions, train rows per method
+    for r in written:
+        if r["kind"] == "eval":
+            assert int(r["n"]) == 2 and 0.0 <= float(r["mean"]) <= 1.0
+    for m in ("harl-ac", "dr"):  # per seed, the three rates sum to one, so do their means
+        total = sum(float(r["mean"]) for r in written if r["method"] == m and r["kind"] == "eval" and r["key"] == "4")
+        assert total == pytest.approx(1.0)
+    again = harlac.reproduce_command(argv)
+    assert "4 jobs, 4 finished already, 0 to run" in capsys.readouterr().out
+    np.testing.assert_equal(again, rows)
+    # a larger budget: the run resumes, then is evaluated again; more episodes: eval only
+    cmds = reproduce.job_commands(str(tmp_path), "dr", 0, 2048, 4, [0, 4], 4)
+    assert [c[:2] for c in cmds] == [["train", "--resume"], ["eval", str(tmp_path / "dr-seed0")]]
+    cmds = reproduce.job_commands(str(tmp_path), "dr", 0, 1024, 64, [0, 4], 4)
+    assert [c[:1] for c in cmds] == [["eval"]]
