@@ -516,8 +516,28 @@ def reproduce_command(argv):
                                args.sea_states, args.out, args.num_envs, progress=not args.no_progress)
 
 
+def figures_command(argv):
+    """`python harlac.py figures`: every figure of the paper and its equations (figures/)."""
+    from figures import make_figures
+
+    parser = argparse.ArgumentParser(prog="harlac.py figures", description="Rebuild every figure (Fig. 1-3, "
+                                     "the equation figures, the Sec. 5.1 coverage figure) from the run folders "
+                                     "<method>-seed<k> under --results and from the code; see "
+                                     "figures/make_figures.py for the list.")
+    parser.add_argument("--results", default="results", help="folder of the run folders (default results)")
+    parser.add_argument("--out", default="figures", help="where the PNGs go (default figures)")
+    args = parser.parse_args(argv)
+    try:
+        paths = make_figures.make_all(args.results, args.out)
+    except make_figures.MissingResults as e:
+        print(f"harlac.py figures: {e}", file=sys.stderr)
+        return 1
+    print("\n".join(f"wrote {p}" for p in paths))
+    return 0
+
+
 COMMANDS = {"train": lambda rest: train(*parse_train_args(rest)), "eval": eval_command,
-            "reproduce": reproduce_command}
+            "reproduce": reproduce_command, "figures": figures_command}
 
 
 def main(argv=None):
@@ -527,16 +547,17 @@ def main(argv=None):
         print("\nusage: python harlac.py train [--help] [flags]   train a run (see `train --help`)")
         print("       python harlac.py eval RUN_DIR [--help]      evaluate it across sea states")
         print("       python harlac.py reproduce [--help]         every method x seed, then summary.csv")
+        print("       python harlac.py figures [--help]           rebuild every figure from results/")
         if argv and argv[0] not in ("-h", "--help"):
             print(f"\nunknown command {argv[0]!r}", file=sys.stderr)
             return 2
         return 0
     try:
-        COMMANDS[argv[0]](argv[1:])
+        result = COMMANDS[argv[0]](argv[1:])
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    return 0
+    return result if isinstance(result, int) else 0
 
 
 if __name__ == "__main__":

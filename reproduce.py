@@ -17,6 +17,7 @@ over seeds of the success, crash and timeout rates; per method the stage-transit
 """
 
 import csv
+import functools
 import math
 import os
 import subprocess
@@ -45,6 +46,7 @@ PAPER_TRAIN_SUCCESS = {"harl-ac": 90.8, "dr": 94.3, "baseline-ss4": 91.0}
 
 
 # ----------------------------------------------------------------- statistics
+@functools.lru_cache(maxsize=None)
 def t_quantile(p, df):
     """Student's t quantile t_{p, df} (p > 0.5): bisection on the CDF, whose integral of the
     density from 0 is taken with Simpson's rule on 4000 intervals (error well below 1e-8)."""

@@ -1,0 +1,99 @@
+"""Issue 6: `harlac.py figures` rebuilds every PNG from a results folder."""
+
+import csv
+import os
+
+import numpy as np
+import pytest
+
+import coverage as cv
+import harlac
+from figures import make_figures
+
+EXPECTED = ("fig1_flowchart.png", "fig2_training.png", "fig3_sea_states.png", "eq_dryden.png", "eq_dr_wind.png",
+            "eq_pm_spectrum.png", "eq_deck_motion.png", "eq_stage_ema.png", "eq_sigma_rule.png", "coverage.png")
+
+
+def write(path, rows):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def synthetic_results(root, seeds=2):
+    """Two seeds of harl-ac and dr and one of baseline-ss4, with every CSV a run folder holds,
+    in the formats train / eval write (made up numbers, a few rows each)."""
+    rng = np.random.default_rng(0)
+    sea_states = (0, 4, 5, 7, 8, 10)
+    for method, n in (("harl-ac", seeds), ("dr", seeds), ("baseline-ss4", 1)):
+        for s in range(n):
+            run = os.path.join(root, f"{method}-seed{s}")
+            progress = []
+            for i in range(1, 41):
+                succ = min(0.95, i / 40 + rng.uniform(-0.05, 0.05))
+                progress.append({"iteration": i, "env_step": i * 8192, "stage": min(3, i // 10),
+                                 "sigma": 3.5 + rng.uniform(0, 1), "success": succ, "crash": (1 - succ) * 0.7,
+                                 "timeout": (1 - succ) * 0.3})
+            write(os.path.join(run, "progress.csv"), progress)
+            write(os.path.join(run, "transitions.csv"),
+                  [{"batch": k, "env_step": (10 * k + s) * 8192, "from_stage": k - 1, "to_stage": k, "r_bar": 0.61}
+                   for k in (1, 2, 3)])
+            write(os.path.join(run, "eval.csv"),
+                  [{"sea_state": ss, "sigma": 0, "episodes": 64, "success": 0.9 - 0.05 * k, "crash": 0.05 + 0.05 * k,
+                    "timeout": 0.05, "capture_time_s": 3.5} for k, ss in enumerate(sea_states)])
+            for name, groups in (("coverage.csv", ("stage 2", "stage 3")),
+                                 ("eval_coverage.csv", tuple(f"sea state {ss}" for ss in sea_states))):
+                c = cv.Coverage(0.02)
+                for g in groups:
+                    c.counts.update({(g, q): rng.integers(0, 50, b) for q, (_, _, b) in cv.COVERAGE_BINS.items()})
+                c.write_csv(os.path.join(run, name))
+    write(os.path.join(root, "scripted", "eval.csv"),
+          [{"sea_state": ss, "sigma": 0, "episodes": 64, "success": 0.5, "crash": 0.3, "timeout": 0.2,
+            "capture_time_s": 3.2} for ss in sea_states])
+
+
+def png_size(path):
+    with open(path, "rb") as f:
+        head = f.read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+
+
+def test_figures_writes_every_png(tmp_path, capsys):
+    synthetic_results(str(tmp_path / "results"))
+    harlac.main(["figures", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "figs")])
+    for name in EXPECTED:
+        path = tmp_path / "figs" / name
+        assert path.exists(), f"{name} not written"
+        w, h = png_size(path)
+        assert w >= 400 and h >= 250 and path.stat().st_size > 10_000, f"{name}: {w}x{h}, {path.stat().st_size} B"
+    assert sorted(os.listdir(tmp_path / "figs")) == sorted(EXPECTED)
+
+
+@pytest.mark.parametrize("victim", ["harl-ac-seed1/eval.csv", "dr-seed0/coverage.csv", "scripted/eval.csv",
+                                    "harl-ac-seed0/progress.csv"])
+def test_figures_missing_csv_is_a_clear_error(tmp_path, capsys, victim):
+    synthetic_results(str(tmp_path / "results"))
+    os.remove(tmp_path / "results" / victim)
+    code = harlac.main(["figures", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "figs")])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert victim.split("/")[1] in err and "missing" in err and "python harlac.py" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_figures_without_runs_is_a_clear_error(tmp_path, capsys):
+    assert harlac.main(["figures", "--results", str(tmp_path), "--out", str(tmp_path / "figs")]) == 1
+    assert "no run folders" in capsys.readouterr().err
+
+
+def test_fig2_mean_and_ci_over_seeds():
+    """The band of Fig. 2 is mean_ci over seeds at each env step (NaN for one seed)."""
+    values = np.array([[[0.2, 0.1, 0.7]], [[0.4, 0.1, 0.5]], [[0.6, 0.1, 0.3]]])  # (seeds, M=1, 3)
+    stats = make_figures.ci_band(values)
+    assert stats.shape == (1, 3, 3)
+    half = 4.302653 * 0.2 / np.sqrt(3)
+    np.testing.assert_allclose(stats[0, 0], [0.4, 0.4 - half, 0.4 + half], atol=1e-6)
+    assert np.isnan(make_figures.ci_band(values[:1])[0, 0, 1])
