@@ -44,7 +44,11 @@ def load_policy(run_dir):
     from harlac import TEAM_A_AGENTS  # the agent layout of training, in one place
 
     team = Team("A", TEAM_A_AGENTS, ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, happo_cfg)
-    team.load_state_dict(torch.load(ckpt, weights_only=True)["teams"]["A"])
+    try:
+        team.load_state_dict(torch.load(ckpt, weights_only=True)["teams"]["A"])
+    except (RuntimeError, KeyError) as e:
+        raise ValueError(f"{ckpt} does not fit this version's networks (was it trained by an older version "
+                         f"of the kit?): {str(e).splitlines()[0]}") from None
 
     @torch.no_grad()
     def policy(obs):

@@ -463,7 +463,7 @@ def eval_command(argv):
             parser.error("RUN_DIR is needed to evaluate a learned policy.")
         try:
             policy = evaluation.load_policy(args.run_dir)
-        except FileNotFoundError as e:
+        except (FileNotFoundError, ValueError) as e:
             parser.error(str(e))
         out = args.out or args.run_dir
     coverage = Coverage(ce.CONTROL_DT_S)
@@ -536,8 +536,45 @@ def figures_command(argv):
     return 0
 
 
+def play_command(argv):
+    """`python harlac.py play RUN_DIR`: watch a trained Team A catch the drone (GIF or GUI)."""
+    import evaluation
+    import replay
+
+    parser = argparse.ArgumentParser(prog="harlac.py play", description="Play episodes of a run's trained "
+                                     "Team A (mean actions) at one sea state in the evaluation conditions, and "
+                                     "write an animated GIF rendered headless (TinyRenderer) or open the GUI.")
+    parser.add_argument("run_dir", help="run folder of `harlac.py train` (its checkpoint.pt)")
+    parser.add_argument("--sea-state", type=int, default=4, choices=sorted(evaluation.SEA_STATE_SIGMA),
+                        metavar="S", help="sea state, of 0 4 5 7 8 10 (default 4)")
+    parser.add_argument("--episodes", type=int, default=1, help="episodes to play (default 1)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the scene (default 0)")
+    parser.add_argument("--gif", default=None, help="GIF to write (default RUN_DIR/play.gif)")
+    parser.add_argument("--first-success", action="store_true",
+                        help="keep only the frames of the first successful episode (of --episodes at most)")
+    parser.add_argument("--gui", action="store_true", help="show PyBullet's GUI at real time instead of a GIF")
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error("--episodes must be a positive integer.")
+    try:
+        policy = evaluation.load_policy(args.run_dir)
+    except (FileNotFoundError, ValueError) as e:
+        parser.error(str(e))
+    outcomes, frames = replay.play(policy, args.sea_state, args.episodes, args.seed, args.gui, args.first_success)
+    for k, (outcome, length) in enumerate(outcomes):
+        print(f"episode {k}: {outcome} after {length} steps ({length * ce.CONTROL_DT_S:.2f} s)")
+    if args.gui:
+        return 0
+    if not frames:
+        print("no successful episode to keep; try more --episodes or another --seed", file=sys.stderr)
+        return 1
+    path = replay.write_gif(args.gif or os.path.join(args.run_dir, "play.gif"), frames)
+    print(f"wrote {path}: {len(frames)} frames")
+    return 0
+
+
 COMMANDS = {"train": lambda rest: train(*parse_train_args(rest)), "eval": eval_command,
-            "reproduce": reproduce_command, "figures": figures_command}
+            "reproduce": reproduce_command, "figures": figures_command, "play": play_command}
 
 
 def main(argv=None):
@@ -548,6 +585,7 @@ def main(argv=None):
         print("       python harlac.py eval RUN_DIR [--help]      evaluate it across sea states")
         print("       python harlac.py reproduce [--help]         every method x seed, then summary.csv")
         print("       python harlac.py figures [--help]           rebuild every figure from results/")
+        print("       python harlac.py play RUN_DIR [--help]      watch a trained policy (GIF or GUI)")
         if argv and argv[0] not in ("-h", "--help"):
             print(f"\nunknown command {argv[0]!r}", file=sys.stderr)
             return 2

@@ -51,3 +51,31 @@ def test_unknown_sea_state_and_missing_checkpoint_are_one_line_errors(tmp_path, 
     assert "checkpoint.pt is missing" in err[-1]
     with pytest.raises(ValueError, match="unknown sea state"):
         evaluation.evaluate_sea_state(None, 6, 1, 1, 0)
+
+
+def test_play_writes_a_gif_with_a_frame_every_two_steps(tiny_run, capsys):
+    """Issue 6: one episode of the tiny run's policy, rendered headless; the GIF holds one
+    frame per FRAME_EVERY control steps of the episode, at the scene's image size."""
+    import math
+
+    from PIL import Image
+
+    import replay
+
+    gif = tiny_run / "play.gif"
+    assert harlac.main(["play", str(tiny_run), "--sea-state", "4", "--gif", str(gif)]) == 0
+    out = capsys.readouterr().out
+    length = int(out.split("after ")[1].split(" steps")[0])
+    assert 1 <= length <= 250
+    with Image.open(gif) as im:
+        assert im.n_frames == math.ceil(length / replay.FRAME_EVERY)
+        assert im.size == replay.IMAGE_SIZE
+        im.seek(im.n_frames // 2)
+        frame = np.asarray(im.convert("RGB"))
+    assert frame.std() > 10  # a rendered scene, not a blank image
+
+
+def test_play_an_old_or_missing_checkpoint_is_a_one_line_error(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        harlac.main(["play", str(tmp_path)])
+    assert "checkpoint.pt is missing" in capsys.readouterr().err
