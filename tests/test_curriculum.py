@@ -85,6 +85,16 @@ def test_ema_update_is_asymmetric(r_bar, r):
     assert min(r_bar, r) - 1e-15 <= cur.ema_update(r_bar, r) <= max(r_bar, r) + 1e-15
 
 
+@given(st.integers(0, 3), st.floats(0.0, 1.0))
+@example(1, 0.6)  # on the advance threshold: stay
+@example(1, 0.3)  # on the retreat threshold: stay
+def test_stage_step_advances_above_0_6_and_retreats_below_0_3(stage, r_bar):
+    """Sec. 3.4: advance when r_bar > 0.6, retreat when r_bar < 0.3, never beyond stages 0-3."""
+    new = cur.stage_step(stage, r_bar)
+    want = stage + 1 if r_bar > 0.6 else stage - 1 if r_bar < 0.3 else stage
+    assert new == min(max(want, 0), 3)
+
+
 def test_ema_update_by_hand():
     """Sec. 3.4: from 0.5, a batch at 1.0 rises by 0.02 * 0.5, a batch at 0.0 falls by 0.10 * 0.5."""
     assert cur.ema_update(0.5, 1.0) == pytest.approx(0.51, abs=1e-15)

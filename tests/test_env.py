@@ -109,6 +109,31 @@ def test_layout_sizes_are_design_section_3():
     assert ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM == 60
 
 
+def test_layout_gives_contiguous_named_slices():
+    slices, size = ce.layout(("a", 3), ("b", 1), ("c", 2))
+    assert size == 6 and slices == {"a": slice(0, 3), "b": slice(3, 4), "c": slice(4, 6)}
+    for table, dim in ((ce.DRONE_OBS, 23), (ce.ARM_OBS, 37), (ce.WIND_OBS, 19)):
+        covered = np.concatenate([np.arange(dim)[s] for s in table.values()])
+        np.testing.assert_array_equal(np.sort(covered), np.arange(dim))  # every index exactly once
+
+
+def test_rate_controller_tracks_body_rates():
+    """Implementation detail (catch_env docstring): tau = R (I k (w* - w_b) + w_b x I w_b);
+    at the target rate only the gyroscopic term remains, and the torque's body-frame part
+    is proportional to the rate error."""
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=(16, 4))
+    R = ce.quat_to_matrix(q / np.linalg.norm(q, axis=1, keepdims=True))
+    w_body = rng.normal(size=(16, 3))
+    w_world = ce.matvec(R, w_body)
+    inertia = np.asarray(QUADROTOR.inertia_kgm2)
+    gyro = ce.matvec(R, np.cross(w_body, inertia * w_body))
+    np.testing.assert_allclose(ce.rate_controller(R, w_world, w_body), gyro, atol=1e-12)
+    target = w_body + rng.normal(size=(16, 3))
+    tau_body = ce.matvec(R.transpose(0, 2, 1), ce.rate_controller(R, w_world, target) - gyro)
+    np.testing.assert_allclose(tau_body, inertia * QUADROTOR.rate_gain_per_s * (target - w_body), atol=1e-12)
+
+
 @pytest.mark.parametrize("stage", [1, 3])
 def test_every_obs_field_is_the_simulator_state_it_names(env_factory, stage):
     n = 4

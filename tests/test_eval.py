@@ -23,6 +23,10 @@ def run_eval(run_dir, *extra):
                                 "--sea-states", "0", "5", *extra])
 
 
+def test_sea_state_sigmas_are_design_section_8():
+    assert evaluation.SEA_STATE_SIGMA == {0: 0.0, 4: 4.0, 5: 7.0, 7: 16.0, 8: 25.0, 10: 40.0}
+
+
 def test_eval_rates_sum_to_one_and_repeat_with_the_seed(tiny_run):
     rows = run_eval(tiny_run, "--seed", "1")
     assert [r["sea_state"] for r in rows] == [0, 5] and [r["sigma"] for r in rows] == [0.0, 7.0]

@@ -322,6 +322,18 @@ def test_critic_statistics_survive_save_and_load():
     assert float(critic.value(obs).mean()) == pytest.approx(100.0, abs=60.0)  # return units
 
 
+@given(st.floats(-3, 3), st.floats(-3, 3), st.floats(-3, 3), st.floats(0.05, 0.5))
+@example(0.0, 1.0, 0.5, 0.2)  # moved past the clip, towards the target: the clipped error counts
+def test_value_loss_is_the_max_of_plain_and_clipped_errors(v_old, v_new, target, clip):
+    """MAPPO's clipped value loss: max((v - R)^2, (v_old + clip(v - v_old, +-eps) - R)^2)."""
+    v_clipped = v_old + min(max(v_new - v_old, -clip), clip)
+    want = max((v_new - target) ** 2, (v_clipped - target) ** 2)
+    got = happo.value_loss(torch.tensor([v_new]), torch.tensor([v_old]), torch.tensor([target]), clip)
+    assert float(got) == pytest.approx(want, rel=1e-5, abs=1e-6)
+    if abs(v_new - v_old) <= clip:
+        assert float(got) == pytest.approx((v_new - target) ** 2, rel=1e-5, abs=1e-6)
+
+
 # --- Actor (Appendix B / DESIGN 9: orthogonal init, state-independent log-std) -----------
 
 

@@ -4,6 +4,7 @@ import csv
 import json
 import os
 
+import numpy as np
 import pytest
 import torch
 
@@ -24,6 +25,14 @@ def run(out, *extra):
 
 def without_timing(rows):
     return [{k: v for k, v in r.items() if k not in harlac.TIMING_KEYS} for r in rows]
+
+
+def test_critic_obs_is_drone_then_arm_for_team_a_and_wind_for_team_b():
+    """Sec. 3.1: Team A's critic sees the 60-D drone ++ arm obs, Team B's the 19-D wind obs."""
+    obs = {"drone": np.full((2, 23), 1.0), "arm": np.full((2, 37), 2.0), "wind": np.full((2, 19), 3.0)}
+    c = harlac.critic_obs(obs)
+    assert c["A"].shape == (2, 60) and c["B"].shape == (2, 19)
+    assert (c["A"][:, :23] == 1).all() and (c["A"][:, 23:] == 2).all() and (c["B"] == 3).all()
 
 
 def test_train_writes_the_run_folder(tmp_path):

@@ -15,7 +15,7 @@ from hypothesis.extra.numpy import arrays
 
 from wind import (
     AIR_DENSITY_KGPM3, WIND, AdversarialWind, StochasticWind, WindConstants, clamp_magnitude,
-    dr_stationary_variance, drag_force, dryden_alpha, dryden_stationary_variance, dryden_step,
+    dr_component_sigma, dr_stationary_variance, drag_force, dryden_alpha, dryden_stationary_variance, dryden_step,
     mean_wind_step, target_wind,
 )
 
@@ -247,6 +247,15 @@ def test_dr_wind_variances_add():
     tol = 5.0 * var * np.sqrt(2.0 / n_eff)
     assert abs(var - sigma**2) > tol  # the run can tell the prediction from plain sigma^2
     np.testing.assert_allclose(sum_sq / (n_steps * n_envs), var, rtol=0, atol=tol)
+
+
+@given(st.floats(0.0, 50.0))
+def test_dr_component_sigma_balances_the_energy(sigma):
+    """Sec. 4.1: each of the two DR processes has sigma / sqrt(2), so their variances add up
+    to sigma^2 (before the recursion's (1 - alpha/2) factor)."""
+    s = dr_component_sigma(sigma)
+    assert s == pytest.approx(sigma / np.sqrt(2.0))
+    assert 2 * s**2 == pytest.approx(sigma**2)
 
 
 # --- drag ----------------------------------------------------------------------------------
