@@ -134,6 +134,38 @@ def test_rate_controller_tracks_body_rates():
     np.testing.assert_allclose(tau_body, inertia * QUADROTOR.rate_gain_per_s * (target - w_body), atol=1e-12)
 
 
+def test_thrust_from_action_hovers_at_zero_and_saturates():
+    """Implementation detail: T = m g (1 + a) clipped to [0, T_max]; a = 0 holds the weight."""
+    a = np.array([-2.0, -1.0, 0.0, 0.5, 1.0, 3.0])
+    weight = QUADROTOR.mass_kg * ce.GRAVITY_MPS2
+    np.testing.assert_allclose(ce.thrust_from_action(a), np.clip(weight * (1 + a), 0, QUADROTOR.max_thrust_n))
+    assert ce.thrust_from_action(np.array([0.0]))[0] == pytest.approx(weight)
+
+
+def test_arm_servo_is_a_speed_limited_first_order_lag():
+    """Implementation detail: q' = q + (1 - e^(-dt/tau)) (q* - q), each joint's step within
+    its UR10 speed limit x dt; the returned velocity is the step over dt."""
+    q = np.tile(ARM_DEFAULT_Q, (3, 1))
+    targets = q + np.array([[0.01] * 6, [0.5] * 6, [-3.0] * 6])
+    q_new, qd = ce.arm_servo_step(q, targets)
+    gain = 1 - np.exp(-ce.CONTROL_DT_S / ce.ARM_SERVO_TAU_S)
+    limit = np.asarray(robots.UR10_MAX_SPEED_RADPS) * ce.CONTROL_DT_S
+    np.testing.assert_allclose(q_new - q, np.clip(gain * (targets - q), -limit, limit))
+    np.testing.assert_allclose(q_new[0] - q[0], gain * 0.01)  # small step: the pure lag
+    np.testing.assert_allclose(q_new[2] - q[2], -limit)  # large step: the speed limit
+    np.testing.assert_allclose(qd, (q_new - q) / ce.CONTROL_DT_S)
+
+
+@pytest.mark.parametrize("radii", [(0.3, 0.8), (0.0, 1.7)])
+def test_sample_spawn_in_the_stage_range_never_below_the_goal(radii):
+    """Table 1 spawn (tight 0.3-0.8 m, normal 0-1.7 m) on the upper half sphere."""
+    offsets = ce.sample_spawn(np.random.default_rng(0), 4000, radii)
+    r = np.linalg.norm(offsets, axis=1)
+    assert r.min() >= radii[0] and r.max() <= radii[1]
+    assert (offsets[:, 2] >= 0).all()
+    assert abs(np.mean(r) - np.mean(radii)) < 0.02  # uniform in the range
+
+
 @pytest.mark.parametrize("stage", [1, 3])
 def test_every_obs_field_is_the_simulator_state_it_names(env_factory, stage):
     n = 4

@@ -68,3 +68,34 @@ def test_reproduce_runs_skips_finished_jobs_and_summarises(tmp_path, capsys):
     assert [c[:2] for c in cmds] == [["train", "--resume"], ["eval", str(tmp_path / "dr-seed0")]]
     cmds = reproduce.job_commands(str(tmp_path), "dr", 0, 1024, 64, [0, 4], 4)
     assert [c[:1] for c in cmds] == [["eval"]]
+
+
+def write_rows(path, rows):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def test_summarize_by_hand(tmp_path):
+    """Three seeds with success 0.8 / 0.9 / 1.0 at sea state 4: median 0.9, mean 0.9 and
+    the CI of the hand-computed example; the paper's 96.3% beside it; a seed that did not keep
+    stage 3 leaves that transition out (n = 2)."""
+    for s, (succ, to3) in enumerate(((0.8, 3), (0.9, 3), (1.0, 2))):
+        run = tmp_path / f"harl-ac-seed{s}"
+        write_rows(run / "eval.csv", [{"sea_state": 4, "sigma": 4.0, "episodes": 64, "success": succ,
+                                       "crash": 1 - succ, "timeout": 0.0, "capture_time_s": 3.0}])
+        moves = [(0, 1, 1e6), (1, 2, 2e6), (2, 3, 3e6 + s * 1e6)] + ([(3, 2, 5e6)] if to3 == 2 else [])
+        write_rows(run / "transitions.csv", [{"batch": k, "env_step": e, "from_stage": a, "to_stage": b,
+                                               "r_bar": 0.6} for k, (a, b, e) in enumerate(moves)])
+        write_rows(run / "progress.csv", [{"iteration": 1, "success": succ, "crash": 1 - succ, "timeout": 0.0}])
+    rows = {(r["kind"], r["key"], r["metric"]): r for r in reproduce.summarize(str(tmp_path), ["harl-ac"], 3, [4])}
+    ev = rows[("eval", "4", "success")]
+    assert ev["n"] == 3 and ev["median"] == pytest.approx(0.9) and ev["mean"] == pytest.approx(0.9)
+    assert (ev["ci_low"], ev["ci_high"]) == pytest.approx((0.9 - 0.248414, 0.9 + 0.248414), abs=1e-6)
+    assert ev["paper"] == pytest.approx(0.963)
+    t3 = rows[("transition", "2->3", "env_step")]
+    assert t3["n"] == 2 and t3["mean"] == pytest.approx(3.5e6) and t3["paper"] == 108e6
+    assert rows[("transition", "0->1", "env_step")]["n"] == 3
+    assert rows[("train", "final", "success")]["mean"] == pytest.approx(0.9)

@@ -25,7 +25,8 @@ def test_weights_are_appendix_d():
              "arm_hold_still": 0.08, "arm_near_jitter": 0.025, "zero_sum": 1.0, "wind_distance": 3.0,
              "wind_instability": 2.0, "wind_misalignment": 2.0, "wind_crash_bonus": 25.0, "wind_attrition": 8.0,
              "wind_force_penalty": 0.1}
-    weights = dataclasses.asdict(rw.REWARD_WEIGHTS)
+    weights = dataclasses.asdict(rw.RewardWeights())
+    assert rw.REWARD_WEIGHTS == rw.RewardWeights()
     assert {k: v for k, v in weights.items() if k != "crash_penalty"} == paper
     assert set(rw.TEAM_A_TERMS) == set(paper) - set(rw.TEAM_B_TERMS) | {"crash_penalty"}
     assert rw.TEAM_B_TERMS[0] == "zero_sum"

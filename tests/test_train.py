@@ -35,6 +35,26 @@ def test_critic_obs_is_drone_then_arm_for_team_a_and_wind_for_team_b():
     assert (c["A"][:, :23] == 1).all() and (c["A"][:, 23:] == 2).all() and (c["B"] == 3).all()
 
 
+def test_trainer_update_trains_the_drone_alone_in_stage_0(tmp_path):
+    """Sec. 3.4: in stage 0 the arm is frozen and only the drone (and Team A's critic) learn;
+    the wind agent learns only where its wind blows (stages 2-3). From stage 2 all do."""
+    cfg = harlac.TrainConfig(num_envs=4, rollout_steps=16, total_steps=64, out=str(tmp_path))
+    trainer = harlac.Trainer(cfg)
+    try:
+        for stage, learners in ((0, {"drone"}), (2, {"drone", "arm", "wind"})):
+            trainer.stage = stage
+            obs = trainer.env.set_stage(stage)
+            before = {a: [p.detach().clone() for p in actor.parameters()]
+                      for team in trainer.teams.values() for a, actor in team.actors.items()}
+            batch, _, _ = trainer.rollout(obs)
+            trainer.update(batch)
+            changed = {a for team in trainer.teams.values() for a, actor in team.actors.items()
+                       if any(not torch.equal(p, q) for p, q in zip(actor.parameters(), before[a]))}
+            assert changed == learners, f"stage {stage}"
+    finally:
+        trainer.env.close()
+
+
 def test_train_writes_the_run_folder(tmp_path):
     run(tmp_path, "--total-steps", "192", "--method", "harl-ac")
     names = set(os.listdir(tmp_path))

@@ -1,0 +1,58 @@
+"""The README's equation index (issue 6): every name exists and its test refers to it."""
+
+import importlib
+import os
+import re
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+FIGURES = ("fig1_flowchart.png", "fig2_training.png", "fig3_sea_states.png", "eq_dryden.png", "eq_dr_wind.png",
+           "eq_pm_spectrum.png", "eq_deck_motion.png", "eq_stage_ema.png", "eq_sigma_rule.png", "coverage.png",
+           "play.gif")
+
+
+def index_rows():
+    with open(os.path.join(ROOT, "README.md")) as f:
+        text = f.read()
+    section = text.split("## Equation index", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and not line.startswith("| paper")]
+    return [[cell.strip() for cell in re.split(r"(?<!\\)\|", r)[1:-1]] for r in rows]
+
+
+def resolve(dotted):
+    parts = dotted.split(".")
+    for k in range(len(parts), 0, -1):  # the longest importable module prefix, then attributes
+        try:
+            obj = importlib.import_module(".".join(parts[:k]))
+        except ImportError:
+            continue
+        for attr in parts[k:]:
+            obj = getattr(obj, attr)
+        return obj
+    raise ImportError(dotted)
+
+
+def test_every_indexed_function_exists_and_is_tested():
+    rows = index_rows()
+    assert len(rows) >= 30
+    for paper, what, code, tests, figure in rows:
+        names = re.findall(r"`([\w.]+)`", code)
+        test_files = re.findall(r"`(tests/[\w.]+)`", tests)
+        assert names and test_files, f"row {paper} / {what}: no code or no test"
+        sources = ""
+        for t in test_files:
+            with open(os.path.join(ROOT, t)) as f:
+                sources += f.read()
+        for name in names:
+            resolve(name)
+            leaf = name.split(".")[-1]
+            assert re.search(rf"\b{leaf}\b", sources), f"{name} ({paper}): not referred to in {test_files}"
+        for fig in re.findall(r"`figures/([\w.]+)`", figure):
+            assert fig in FIGURES, f"{fig} is not a figure the kit makes"
+
+
+def test_index_covers_every_equation_algorithm_and_table_of_the_paper():
+    """The paper's labelled equations, Algorithm 1 and Tables 1-4 each have a row."""
+    papers = " ".join(r[0] for r in index_rows())
+    for ref in ("eq. sea state", "eq. PM spectrum", "eq. EMA", "eq. bidirectional sigma", "Alg. 1", "Table 1",
+                "Table 2", "Table 3", "Table 4", "Fig. 1", "Fig. 2", "Fig. 3"):
+        assert ref in papers, f"{ref} has no row in the equation index"
