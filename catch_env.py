@@ -443,6 +443,7 @@ class CatchEnv:
                 "crash_cause": np.where(crash, cause, 0), "nonfinite": nonfinite,
                 "episode_length": np.where(done, self.steps, 0), "distance": dist,
                 "tilt_rad": np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)), "wind": self.wind_vel.copy(),
+                "wind_force": self.wind_force.copy(),
                 "reward_terms": terms,
                 "final_obs": {k: v.copy() for k, v in obs.items()}}
         ids = np.flatnonzero(done)

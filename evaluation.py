@@ -1,4 +1,4 @@
-"""Sec. 4.3 and Table 3: evaluating trained policies across sea states, in and out of distribution.
+"""Sec. 4.3, Table 2: evaluating trained policies across sea states, in and out of distribution.
 
 The evaluation conditions are the same for every method (Sec. 5.2: "the same stochastic wind
 setup that was used to train the baseline DR"): stage 3 scenes (normal spawn and bounds, deck
@@ -25,11 +25,11 @@ import numpy as np
 import torch
 
 import catch_env as ce
-from happo import HAPPOConfig, Team
+from happo import Team, config_from_json
 
 SEA_STATE_SIGMA = {0: 0.0, 4: 4.0, 5: 7.0, 7: 16.0, 8: 25.0, 10: 40.0}  # DESIGN 8
-EVAL_STAGE = 3  # Table 3: evaluation in the full task (waves on where the wind blows)
-EVAL_KEYS = ("sea_state", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s")
+EVAL_STAGE = 3  # Table 2: evaluation in the full task (waves on where the wind blows)
+EVAL_KEYS = ("sea_state", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s", "checkpoint_step")
 
 
 def load_policy(run_dir):
@@ -40,12 +40,13 @@ def load_policy(run_dir):
             raise FileNotFoundError(f"{path} is missing: is {run_dir} a run folder of `harlac.py train`?")
     with open(config) as f:
         happo_cfg = json.load(f)["happo"]
-    happo_cfg = HAPPOConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in happo_cfg.items()})
+    happo_cfg = config_from_json(happo_cfg)
     from harlac import TEAM_A_AGENTS  # the agent layout of training, in one place
 
     team = Team("A", TEAM_A_AGENTS, ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, happo_cfg)
+    state = torch.load(ckpt, weights_only=True)
     try:
-        team.load_state_dict(torch.load(ckpt, weights_only=True)["teams"]["A"])
+        team.load_state_dict(state["teams"]["A"])
     except (RuntimeError, KeyError) as e:
         raise ValueError(f"{ckpt} does not fit this version's networks (was it trained by an older version "
                          f"of the kit?): {str(e).splitlines()[0]}") from None
@@ -58,14 +59,15 @@ def load_policy(run_dir):
             actions[name] = actor.act(torch.as_tensor(obs[name], dtype=torch.float32), True)[0].numpy()
         return actions
 
+    policy.env_step = int(state["env_step"])  # the checkpoint's training step, for eval.csv
     return policy
 
 
-def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None, coverage=None):
+def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None, exposure=None):
     """Success, crash and timeout rates and the mean time to capture at one sea state.
 
-    ``coverage`` (a ``coverage.Coverage``), if given, records every step as group
-    ``sea state S`` (Sec. 5.1: the states the policy visits there).
+    ``exposure`` (an ``exposure.Exposure``), if given, records the steps of the counted
+    episodes as group ``sea state S`` (Sec. 5.1: the states the policy visits there).
     """
     if sea_state not in SEA_STATE_SIGMA:
         raise ValueError(f"unknown sea state {sea_state}; known: {sorted(SEA_STATE_SIGMA)} (DESIGN 8).")
@@ -76,13 +78,14 @@ def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None
     counts = {"success": 0, "crash": 0, "timeout": 0}
     capture_steps = []
     obs = env.reset()
-    if coverage is not None:
-        coverage.new_episodes()
+    if exposure is not None:
+        exposure.new_episodes()
     try:
         while (played < quota).any():
+            counting = played < quota  # envs still playing a counted episode
             obs, _, _, _, info = env.step(policy(obs))
-            if coverage is not None:
-                coverage.record(f"sea state {sea_state}", info)
+            if exposure is not None:
+                exposure.record(f"sea state {sea_state}", info, counting)
             ended = info["success"] | info["crash"] | info["timeout"]
             counted = ended & (played < quota)
             for k in counts:
@@ -99,7 +102,7 @@ def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None
             "capture_time_s": float(np.mean(capture_steps)) * ce.CONTROL_DT_S if capture_steps else float("nan")}
 
 
-def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True, coverage=None):
+def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True, exposure=None):
     """Evaluate a policy at every sea state; returns one row (dict) per sea state."""
     from tqdm import tqdm
 
@@ -109,7 +112,7 @@ def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True, c
     with tqdm(total=quota * len(sea_states), unit="episode", disable=not progress) as bar:
         for s in sea_states:
             bar.set_postfix_str(f"sea state {s}")
-            rows.append(evaluate_sea_state(policy, s, episodes, num_envs, seed, bar.update, coverage))
+            rows.append(evaluate_sea_state(policy, s, episodes, num_envs, seed, bar.update, exposure))
     return rows
 
 

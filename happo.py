@@ -27,7 +27,7 @@ from torch import nn
 
 @dataclass(frozen=True)
 class HAPPOConfig:
-    """Appendix B, Table 2: HAPPO hyperparameters (and the kit's implementation details)."""
+    """Appendix B, Table 3: HAPPO hyperparameters (and the kit's implementation details)."""
 
     hidden: tuple = (128, 128)  # actor and critic hidden layers
     actor_lr: float = 5e-4
@@ -51,6 +51,14 @@ class HAPPOConfig:
     # drone then flew bang-bang on its body rates and flipped (session 2 notes).
     bounded_mean: bool = True
     value_loss_coef: float = 1.0  # clipped value loss (MAPPO style), on normalised returns
+
+
+def config_from_json(d):
+    """A HAPPOConfig from its config.json dict (lists back to tuples). A config written before
+    ``bounded_mean`` existed had unbounded means, so a missing entry reads as False."""
+    d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+    d.setdefault("bounded_mean", False)
+    return HAPPOConfig(**d)
 
 
 class RunningNorm(nn.Module):

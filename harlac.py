@@ -27,9 +27,9 @@ import numpy as np
 import torch
 
 import catch_env as ce
-from coverage import Coverage
+from exposure import Exposure
 from curriculum import StageCurriculum, get_stage, sigma_update
-from happo import HAPPOConfig, Team, gae, happo_update
+from happo import HAPPOConfig, Team, config_from_json, gae, happo_update
 
 
 @dataclass
@@ -53,7 +53,7 @@ class TrainConfig:
             if getattr(self, name) < 1:
                 raise ValueError(f"--{name.replace('_', '-')} must be a positive integer.")
         if isinstance(self.happo, dict):
-            self.happo = HAPPOConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in self.happo.items()})
+            self.happo = config_from_json(self.happo)
         if not self.out:
             self.out = os.path.join("runs", f"{self.method}-seed{self.seed}")
 
@@ -104,7 +104,8 @@ class Trainer:
                                sigma=self.sigma)
         self.iteration, self.env_step = 0, 0
         self.window = deque(maxlen=WINDOW_EPISODES)
-        self.coverage = Coverage(ce.CONTROL_DT_S)  # Sec. 5.1: what Team A was exposed to, per stage
+        self.exposure = Exposure(ce.CONTROL_DT_S)  # Sec. 5.1: what Team A was exposed to, per stage
+        self.stopped = False  # set by train(): True if a Ctrl-C ended the run before its budget
 
     # ------------------------------------------------------------- acting
     @torch.no_grad()
@@ -152,7 +153,7 @@ class Trainer:
         for _ in range(T):
             actions = self.act(obs)
             next_obs, rewards, terminated, truncated, info = self.env.step(actions)
-            self.coverage.record(f"stage {self.stage}", info)
+            self.exposure.record(f"stage {self.stage}", info)
             c = critic_obs(obs)
             for a in agents:
                 obs_buf[a].append(obs[a])
@@ -230,7 +231,7 @@ class Trainer:
         if self.curriculum.stage != self.stage:
             self.stage = self.curriculum.stage
             self.sigma = get_stage(self.stage).sigma
-            self.coverage.new_episodes()
+            self.exposure.new_episodes()
             return changes, self.env.set_stage(self.stage, self.sigma)
         return changes, None
 
@@ -241,7 +242,7 @@ class Trainer:
                 "stage": self.stage, "sigma": self.sigma, "iteration": self.iteration,
                 "env_step": self.env_step, "window": [list(o) for o in self.window],
                 "torch_rng": torch.get_rng_state(), "gen": self.gen.get_state(),
-                "env_rng": json.dumps(self.env.rng.bit_generator.state), "coverage": self.coverage.state_dict()}
+                "env_rng": json.dumps(self.env.rng.bit_generator.state), "exposure": self.exposure.state_dict()}
 
     def load_state_dict(self, state):
         for k, team in self.teams.items():
@@ -254,14 +255,14 @@ class Trainer:
         torch.set_rng_state(state["torch_rng"])
         self.gen.set_state(state["gen"])
         self.env.rng.bit_generator.state = json.loads(state["env_rng"])
-        self.coverage.load_state_dict(state["coverage"])
+        self.exposure.load_state_dict(state["exposure"])
 
     def save(self, name):
-        """Write a checkpoint atomically (a temporary file, then a rename), and coverage.csv."""
+        """Write a checkpoint atomically (a temporary file, then a rename), and exposure.csv."""
         path = os.path.join(self.cfg.out, name)
         torch.save(self.state_dict(), path + ".tmp")
         os.replace(path + ".tmp", path)
-        self.coverage.write_csv(os.path.join(self.cfg.out, "coverage.csv"))
+        self.exposure.write_csv(os.path.join(self.cfg.out, "exposure.csv"))
         return path
 
 
@@ -315,21 +316,55 @@ class StopRequest:
         self.requested = True
 
 
-def train(cfg, resume=False, progress=True):
-    """Train one run to ``cfg.total_steps``; returns the Trainer. Ctrl-C saves and stops."""
+RUN_FILES = ("config.json", "progress.csv", "transitions.csv", "exposure.csv", "checkpoint.pt")
+
+
+def prepare_run_folder(out, overwrite):
+    """Make the run folder of a fresh run. One that already holds a run is an error (so that
+    a finished run is never appended to or overwritten by accident) unless ``overwrite``,
+    which deletes that run's files first."""
+    os.makedirs(out, exist_ok=True)
+    old = [f for f in os.listdir(out) if f in RUN_FILES or (f.startswith("checkpoint_stage") and f.endswith(".pt"))]
+    if old and not overwrite:
+        raise ValueError(f"{out} already holds a run ({', '.join(sorted(old))}): continue it with "
+                         f"--resume {out}, or start it again with --overwrite.")
+    for f in old:
+        os.remove(os.path.join(out, f))
+
+
+def load_checkpoint(trainer, path):
+    """Restore a Trainer from a checkpoint; one that does not fit this version is a clear error."""
+    state = torch.load(path, weights_only=True)
+    if "exposure" not in state:  # written before the exposure histograms existed
+        print(f"{path} has no exposure histograms (an older checkpoint): they restart empty", file=sys.stderr)
+        state["exposure"] = Exposure(ce.CONTROL_DT_S).state_dict()
+    try:
+        trainer.load_state_dict(state)
+    except (RuntimeError, KeyError) as e:
+        raise ValueError(f"{path} does not fit this version's networks or trainer (was it written by an "
+                         f"older version of the kit?): {str(e).splitlines()[0]}") from None
+
+
+def train(cfg, resume=False, progress=True, overwrite=False):
+    """Train one run to ``cfg.total_steps``; returns the Trainer. Ctrl-C saves and stops
+    (``trainer.stopped`` is then True)."""
     from tqdm import tqdm
 
-    os.makedirs(cfg.out, exist_ok=True)
+    if not resume:
+        prepare_run_folder(cfg.out, overwrite)
     trainer = Trainer(cfg)
     ckpt = os.path.join(cfg.out, "checkpoint.pt")
     if resume:
-        trainer.load_state_dict(torch.load(ckpt, weights_only=True))
+        load_checkpoint(trainer, ckpt)
         last = trainer.iteration
         truncate_csv(os.path.join(cfg.out, "progress.csv"), lambda r: int(r["iteration"]) <= last)
         truncate_csv(os.path.join(cfg.out, "transitions.csv"),
                      lambda r: int(r["env_step"]) <= trainer.env_step)
     with open(os.path.join(cfg.out, "config.json"), "w") as f:
         f.write(config_to_json(cfg))
+    if not os.path.exists(os.path.join(cfg.out, "transitions.csv")):  # a header, even if no stage changes
+        with open(os.path.join(cfg.out, "transitions.csv"), "w") as f:
+            f.write(",".join(TRANSITION_KEYS) + "\n")
     obs = trainer.env.set_stage(trainer.stage, trainer.sigma)
     bar = tqdm(total=cfg.total_steps, initial=min(trainer.env_step, cfg.total_steps), unit="step",
                unit_scale=True, disable=not progress, dynamic_ncols=True)
@@ -365,6 +400,7 @@ def train(cfg, resume=False, progress=True):
                       f"{row['r_bar']:>5.2f} {row['success']:>5.2f} {row['crash']:>5.2f} "
                       f"{row['timeout']:>5.2f} {row['r_A']:>7.3f} {row['steps_per_s']:>8,.0f}")
         trainer.save("checkpoint.pt")
+        trainer.stopped = stop.requested
         if stop.requested:
             bar.write(f"interrupted: saved the last complete iteration ({trainer.iteration}) to {ckpt}; "
                       f"continue with --resume {cfg.out}")
@@ -411,9 +447,13 @@ def parse_train_args(argv):
     parser.add_argument("--resume", metavar="DIR", default=None,
                         help="continue the run in DIR from its last checkpoint; other flags must match "
                              "its config.json (only --total-steps may change)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="start a fresh run in --out even if it holds one (its files are deleted first)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar (the per-iteration lines stay)")
     args = parser.parse_args(argv)
-    given = {k: v for k, v in vars(args).items() if v is not None and k not in ("resume", "no_progress")}
+    if args.resume and args.overwrite:
+        parser.error("--resume continues a run and --overwrite deletes it: give one of them.")
+    given = {k: v for k, v in vars(args).items() if v is not None and k not in ("resume", "no_progress", "overwrite")}
     if args.resume:
         path = os.path.join(args.resume, "config.json")
         if not os.path.exists(os.path.join(args.resume, "checkpoint.pt")) or not os.path.exists(path):
@@ -427,11 +467,22 @@ def parse_train_args(argv):
                 f"{k} (run: {a!r}, given: {b!r})" for k, (a, b) in clash.items()))
         saved.update(given)
         saved["out"] = args.resume  # the folder given, wherever the run was started from
-        return TrainConfig(**saved), True, not args.no_progress
+        return TrainConfig(**saved), True, not args.no_progress, False
     try:
-        return TrainConfig(**given), False, not args.no_progress
+        return TrainConfig(**given), False, not args.no_progress, args.overwrite
     except ValueError as e:
         parser.error(str(e))
+
+
+def train_command(argv):
+    """`python harlac.py train`: exit status 0 when the budget is reached, 130 when stopped."""
+    cfg, resume, progress, overwrite = parse_train_args(argv)
+    try:
+        trainer = train(cfg, resume, progress, overwrite)
+    except ValueError as e:
+        print(f"harlac.py train: {e}", file=sys.stderr)
+        return 1
+    return 130 if trainer.stopped else 0
 
 
 def eval_command(argv):
@@ -440,7 +491,7 @@ def eval_command(argv):
 
     parser = argparse.ArgumentParser(prog="harlac.py eval", description="Evaluate a trained run (mean actions, "
                                      "DR wind, no adversary, waves where the wind blows) at each sea state "
-                                     "(Sec. 4.3, Table 3; sigmas of DESIGN 8) and write eval.csv.")
+                                     "(Sec. 4.3, Table 2; sigmas of DESIGN 8) and write eval.csv.")
     parser.add_argument("run_dir", nargs="?", help="run folder of `harlac.py train` (its checkpoint.pt)")
     parser.add_argument("--episodes", type=int, default=1024, help="episodes per sea state (default 1024)")
     parser.add_argument("--sea-states", type=int, nargs="+", default=sorted(evaluation.SEA_STATE_SIGMA),
@@ -466,12 +517,14 @@ def eval_command(argv):
         except (FileNotFoundError, ValueError) as e:
             parser.error(str(e))
         out = args.out or args.run_dir
-    coverage = Coverage(ce.CONTROL_DT_S)
+    exposure = Exposure(ce.CONTROL_DT_S)
     rows = evaluation.evaluate(policy, args.sea_states, args.episodes, args.num_envs, args.seed,
-                               progress=not args.no_progress, coverage=coverage)
+                               progress=not args.no_progress, exposure=exposure)
+    for r in rows:  # which policy was evaluated: reproduce re-evaluates a run trained further
+        r["checkpoint_step"] = getattr(policy, "env_step", "scripted")
     os.makedirs(out, exist_ok=True)
     evaluation.write_csv(os.path.join(out, "eval.csv"), evaluation.EVAL_KEYS, rows)
-    coverage.write_csv(os.path.join(out, "eval_coverage.csv"))
+    exposure.write_csv(os.path.join(out, "eval_exposure.csv"))
     print(evaluation.format_table(rows))
     print(f"wrote {os.path.join(out, 'eval.csv')}")
     return rows
@@ -508,12 +561,18 @@ def reproduce_command(argv):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be a positive integer.")
     if args.summarize_only:
-        rows = reproduce.summarize(args.out, args.methods, args.seeds, args.sea_states)
+        rows = reproduce.summarize(args.out, args.methods, args.seeds, args.sea_states, args.total_steps,
+                                   args.episodes)
         evaluation.write_csv(os.path.join(args.out, "summary.csv"), reproduce.SUMMARY_KEYS, rows)
         print(reproduce.format_summary(rows))
-        return rows
-    return reproduce.reproduce(args.methods, args.seeds, args.workers, args.total_steps, args.episodes,
-                               args.sea_states, args.out, args.num_envs, progress=not args.no_progress)
+        return 0
+    try:
+        reproduce.reproduce(args.methods, args.seeds, args.workers, args.total_steps, args.episodes,
+                            args.sea_states, args.out, args.num_envs, progress=not args.no_progress)
+    except (RuntimeError, ValueError) as e:
+        print(f"harlac.py reproduce: {e}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def figures_command(argv):
@@ -521,7 +580,7 @@ def figures_command(argv):
     from figures import make_figures
 
     parser = argparse.ArgumentParser(prog="harlac.py figures", description="Rebuild every figure (Fig. 1-3, "
-                                     "the equation figures, the Sec. 5.1 coverage figure) from the run folders "
+                                     "the equation figures, the Sec. 5.1 exposure figure) from the run folders "
                                      "<method>-seed<k> under --results and from the code; see "
                                      "figures/make_figures.py for the list.")
     parser.add_argument("--results", default="results", help="folder of the run folders (default results)")
@@ -573,7 +632,7 @@ def play_command(argv):
     return 0
 
 
-COMMANDS = {"train": lambda rest: train(*parse_train_args(rest)), "eval": eval_command,
+COMMANDS = {"train": train_command, "eval": eval_command,
             "reproduce": reproduce_command, "figures": figures_command, "play": play_command}
 
 

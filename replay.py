@@ -57,7 +57,8 @@ def render_frame(env, size=IMAGE_SIZE):
 def play(policy, sea_state, episodes=1, seed=0, gui=False, first_success=False):
     """Play ``episodes`` episodes in one scene; returns (outcomes, frames).
 
-    outcomes: one (outcome name, length in steps) per episode played. frames: a list of
+    outcomes: one (outcome name, length in steps) per episode played ("nonfinite" for a
+    physics blow-up, which the env resets like any other ending). frames: a list of
     (H, W, 3) arrays, every ``FRAME_EVERY`` steps (none with ``gui``). With
     ``first_success`` the frames kept are those of the first successful episode (the
     others are played and reported, their frames dropped), and playing stops there.
@@ -76,7 +77,7 @@ def play(policy, sea_state, episodes=1, seed=0, gui=False, first_success=False):
             elif env.steps[0] % FRAME_EVERY == 0:
                 episode_frames.append(render_frame(env))
             obs, _, _, _, info = env.step(policy(obs))
-            ended = [k for k in ("success", "crash", "timeout") if info[k][0]]
+            ended = [k for k in ("success", "crash", "timeout", "nonfinite") if info[k][0]]
             if ended:
                 outcomes.append((ended[0], int(info["episode_length"][0])))
                 if not first_success:

@@ -29,7 +29,6 @@ import numpy as np
 
 from evaluation import write_csv
 
-METHODS = ("harl-ac", "dr", "baseline-ss4")
 METRICS = ("success", "crash", "timeout")
 SUMMARY_KEYS = ("method", "kind", "key", "metric", "n", "median", "mean", "ci_low", "ci_high", "paper")
 HARLAC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "harlac.py")
@@ -123,37 +122,62 @@ def trained_steps(run):
 
 
 def eval_covers(run, sea_states, episodes):
-    """Whether the run's eval.csv has every asked sea state with at least ``episodes``."""
+    """Whether the run's eval.csv evaluated its current checkpoint at every asked sea state
+    with at least ``episodes`` episodes."""
     path = os.path.join(run, "eval.csv")
     if not os.path.exists(path):
         return False
-    have = {int(r["sea_state"]): int(r["episodes"]) for r in read_csv(path)}
+    rows = read_csv(path)
+    steps = trained_steps(run)
+    have = {int(r["sea_state"]): int(r["episodes"]) for r in rows if r.get("checkpoint_step") == str(steps)}
     return all(have.get(s, 0) >= episodes for s in sea_states)
+
+
+def check_run_config(run, method, seed, num_envs):
+    """A run folder that exists must hold the run asked for (same config but the budget)."""
+    path = os.path.join(run, "config.json")
+    if not os.path.exists(path):
+        return
+    import json
+
+    from harlac import TrainConfig, config_to_json
+
+    with open(path) as f:
+        saved = json.load(f)
+    want = json.loads(config_to_json(TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run)))
+    differ = sorted(k for k in want if k not in ("out", "total_steps") and saved.get(k) != want[k])
+    if differ:
+        raise ValueError(f"{run} holds a run with another config ({', '.join(differ)} differ from a default "
+                         f"`train --method {method} --seed {seed} --num-envs {num_envs}`): move it away or "
+                         "give reproduce another --out.")
 
 
 def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=64):
     """The ``harlac.py`` commands still needed for one method x seed (maybe none)."""
     run, cmds = run_dir(out, method, seed), []
+    check_run_config(run, method, seed, num_envs)
     steps = trained_steps(run)
     if steps < total_steps:
         if steps:
             cmds.append(["train", "--resume", run, "--total-steps", str(total_steps), "--no-progress"])
-        else:
+        else:  # nothing trained worth keeping (at most a few iterations before a first checkpoint)
             cmds.append(["train", "--method", method, "--seed", str(seed), "--total-steps", str(total_steps),
-                         "--num-envs", str(num_envs), "--out", run, "--no-progress"])
+                         "--num-envs", str(num_envs), "--out", run, "--overwrite", "--no-progress"])
     if cmds or not eval_covers(run, sea_states, episodes):
         cmds.append(["eval", run, "--episodes", str(episodes), "--num-envs", str(num_envs), "--no-progress",
                      "--sea-states", *map(str, sea_states)])
     return cmds
 
 
-def run_job(run, cmds, stop):
+def run_job(run, cmds, stop, total_steps):
     """Run one job's commands in order, logging to RUN/reproduce.log; returns an error or None."""
     os.makedirs(run, exist_ok=True)
     with open(os.path.join(run, "reproduce.log"), "a") as log:
         for cmd in cmds:
             if stop["requested"]:
-                return "not started: interrupted"
+                return "not finished: interrupted"
+            if cmd[0] == "eval" and trained_steps(run) < total_steps:
+                return f"not evaluated: trained {trained_steps(run):,} of {total_steps:,} steps"
             log.write(f"$ python harlac.py {' '.join(cmd)}\n")
             log.flush()
             rc = subprocess.run([sys.executable, HARLAC, *cmd], stdout=log, stderr=subprocess.STDOUT).returncode
@@ -174,7 +198,7 @@ def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, n
     bar = tqdm(total=len(todo), unit="job", disable=not progress)
     pool = ThreadPoolExecutor(max_workers=workers)
     try:
-        futures = {pool.submit(run_job, run_dir(out, m, s), c, stop): (m, s) for m, s, c in todo}
+        futures = {pool.submit(run_job, run_dir(out, m, s), c, stop, total_steps): (m, s) for m, s, c in todo}
         for fut in as_completed(futures):
             m, s = futures[fut]
             error = fut.result()
@@ -191,7 +215,7 @@ def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, n
         raise
     pool.shutdown()
     bar.close()
-    rows = summarize(out, methods, seeds, sea_states)
+    rows = summarize(out, methods, seeds, sea_states, total_steps, episodes)
     write_csv(os.path.join(out, "summary.csv"), SUMMARY_KEYS, rows)
     print(format_summary(rows))
     print(f"wrote {os.path.join(out, 'summary.csv')}; {(time.perf_counter() - start) / 60:.1f} min")
@@ -209,8 +233,27 @@ def stats_row(method, kind, key, metric, values, paper=math.nan):
             "paper": paper}
 
 
-def summarize(out, methods, seeds, sea_states):
-    """summary.csv rows from the run folders OUT/<method>-seed<k> that exist.
+def complete_runs(out, method, seeds, sea_states, total_steps=None, episodes=1):
+    """The run folders of a method that are trained (to ``total_steps``, if given) and
+    evaluated on their last checkpoint at the sea states; and the others, with the reason."""
+    complete, left_out = [], []
+    for s in range(seeds):
+        run = run_dir(out, method, s)
+        if not os.path.exists(os.path.join(run, "checkpoint.pt")):
+            continue
+        steps = trained_steps(run)
+        if total_steps and steps < total_steps:
+            left_out.append((run, f"trained {steps:,} of {total_steps:,} steps"))
+        elif not eval_covers(run, sea_states, episodes):
+            left_out.append((run, "not evaluated on its last checkpoint at every sea state"))
+        else:
+            complete.append(run)
+    return complete, left_out
+
+
+def summarize(out, methods, seeds, sea_states, total_steps=None, episodes=1):
+    """summary.csv rows from the complete run folders OUT/<method>-seed<k> (``complete_runs``;
+    the others are named on stderr).
 
     kind ``eval``: key = sea state, metric success / crash / timeout, rates in [0, 1];
     kind ``transition``: key 0->1, 1->2, 2->3, metric env_step (runs that kept the stage);
@@ -219,8 +262,10 @@ def summarize(out, methods, seeds, sea_states):
     """
     rows = []
     for m in methods:
-        runs = [run_dir(out, m, s) for s in range(seeds)]
-        evals = [read_csv(os.path.join(r, "eval.csv")) for r in runs if os.path.exists(os.path.join(r, "eval.csv"))]
+        runs, left_out = complete_runs(out, m, seeds, sea_states, total_steps, episodes)
+        for run, why in left_out:
+            print(f"left out of the summary: {run}: {why}", file=sys.stderr)
+        evals = [read_csv(os.path.join(r, "eval.csv")) for r in runs]
         for s in sea_states:
             for metric in METRICS:
                 values = [float(r[metric]) for e in evals for r in e if int(r["sea_state"]) == s]
@@ -228,11 +273,10 @@ def summarize(out, methods, seeds, sea_states):
                 rows.append(stats_row(m, "eval", str(s), metric, values, paper))
         trans = [final_transition_steps(read_csv(os.path.join(r, "transitions.csv")))
                  for r in runs if os.path.exists(os.path.join(r, "transitions.csv"))]
-        for k in range(3):
+        for k in range(3 if m != "baseline-ss4" else 0):  # Baseline SS4 has no curriculum
             paper = PAPER_TRANSITIONS_M[m][k] * 1e6 if m in PAPER_TRANSITIONS_M else math.nan
             rows.append(stats_row(m, "transition", f"{k}->{k + 1}", "env_step", [t[k] for t in trans], paper))
-        finals = [read_csv(os.path.join(r, "progress.csv"))[-1] for r in runs
-                  if os.path.exists(os.path.join(r, "progress.csv"))]
+        finals = [read_csv(os.path.join(r, "progress.csv"))[-1] for r in runs]
         for metric in METRICS:
             paper = PAPER_TRAIN_SUCCESS.get(m, math.nan) / 100 if metric == "success" else math.nan
             rows.append(stats_row(m, "train", "final", metric, [float(f[metric]) for f in finals], paper))
@@ -251,7 +295,7 @@ def format_summary(rows):
         if not r["n"]:
             return "not kept by any run" + (f" | paper {r['paper'] / 1e6:.0f} M" if np.isfinite(r["paper"]) else "")
         ci = "" if not np.isfinite(r["ci_low"]) else f" [{r['ci_low'] / 1e6:.2f}, {r['ci_high'] / 1e6:.2f}]"
-        paper = f"{r['paper'] / 1e6:.0f} M of 250 M" if np.isfinite(r["paper"]) else "-"
+        paper = f"{r['paper'] / 1e6:.0f} M of {PAPER_TOTAL_STEPS / 1e6:.0f} M" if np.isfinite(r["paper"]) else "-"
         return f"mean {r['mean'] / 1e6:.2f} M{ci} (n={r['n']}) | paper {paper}"
 
     lines = ["rates in %: median; mean [95% CI] over seeds (n runs) | the paper's number (Sec. 5.1-5.2)"]

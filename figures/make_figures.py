@@ -13,11 +13,12 @@
 | ``eq_deck_motion.png``       | Sec. 3.2, Table 1        | ``sea.Sea`` in each stage               |
 | ``eq_stage_ema.png``         | Sec. 3.4                 | ``curriculum.StageCurriculum``          |
 | ``eq_sigma_rule.png``        | Sec. 3.5                 | ``curriculum.sigma_update``             |
-| ``coverage.png``             | Sec. 5.1 (open question) | runs' coverage.csv, eval_coverage.csv   |
+| ``exposure.png``             | Sec. 5.1 (open question) | runs' exposure.csv, eval_exposure.csv   |
 
 A run folder is ``<method>-seed<k>`` under ``--results``; every such folder must hold the
-CSVs its figures read, and a missing one is an error that says which command writes it.
-Methods without any run folder are left out of the plots (and named in the output).
+CSVs its figures read, and a missing one is an error that says how it is made. Methods
+without any run folder are left out of the plots (and named in the output); so is the
+scripted reference line of Fig. 3 if ``scripted/eval.csv`` is missing.
 """
 
 import csv
@@ -33,16 +34,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-import coverage as cv  # noqa: E402
+import exposure as ex  # noqa: E402
 import curriculum  # noqa: E402
 import sea  # noqa: E402
 import wind  # noqa: E402
-from reproduce import final_transition_steps, mean_ci  # noqa: E402
+from catch_env import METHODS  # noqa: E402
+from reproduce import METRICS, final_transition_steps, mean_ci  # noqa: E402
 
-METHODS = ("harl-ac", "dr", "baseline-ss4")
 LABELS = {"harl-ac": "HARL-AC (adversarial)", "dr": "DR (stochastic)", "baseline-ss4": "Baseline SS4"}
 COLORS = {"harl-ac": "tab:red", "dr": "tab:blue", "baseline-ss4": "tab:gray"}
-METRICS = ("success", "crash", "timeout")
 DPI = 80
 
 
@@ -50,11 +50,20 @@ class MissingResults(Exception):
     """A CSV a figure needs is not there; the message says which command writes it."""
 
 
-def read_csv(path, writer):
+def read_needed_csv(path, how):
+    """Rows of a CSV a figure needs; ``how`` says how the file is made, for the error."""
     if not os.path.exists(path):
-        raise MissingResults(f"{path} is missing; `{writer}` writes it.")
+        raise MissingResults(f"{path} is missing: {how}.")
     with open(path) as f:
         return list(csv.DictReader(f))
+
+
+def made_by_train(run):
+    return f"it is written by `python harlac.py train --out {run}` (is {run} a run folder?)"
+
+
+def made_by_eval(run):
+    return f"run `python harlac.py eval {run}`"
 
 
 def find_runs(results):
@@ -121,7 +130,7 @@ def training_curves(runs):
     """Per method: env-step grid (M,), rates (seeds, M, 3) on it (NaN after a run ends)."""
     curves = {}
     for method, folders in runs.items():
-        tables = [read_csv(os.path.join(r, "progress.csv"), f"python harlac.py train --out {r}") for r in folders]
+        tables = [read_needed_csv(os.path.join(r, "progress.csv"), made_by_train(r)) for r in folders]
         grid = sorted({int(row["env_step"]) for t in tables for row in t})
         index = {s: i for i, s in enumerate(grid)}
         rates = np.full((len(tables), len(grid), 3), np.nan)
@@ -148,24 +157,26 @@ def fig2_training(runs, out):
     for method, (grid, rates) in curves.items():
         x = grid / 1e6
         stats = ci_band(rates)  # (M, 3 metrics, mean/lo/hi)
-        trans = [final_transition_steps(read_csv(os.path.join(r, "transitions.csv"),
-                                                 f"python harlac.py train --out {r}")) for r in runs[method]]
+        trans = [final_transition_steps(read_needed_csv(os.path.join(r, "transitions.csv"), made_by_train(r)))
+                 for r in runs[method]]
+        kept = [sum(np.isfinite(t[k]) for t in trans) for k in range(3)]
         for j, (ax, metric) in enumerate(zip(axes, METRICS)):
             ax.plot(x, stats[:, j, 0], color=COLORS[method], lw=1.2,
-                    label=f"{LABELS[method]}, {len(runs[method])} seed(s)")
+                    label=f"{LABELS[method]}, {len(runs[method])} seed(s); transitions kept by "
+                          f"{'/'.join(map(str, kept))} of them")
             ax.fill_between(x, stats[:, j, 1], stats[:, j, 2], color=COLORS[method], alpha=0.2, lw=0)
             for k in range(3):
                 mean, lo, hi = mean_ci([t[k] for t in trans])
                 if np.isfinite(mean):
-                    ax.axvline(mean / 1e6, color=COLORS[method], lw=1.5, ls="--")
+                    ax.axvline(mean / 1e6, color=COLORS[method], lw=1.5)
                     if np.isfinite(lo):
                         ax.axvspan(lo / 1e6, hi / 1e6, color=COLORS[method], alpha=0.1, lw=0)
     for ax, metric, better in zip(axes, METRICS, ("higher", "lower", "lower")):
         ax.set_ylabel(f"{metric} rate\n(last 512 episodes)")
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
-        ax.set_title(f"({'abc'[METRICS.index(metric)]}) training {metric} rate ({better} is better); dashed: "
-                     "stage transitions 0->1, 1->2, 2->3 (mean, band 95% CI)", fontsize=9)
+        ax.set_title(f"({'abc'[METRICS.index(metric)]}) training {metric} rate ({better} is better); bars: "
+                     "stage transitions 0->1, 1->2, 2->3 kept by a run (mean, band 95% CI)", fontsize=9)
     axes[0].legend(fontsize=8, loc="lower right")
     axes[-1].set_xlabel("env steps (millions)")
     fig.tight_layout()
@@ -176,10 +187,15 @@ def fig2_training(runs, out):
 def fig3_sea_states(runs, results, out):
     """Fig. 3a-c: per sea state, box plots over seeds of each method's eval rates, and the
     scripted controller as a reference line."""
-    evals = {m: [read_csv(os.path.join(r, "eval.csv"), f"python harlac.py eval {r}") for r in folders]
+    evals = {m: [read_needed_csv(os.path.join(r, "eval.csv"), made_by_eval(r)) for r in folders]
              for m, folders in runs.items()}
     scripted_path = os.path.join(results, "scripted", "eval.csv")
-    scripted = {int(r["sea_state"]): r for r in read_csv(scripted_path, "python harlac.py eval --policy scripted")}
+    scripted = {}
+    if os.path.exists(scripted_path):
+        scripted = {int(r["sea_state"]): r for r in read_needed_csv(scripted_path, "")}
+    else:
+        print(f"no {scripted_path} (`python harlac.py eval --policy scripted --out {os.path.dirname(scripted_path)}`): "
+              "Fig. 3 has no scripted reference line")
     states = sorted({int(r["sea_state"]) for e in evals.values() for t in e for r in t})
     methods = [m for m in METHODS if m in evals]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
@@ -188,18 +204,23 @@ def fig3_sea_states(runs, results, out):
         for i, m in enumerate(methods):
             data = [[float(r[metric]) for t in evals[m] for r in t if int(r["sea_state"]) == s] for s in states]
             pos = np.arange(len(states)) + (i - (len(methods) - 1) / 2) * width
-            bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, showfliers=True)
+            # Sec. 5.2: "Boxes use a 95% CI to determine outliers": whiskers at the 2.5 and
+            # 97.5 percentiles, points beyond them drawn as outliers
+            bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, showfliers=True,
+                            whis=(2.5, 97.5))
             for patch in bp["boxes"]:
                 patch.set(facecolor=COLORS[m], alpha=0.5)
             ax.plot([], [], color=COLORS[m], lw=6, alpha=0.5, label=f"{LABELS[m]} ({len(evals[m])} seeds)")
-        ref = [float(scripted[s][metric]) if s in scripted else np.nan for s in states]
-        ax.plot(np.arange(len(states)), ref, "k:", marker="x", label="scripted controller")
+        if scripted:
+            ref = [float(scripted[s][metric]) if s in scripted else np.nan for s in states]
+            ax.plot(np.arange(len(states)), ref, "k:", marker="x", label="scripted controller")
         ax.set_xticks(np.arange(len(states)), [str(s) for s in states])
         ax.set_xlabel("sea state (0/4/5 in distribution, 7/8/10 out)")
         ax.set_ylabel(f"{metric} rate")
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
-        ax.set_title(f"({'abc'[METRICS.index(metric)]}) eval {metric} rate", fontsize=10)
+        ax.set_title(f"({'abc'[METRICS.index(metric)]}) eval {metric} rate; whiskers 2.5-97.5 percentiles",
+                     fontsize=10)
     axes[0].legend(fontsize=7, loc="lower left")
     fig.tight_layout()
     return save(fig, out, "fig3_sea_states.png")
@@ -369,7 +390,7 @@ def eq_sigma_rule(out, runs=None):
     if runs:
         b = axes[0, 1]
         for r in runs:
-            rows = read_csv(os.path.join(r, "progress.csv"), f"python harlac.py train --out {r}")
+            rows = read_needed_csv(os.path.join(r, "progress.csv"), made_by_train(r))
             x = [int(row["env_step"]) / 1e6 for row in rows]
             b.plot(x, [float(row["sigma"]) for row in rows], lw=1, label=f"sigma, {os.path.basename(r)}")
             b.plot(x, [float(row["stage"]) for row in rows], lw=0.8, ls="--", color="k")
@@ -382,30 +403,37 @@ def eq_sigma_rule(out, runs=None):
     return save(fig, out, "eq_sigma_rule.png")
 
 
-# ----------------------------------------------------------------- coverage (Sec. 5.1)
-COVERAGE_GROUPS = (("coverage.csv", "stage 2", "training, stage 2"),
-                   ("coverage.csv", "stage 3", "training, stage 3"),
-                   ("eval_coverage.csv", "sea state 5", "eval, sea state 5"))
+# ----------------------------------------------------------------- exposure (Sec. 5.1)
+EXPOSURE_GROUPS = (("exposure.csv", "stage 2", "training, stage 2"),
+                   ("exposure.csv", "stage 3", "training, stage 3"),
+                   ("eval_exposure.csv", "sea state 5", "eval, sea state 5"))
 
 
-def fig_coverage(runs, out):
-    """Sec. 5.1: what Team A was exposed to, HARL-AC vs DR: histograms (summed over seeds)."""
-    methods = [m for m in ("harl-ac", "dr") if m in runs]
-    if not methods:
-        raise MissingResults("the coverage figure needs harl-ac or dr run folders.")
+def read_exposure(runs, methods):
+    """{(method, file, group, quantity): (bin_low, bin_high, count summed over the seeds)}."""
     tables = {}
     for m in methods:
         for r in runs[m]:
-            for name in ("coverage.csv", "eval_coverage.csv"):
+            for name, how in (("exposure.csv", f"{made_by_train(r)}; a run trained before the exposure "
+                                               "histograms existed has none: retrain it or move it away"),
+                              ("eval_exposure.csv", made_by_eval(r))):
                 path = os.path.join(r, name)
-                writer = f"python harlac.py train --out {r}" if name == "coverage.csv" else f"python harlac.py eval {r}"
-                read_csv(path, writer)  # raises with the command if missing
-                for key, (lo, hi, count) in cv.read_coverage_csv(path).items():
+                read_needed_csv(path, how)  # raises, saying how to make it, if missing
+                for key, (lo, hi, count) in ex.read_exposure_csv(path).items():
                     k = (m, name) + key
                     tables[k] = (lo, hi, tables[k][2] + count if k in tables else count)
-    quantities = list(cv.COVERAGE_BINS)
-    fig, axes = plt.subplots(len(COVERAGE_GROUPS), len(quantities), figsize=(15, 9))
-    for i, (name, group, title) in enumerate(COVERAGE_GROUPS):
+    return tables
+
+
+def fig_exposure(runs, out):
+    """Sec. 5.1: what Team A was exposed to, HARL-AC vs DR: histograms (summed over seeds)."""
+    methods = [m for m in ("harl-ac", "dr") if m in runs]
+    if not methods:
+        raise MissingResults("the exposure figure needs harl-ac or dr run folders.")
+    tables = read_exposure(runs, methods)
+    quantities = list(ex.EXPOSURE_BINS)
+    fig, axes = plt.subplots(len(EXPOSURE_GROUPS), len(quantities), figsize=(18, 9))
+    for i, (name, group, title) in enumerate(EXPOSURE_GROUPS):
         for j, q in enumerate(quantities):
             ax = axes[i, j]
             for m in methods:
@@ -414,7 +442,7 @@ def fig_coverage(runs, out):
                     continue
                 lo, hi, count = tables[key]
                 density = count / count.sum() / (hi - lo)
-                p95 = cv.histogram_quantile(lo, hi, count, 0.95)
+                p95 = ex.histogram_quantile(lo, hi, count, 0.95)
                 ax.stairs(density, np.append(lo, hi[-1]), color=COLORS[m], lw=1.3,
                           label=f"{m}: p95 {p95:.2f}")
             ax.set_title(f"{title}: {q}", fontsize=8)
@@ -422,7 +450,7 @@ def fig_coverage(runs, out):
             ax.grid(alpha=0.3)
     fig.suptitle("Sec. 5.1: exposure of Team A (density per unit; last bin holds everything beyond)", fontsize=10)
     fig.tight_layout()
-    return save(fig, out, "coverage.png")
+    return save(fig, out, "exposure.png")
 
 
 # ----------------------------------------------------------------- all
@@ -435,7 +463,7 @@ def make_all(results="results", out="figures"):
         print(f"no run folders for {', '.join(missing)} under {results}: left out of the figures")
     paths = [fig1_flowchart(out), fig2_training(runs, out), fig3_sea_states(runs, results, out)]
     paths += [eq_dryden(out), eq_dr_wind(out), eq_pm_spectrum(out), eq_deck_motion(out), eq_stage_ema(out),
-              eq_sigma_rule(out, runs.get("harl-ac")), fig_coverage(runs, out)]
+              eq_sigma_rule(out, runs.get("harl-ac")), fig_exposure(runs, out)]
     return paths
 
 

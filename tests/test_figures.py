@@ -6,12 +6,12 @@ import os
 import numpy as np
 import pytest
 
-import coverage as cv
+import exposure as ex
 import harlac
 from figures import make_figures
 
 EXPECTED = ("fig1_flowchart.png", "fig2_training.png", "fig3_sea_states.png", "eq_dryden.png", "eq_dr_wind.png",
-            "eq_pm_spectrum.png", "eq_deck_motion.png", "eq_stage_ema.png", "eq_sigma_rule.png", "coverage.png")
+            "eq_pm_spectrum.png", "eq_deck_motion.png", "eq_stage_ema.png", "eq_sigma_rule.png", "exposure.png")
 
 
 def write(path, rows):
@@ -41,13 +41,13 @@ def synthetic_results(root, seeds=2):
                   [{"batch": k, "env_step": (10 * k + s) * 8192, "from_stage": k - 1, "to_stage": k, "r_bar": 0.61}
                    for k in (1, 2, 3)])
             write(os.path.join(run, "eval.csv"),
-                  [{"sea_state": ss, "sigma": 0, "episodes": 64, "success": 0.9 - 0.05 * k, "crash": 0.05 + 0.05 * k,
-                    "timeout": 0.05, "capture_time_s": 3.5} for k, ss in enumerate(sea_states)])
-            for name, groups in (("coverage.csv", ("stage 2", "stage 3")),
-                                 ("eval_coverage.csv", tuple(f"sea state {ss}" for ss in sea_states))):
-                c = cv.Coverage(0.02)
+                  [{"sea_state": ss, "sigma": 0, "episodes": 64, "success": 0.85 - 0.05 * k + rng.uniform(0, 0.1),
+                    "crash": 0.05 + 0.05 * k, "timeout": 0.05, "capture_time_s": 3.5} for k, ss in enumerate(sea_states)])
+            for name, groups in (("exposure.csv", ("stage 2", "stage 3")),
+                                 ("eval_exposure.csv", tuple(f"sea state {ss}" for ss in sea_states))):
+                c = ex.Exposure(0.02)
                 for g in groups:
-                    c.counts.update({(g, q): rng.integers(0, 50, b) for q, (_, _, b) in cv.COVERAGE_BINS.items()})
+                    c.counts.update({(g, q): rng.integers(0, 50, b) for q, (_, _, b) in ex.EXPOSURE_BINS.items()})
                 c.write_csv(os.path.join(run, name))
     write(os.path.join(root, "scripted", "eval.csv"),
           [{"sea_state": ss, "sigma": 0, "episodes": 64, "success": 0.5, "crash": 0.3, "timeout": 0.2,
@@ -72,7 +72,7 @@ def test_figures_writes_every_png(tmp_path, capsys):
     assert sorted(os.listdir(tmp_path / "figs")) == sorted(EXPECTED)
 
 
-@pytest.mark.parametrize("victim", ["harl-ac-seed1/eval.csv", "dr-seed0/coverage.csv", "scripted/eval.csv",
+@pytest.mark.parametrize("victim", ["harl-ac-seed1/eval.csv", "dr-seed0/exposure.csv", "dr-seed1/transitions.csv",
                                     "harl-ac-seed0/progress.csv"])
 def test_figures_missing_csv_is_a_clear_error(tmp_path, capsys, victim):
     synthetic_results(str(tmp_path / "results"))
@@ -82,6 +82,20 @@ def test_figures_missing_csv_is_a_clear_error(tmp_path, capsys, victim):
     assert code == 1
     assert victim.split("/")[1] in err and "missing" in err and "python harlac.py" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_figures_without_the_scripted_reference_leave_its_line_out(tmp_path, capsys):
+    synthetic_results(str(tmp_path / "results"))
+    os.remove(tmp_path / "results" / "scripted" / "eval.csv")
+    assert harlac.main(["figures", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "figs")]) == 0
+    assert "no scripted reference line" in capsys.readouterr().out
+    assert (tmp_path / "figs" / "fig3_sea_states.png").exists()
+
+
+def test_fig1_flowchart_alone(tmp_path):
+    """Fig. 1 needs no results: it is drawn from the method's structure."""
+    path = make_figures.fig1_flowchart(str(tmp_path))
+    assert png_size(path)[0] >= 600
 
 
 def test_figures_without_runs_is_a_clear_error(tmp_path, capsys):

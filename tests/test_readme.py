@@ -6,7 +6,7 @@ import re
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIGURES = ("fig1_flowchart.png", "fig2_training.png", "fig3_sea_states.png", "eq_dryden.png", "eq_dr_wind.png",
-           "eq_pm_spectrum.png", "eq_deck_motion.png", "eq_stage_ema.png", "eq_sigma_rule.png", "coverage.png",
+           "eq_pm_spectrum.png", "eq_deck_motion.png", "eq_stage_ema.png", "eq_sigma_rule.png", "exposure.png",
            "play.gif")
 
 
@@ -44,8 +44,9 @@ def test_every_indexed_function_exists_and_is_tested():
                 sources += f.read()
         for name in names:
             resolve(name)
-            leaf = name.split(".")[-1]
-            assert re.search(rf"\b{leaf}\b", sources), f"{name} ({paper}): not referred to in {test_files}"
+            leaf = name.split(".")[-1]  # used in test code: an attribute, a call or an index
+            used = rf"\.{leaf}\b|\b{leaf}\s*[(\[]"
+            assert re.search(used, sources), f"{name} ({paper}): not used in {test_files}"
         for fig in re.findall(r"`figures/([\w.]+)`", figure):
             assert fig in FIGURES, f"{fig} is not a figure the kit makes"
 

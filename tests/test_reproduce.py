@@ -3,7 +3,6 @@
 import csv
 import math
 
-import numpy as np
 import pytest
 
 import harlac
@@ -42,27 +41,28 @@ def test_reproduce_runs_skips_finished_jobs_and_summarises(tmp_path, capsys):
     second call runs nothing and rewrites the same summary."""
     argv = ["--methods", "harl-ac", "dr", "--seeds", "2", "--workers", "2", "--total-steps", "1024",
             "--num-envs", "4", "--episodes", "4", "--sea-states", "0", "4", "--out", str(tmp_path), "--no-progress"]
-    rows = harlac.reproduce_command(argv)
+    assert harlac.reproduce_command(argv) == 0
     out = capsys.readouterr().out
     assert "4 jobs, 0 finished already, 4 to run" in out
     for m in ("harl-ac", "dr"):
         for s in (0, 1):
             run = tmp_path / f"{m}-seed{s}"
-            for name in ("config.json", "progress.csv", "checkpoint.pt", "eval.csv", "eval_coverage.csv",
-                         "coverage.csv"):
+            for name in ("config.json", "progress.csv", "transitions.csv", "checkpoint.pt", "eval.csv",
+                         "eval_exposure.csv", "exposure.csv", "reproduce.log"):
                 assert (run / name).exists(), f"{run / name} missing"
     with open(tmp_path / "summary.csv") as f:
         written = list(csv.DictReader(f))
-    assert len(written) == len(rows) == 2 * (2 * 3 + 3 + 3)  # eval, transitions, train rows per method
+    assert len(written) == 2 * (2 * 3 + 3 + 3)  # eval, transitions, train rows per method
     for r in written:
         if r["kind"] == "eval":
             assert int(r["n"]) == 2 and 0.0 <= float(r["mean"]) <= 1.0
     for m in ("harl-ac", "dr"):  # per seed, the three rates sum to one, so do their means
         total = sum(float(r["mean"]) for r in written if r["method"] == m and r["kind"] == "eval" and r["key"] == "4")
         assert total == pytest.approx(1.0)
-    again = harlac.reproduce_command(argv)
+    assert harlac.reproduce_command(argv) == 0
     assert "4 jobs, 4 finished already, 0 to run" in capsys.readouterr().out
-    np.testing.assert_equal(again, rows)
+    with open(tmp_path / "summary.csv") as f:
+        assert list(csv.DictReader(f)) == written
     # a larger budget: the run resumes, then is evaluated again; more episodes: eval only
     cmds = reproduce.job_commands(str(tmp_path), "dr", 0, 2048, 4, [0, 4], 4)
     assert [c[:2] for c in cmds] == [["train", "--resume"], ["eval", str(tmp_path / "dr-seed0")]]
@@ -82,15 +82,23 @@ def test_summarize_by_hand(tmp_path):
     """Three seeds with success 0.8 / 0.9 / 1.0 at sea state 4: median 0.9, mean 0.9 and
     the CI of the hand-computed example; the paper's 96.3% beside it; a seed that did not keep
     stage 3 leaves that transition out (n = 2)."""
+    import torch
+
     for s, (succ, to3) in enumerate(((0.8, 3), (0.9, 3), (1.0, 2))):
         run = tmp_path / f"harl-ac-seed{s}"
         write_rows(run / "eval.csv", [{"sea_state": 4, "sigma": 4.0, "episodes": 64, "success": succ,
-                                       "crash": 1 - succ, "timeout": 0.0, "capture_time_s": 3.0}])
+                                       "crash": 1 - succ, "timeout": 0.0, "capture_time_s": 3.0,
+                                       "checkpoint_step": 6_000_000}])
+        torch.save({"env_step": 6_000_000}, run / "checkpoint.pt")
         moves = [(0, 1, 1e6), (1, 2, 2e6), (2, 3, 3e6 + s * 1e6)] + ([(3, 2, 5e6)] if to3 == 2 else [])
         write_rows(run / "transitions.csv", [{"batch": k, "env_step": e, "from_stage": a, "to_stage": b,
                                                "r_bar": 0.6} for k, (a, b, e) in enumerate(moves)])
         write_rows(run / "progress.csv", [{"iteration": 1, "success": succ, "crash": 1 - succ, "timeout": 0.0}])
-    rows = {(r["kind"], r["key"], r["metric"]): r for r in reproduce.summarize(str(tmp_path), ["harl-ac"], 3, [4])}
+    partial = tmp_path / "harl-ac-seed3"  # trained short of the budget: left out
+    write_rows(partial / "progress.csv", [{"iteration": 1, "success": 0.0, "crash": 1.0, "timeout": 0.0}])
+    torch.save({"env_step": 1_000_000}, partial / "checkpoint.pt")
+    summary = reproduce.summarize(str(tmp_path), ["harl-ac"], 4, [4], total_steps=6_000_000)
+    rows = {(r["kind"], r["key"], r["metric"]): r for r in summary}
     ev = rows[("eval", "4", "success")]
     assert ev["n"] == 3 and ev["median"] == pytest.approx(0.9) and ev["mean"] == pytest.approx(0.9)
     assert (ev["ci_low"], ev["ci_high"]) == pytest.approx((0.9 - 0.248414, 0.9 + 0.248414), abs=1e-6)
@@ -99,3 +107,16 @@ def test_summarize_by_hand(tmp_path):
     assert t3["n"] == 2 and t3["mean"] == pytest.approx(3.5e6) and t3["paper"] == 108e6
     assert rows[("transition", "0->1", "env_step")]["n"] == 3
     assert rows[("train", "final", "success")]["mean"] == pytest.approx(0.9)
+
+
+def test_reproduce_refuses_a_run_folder_of_another_config(tmp_path, capsys):
+    run = tmp_path / "dr-seed0"
+    run.mkdir()
+    import json
+
+    with open(run / "config.json", "w") as f:
+        f.write(harlac.config_to_json(harlac.TrainConfig(method="dr", seed=0, rollout_steps=16, out=str(run))))
+    code = harlac.reproduce_command(["--methods", "dr", "--seeds", "1", "--out", str(tmp_path), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "another config" in err and "rollout_steps" in err
+    assert json.load(open(run / "config.json"))["rollout_steps"] == 16  # untouched

@@ -19,8 +19,8 @@ def read_csv(path):
 
 
 def run(out, *extra):
-    cfg, resume, progress = harlac.parse_train_args(TINY + ["--out", str(out), *extra])
-    return harlac.train(cfg, resume=resume, progress=False)
+    cfg, resume, progress, overwrite = harlac.parse_train_args(TINY + ["--out", str(out), *extra])
+    return harlac.train(cfg, resume=resume, progress=False, overwrite=overwrite)
 
 
 def without_timing(rows):
@@ -130,6 +130,38 @@ def test_ctrl_c_saves_the_last_complete_iteration(tmp_path):
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert state["iteration"] == trainer.iteration == int(rows[-1]["iteration"]) == len(rows)
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+    assert trainer.stopped  # so that `harlac.py train` exits with 130, not 0
+
+
+def test_a_fresh_run_refuses_a_folder_that_holds_a_run(tmp_path, capsys):
+    """A finished run is never appended to by accident; --overwrite starts it again."""
+    run(tmp_path, "--total-steps", "128")
+    assert read_csv(tmp_path / "transitions.csv") == []  # a header even without a stage change
+    assert harlac.main(["train", *TINY, "--total-steps", "64", "--out", str(tmp_path), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "already holds a run" in err and "--resume" in err and len(err.strip().splitlines()) == 1
+    assert len(read_csv(tmp_path / "progress.csv")) == 2  # untouched
+    run(tmp_path, "--total-steps", "64", "--overwrite")
+    assert [int(r["iteration"]) for r in read_csv(tmp_path / "progress.csv")] == [1]
+
+
+def test_resume_of_an_older_checkpoint(tmp_path, capsys):
+    """A checkpoint without exposure histograms resumes (they restart empty, with a note);
+    one whose networks do not fit this version is a one-line error."""
+    run(tmp_path, "--total-steps", "64")
+    path = tmp_path / "checkpoint.pt"
+    state = torch.load(path, weights_only=True)
+    del state["exposure"]
+    torch.save(state, path)
+    trainer = run(tmp_path, "--resume", str(tmp_path), "--total-steps", "128")
+    assert trainer.env_step == 128 and "no exposure histograms" in capsys.readouterr().err
+    state = torch.load(path, weights_only=True)
+    actor = state["teams"]["A"]["actor_drone"]
+    state["teams"]["A"]["actor_drone"] = {k.replace("mean_net", "mean"): v for k, v in actor.items()}
+    torch.save(state, path)
+    code = harlac.main(["train", "--resume", str(tmp_path), "--total-steps", "192", "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "does not fit this version" in err and len(err.strip().splitlines()) == 1
 
 
 def test_crash_causes_add_up_to_the_crash_rate(tmp_path):
