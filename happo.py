@@ -50,6 +50,13 @@ class HAPPOConfig:
     # half of the time), where the env no longer feels it and nothing pulls it back; the
     # drone then flew bang-bang on its body rates and flipped (session 2 notes).
     bounded_mean: bool = True
+    # Implementation detail: the log-std is clamped to at most this (None: unbounded). With
+    # actions clipped to [-1, 1], a wider Gaussian only saturates the actions more, so the
+    # entropy bonus grew the std of the agents whose noise the reward hardly sees without
+    # limit: in a 20 M-step run the wind's std rose from 0.6 to about 5 and the arm's from
+    # 0.5 to 0.8 in stage 3, and the arm's noise alone cost 8 points of stage-3 success
+    # (71% sampled vs 79% with the arm's mean actions, session 2 notes).
+    max_log_std: float = -0.5
     value_loss_coef: float = 1.0  # clipped value loss (MAPPO style), on normalised returns
 
 
@@ -58,6 +65,7 @@ def config_from_json(d):
     ``bounded_mean`` existed had unbounded means, so a missing entry reads as False."""
     d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
     d.setdefault("bounded_mean", False)
+    d.setdefault("max_log_std", None)  # likewise: older runs had no cap on the log-std
     return HAPPOConfig(**d)
 
 
@@ -117,14 +125,19 @@ class Actor(nn.Module):
         self.bounded_mean = cfg.bounded_mean
         self.mean_net = mlp(obs_dim, cfg.hidden, act_dim, out_gain=0.01)
         self.log_std = nn.Parameter(torch.full((act_dim,), cfg.init_log_std))
+        self.max_log_std = cfg.max_log_std
 
     def mean(self, obs):
         """The Gaussian's mean for raw observations (normalised here), (B, act)."""
         m = self.mean_net(self.obs_norm.normalize(obs) if self.feature_norm else obs)
         return torch.tanh(m) if self.bounded_mean else m
 
+    def std_log(self):
+        """The log-std in force, (act,): the parameter, clamped to ``max_log_std`` if set."""
+        return self.log_std if self.max_log_std is None else self.log_std.clamp(max=self.max_log_std)
+
     def dist(self, obs):
-        return torch.distributions.Normal(self.mean(obs), self.log_std.exp())
+        return torch.distributions.Normal(self.mean(obs), self.std_log().exp())
 
     def log_prob(self, obs, act):
         """Joint log-probability of the action vector (sum over its dimensions), (B,)."""
@@ -139,8 +152,9 @@ class Actor(nn.Module):
         """
         mean = self.mean(obs)
         noise = torch.zeros_like(mean) if deterministic else torch.randn_like(mean)
-        a = mean + self.log_std.exp() * noise
-        logp = (-0.5 * noise**2 - self.log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
+        log_std = self.std_log()
+        a = mean + log_std.exp() * noise
+        logp = (-0.5 * noise**2 - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
         return a, logp
 
 

@@ -1,6 +1,7 @@
 """Benchmark: time per training iteration (rollout, update) and the loop's env-steps/s.
 
-Run by hand: ``python bench/bench_train.py [--iterations 8] [--stage 2] [--method harl-ac]``.
+Run by hand: ``python bench/bench_train.py [--iterations 8] [--stage 2] [--method harl-ac]
+[--minibatches K]``.
 It builds the default training run (TrainConfig()), runs a few real iterations (rollout with
 sampled actions, GAE, HAPPO update) in the given stage, and, in the same process, times the
 bare environment step with the same batch size on hover actions. It prints the time per
@@ -18,6 +19,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import catch_env as ce  # noqa: E402
 import harlac  # noqa: E402
+from happo import HAPPOConfig  # noqa: E402
 
 
 def main():
@@ -25,8 +27,11 @@ def main():
     parser.add_argument("--iterations", type=int, default=8, help="timed training iterations")
     parser.add_argument("--stage", type=int, default=2, help="curriculum stage to train in (0-3)")
     parser.add_argument("--method", default="harl-ac", choices=ce.METHODS, help="training method")
+    parser.add_argument("--minibatches", type=int, default=None,
+                        help="minibatches per PPO epoch (default: the default HAPPOConfig's)")
     args = parser.parse_args()
-    cfg = harlac.TrainConfig(method=args.method, out=tempfile.mkdtemp())
+    happo = HAPPOConfig() if args.minibatches is None else HAPPOConfig(num_minibatches=args.minibatches)
+    cfg = harlac.TrainConfig(method=args.method, out=tempfile.mkdtemp(), happo=happo)
     trainer = harlac.Trainer(cfg)
     trainer.stage = args.stage
     obs = trainer.env.set_stage(args.stage)

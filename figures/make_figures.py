@@ -410,15 +410,21 @@ EXPOSURE_GROUPS = (("exposure.csv", "stage 2", "training, stage 2"),
 
 
 def read_exposure(runs, methods):
-    """{(method, file, group, quantity): (bin_low, bin_high, count summed over the seeds)}."""
+    """{(method, file, group, quantity): (bin_low, bin_high, count summed over the seeds)}.
+
+    A run trained before the exposure histograms existed has no exposure.csv: it is left out
+    of the training rows (and named); every run needs its eval_exposure.csv.
+    """
     tables = {}
     for m in methods:
         for r in runs[m]:
-            for name, how in (("exposure.csv", f"{made_by_train(r)}; a run trained before the exposure "
-                                               "histograms existed has none: retrain it or move it away"),
-                              ("eval_exposure.csv", made_by_eval(r))):
+            for name in ("exposure.csv", "eval_exposure.csv"):
                 path = os.path.join(r, name)
-                read_needed_csv(path, how)  # raises, saying how to make it, if missing
+                if name == "exposure.csv" and not os.path.exists(path):
+                    print(f"{r} has no exposure.csv (trained before the exposure histograms existed): "
+                          "left out of the exposure figure's training rows")
+                    continue
+                read_needed_csv(path, made_by_eval(r))  # raises, saying how to make it, if missing
                 for key, (lo, hi, count) in ex.read_exposure_csv(path).items():
                     k = (m, name) + key
                     tables[k] = (lo, hi, tables[k][2] + count if k in tables else count)

@@ -72,7 +72,7 @@ def test_figures_writes_every_png(tmp_path, capsys):
     assert sorted(os.listdir(tmp_path / "figs")) == sorted(EXPECTED)
 
 
-@pytest.mark.parametrize("victim", ["harl-ac-seed1/eval.csv", "dr-seed0/exposure.csv", "dr-seed1/transitions.csv",
+@pytest.mark.parametrize("victim", ["harl-ac-seed1/eval.csv", "dr-seed0/eval_exposure.csv", "dr-seed1/transitions.csv",
                                     "harl-ac-seed0/progress.csv"])
 def test_figures_missing_csv_is_a_clear_error(tmp_path, capsys, victim):
     synthetic_results(str(tmp_path / "results"))
@@ -90,6 +90,13 @@ def test_figures_without_the_scripted_reference_leave_its_line_out(tmp_path, cap
     assert harlac.main(["figures", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "figs")]) == 0
     assert "no scripted reference line" in capsys.readouterr().out
     assert (tmp_path / "figs" / "fig3_sea_states.png").exists()
+
+
+def test_a_run_without_training_exposure_is_left_out_of_that_figure(tmp_path, capsys):
+    synthetic_results(str(tmp_path / "results"))
+    os.remove(tmp_path / "results" / "dr-seed0" / "exposure.csv")
+    assert harlac.main(["figures", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "figs")]) == 0
+    assert "dr-seed0 has no exposure.csv" in capsys.readouterr().out
 
 
 def test_fig1_flowchart_alone(tmp_path):

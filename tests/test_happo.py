@@ -383,7 +383,7 @@ def test_actor_log_std_and_log_prob(obs_dim, act_dim, init_log_std, seed):
     log-probability is the sum over dimensions of the Normal log-density
     -0.5 ((a - mu) / sigma)^2 - log sigma - 0.5 log(2 pi)."""
     torch.manual_seed(seed)
-    actor = happo.Actor(obs_dim, act_dim, happo.HAPPOConfig(hidden=(8,), init_log_std=init_log_std))
+    actor = happo.Actor(obs_dim, act_dim, happo.HAPPOConfig(hidden=(8,), init_log_std=init_log_std, max_log_std=None))
     torch.testing.assert_close(actor.log_std.detach(), torch.full((act_dim,), init_log_std))
     g = torch.Generator().manual_seed(seed)
     obs, act = torch.randn(10, obs_dim, generator=g), torch.randn(10, act_dim, generator=g)
@@ -396,6 +396,26 @@ def test_actor_log_std_and_log_prob(obs_dim, act_dim, init_log_std, seed):
         torch.testing.assert_close(actor.log_prob(obs, act), want, rtol=1e-5, atol=1e-5)
     a, logp = actor.act(obs)
     torch.testing.assert_close(logp, actor.log_prob(obs, a).detach())
+
+
+@given(st.floats(-3.0, 2.0), st.floats(-2.0, 0.5), SEEDS)
+def test_log_std_is_capped_and_the_entropy_bonus_cannot_push_past_the_cap(log_std, cap, seed):
+    """Implementation detail (HAPPOConfig.max_log_std): the std in force is
+    exp(min(log_std, cap)); log-probs and samples use it; beyond the cap the entropy's
+    gradient on the parameter is zero, so the bonus no longer grows it."""
+    torch.manual_seed(seed)
+    actor = happo.Actor(3, 2, happo.HAPPOConfig(hidden=(8,), max_log_std=cap))
+    with torch.no_grad():
+        actor.log_std.fill_(log_std)
+    obs = torch.randn(16, 3, generator=torch.Generator().manual_seed(seed))
+    d = actor.dist(obs)
+    torch.testing.assert_close(d.stddev, torch.full((16, 2), float(np.exp(min(log_std, cap)))))
+    a, logp = actor.act(obs)
+    torch.testing.assert_close(logp, actor.log_prob(obs, a).detach())
+    actor.zero_grad()
+    d.entropy().sum().backward()
+    grad = float(actor.log_std.grad.abs().max())
+    assert (grad == 0.0) if log_std > cap else (grad > 0.0)
 
 
 # --- Team checkpoint ----------------------------------------------------------------------
