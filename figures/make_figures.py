@@ -452,7 +452,10 @@ def fig_exposure(runs, out):
                 ax.stairs(density, np.append(lo, hi[-1]), color=COLORS[m], lw=1.3,
                           label=f"{m}: p95 {p95:.2f}")
             ax.set_title(f"{title}: {q}", fontsize=8)
-            ax.legend(fontsize=7)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=7)
+            else:
+                ax.text(0.5, 0.5, "no recordings", ha="center", va="center", transform=ax.transAxes)
             ax.grid(alpha=0.3)
     fig.suptitle("Sec. 5.1: exposure of Team A (density per unit; last bin holds everything beyond)", fontsize=10)
     fig.tight_layout()

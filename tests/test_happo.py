@@ -13,7 +13,7 @@ import io
 import numpy as np
 import pytest
 import torch
-from hypothesis import example, given
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
 import happo
@@ -403,6 +403,7 @@ def test_log_std_is_capped_and_the_entropy_bonus_cannot_push_past_the_cap(log_st
     """Implementation detail (HAPPOConfig.max_log_std): the std in force is
     exp(min(log_std, cap)); log-probs and samples use it; beyond the cap the entropy's
     gradient on the parameter is zero, so the bonus no longer grows it."""
+    assume(abs(log_std - cap) > 1e-3)  # not on the cap, where float32 rounding decides the side
     torch.manual_seed(seed)
     actor = happo.Actor(3, 2, happo.HAPPOConfig(hidden=(8,), max_log_std=cap))
     with torch.no_grad():
