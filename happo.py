@@ -50,13 +50,14 @@ class HAPPOConfig:
     # half of the time), where the env no longer feels it and nothing pulls it back; the
     # drone then flew bang-bang on its body rates and flipped (session 2 notes).
     bounded_mean: bool = True
-    # Implementation detail: the log-std is clamped to at most this (None: unbounded). With
-    # actions clipped to [-1, 1], a wider Gaussian only saturates the actions more, so the
-    # entropy bonus grew the std of the agents whose noise the reward hardly sees without
-    # limit: in a 20 M-step run the wind's std rose from 0.6 to about 5 and the arm's from
-    # 0.5 to 0.8 in stage 3, and the arm's noise alone cost 8 points of stage-3 success
-    # (71% sampled vs 79% with the arm's mean actions, session 2 notes).
-    max_log_std: float = -0.5
+    # An option, off by default: clamp the log-std to at most this (None: unbounded). With
+    # actions clipped to [-1, 1], a wider Gaussian only saturates the actions more, and the
+    # entropy bonus grows the std of the agents whose noise the reward hardly sees: in the
+    # committed 20 M-step run the wind's std rose from 0.6 to about 5 and the arm's from 0.5
+    # to 0.8 in stage 3, and the arm's noise cost 8 points of stage-3 success. A cap of -0.5
+    # (the initial value) also makes the wind a sharper adversary; its effect on a whole run
+    # is in the README ("Results"), and whether to make it the default is open.
+    max_log_std: float = None
     value_loss_coef: float = 1.0  # clipped value loss (MAPPO style), on normalised returns
 
 
