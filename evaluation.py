@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 import catch_env as ce
-from happo import Team, config_from_json
+from happo import Team, config_from_json, load_fitting
 
 SEA_STATE_SIGMA = {0: 0.0, 4: 4.0, 5: 7.0, 7: 16.0, 8: 25.0, 10: 40.0}  # DESIGN 8
 EVAL_STAGE = 3  # Table 2: evaluation in the full task (waves on where the wind blows)
@@ -45,11 +45,7 @@ def load_policy(run_dir):
 
     team = Team("A", TEAM_A_AGENTS, ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, happo_cfg)
     state = torch.load(ckpt, weights_only=True)
-    try:
-        team.load_state_dict(state["teams"]["A"])
-    except (RuntimeError, KeyError) as e:
-        raise ValueError(f"{ckpt} does not fit this version's networks (was it trained by an older version "
-                         f"of the kit?): {str(e).splitlines()[0]}") from None
+    load_fitting(lambda: team.load_state_dict(state["teams"]["A"]), ckpt)
 
     @torch.no_grad()
     def policy(obs):
@@ -87,7 +83,7 @@ def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None
             if exposure is not None:
                 exposure.record(f"sea state {sea_state}", info, counting)
             ended = info["success"] | info["crash"] | info["timeout"]
-            counted = ended & (played < quota)
+            counted = ended & counting
             for k in counts:
                 counts[k] += int((info[k] & counted).sum())
             capture_steps += info["episode_length"][info["success"] & counted].tolist()

@@ -58,7 +58,8 @@ class Exposure:
 
     def __init__(self, dt, window=TURN_WINDOW_STEPS):
         self.dt, self.window = dt, window
-        self.counts = {}  # (group, quantity) -> counts (bins,)
+        self._counts = {}  # (group, quantity) -> counts (bins,)
+        self._pending = {}  # (group, quantity) -> value arrays recorded but not yet binned
         self.history = None  # (window, N, 3): the last ``window`` winds of each env, a ring
         self.age = None  # (N,) steps recorded in each env's current episode
 
@@ -81,14 +82,20 @@ class Exposure:
         values = {"wind_speed_mps": np.linalg.norm(wind, axis=1),
                   "wind_force_n": np.linalg.norm(info["wind_force"], axis=1),
                   "wind_turn_rate_radps": turn, "distance_m": info["distance"], "tilt_rad": info["tilt_rad"]}
-        for quantity, x in values.items():
-            x = x[mask]
-            key = (group, quantity)
-            counts = bin_counts(x[np.isfinite(x)], *EXPOSURE_BINS[quantity])
-            self.counts[key] = self.counts.get(key, 0) + counts
+        for quantity, x in values.items():  # binned in bulk by `counts`: this runs every step
+            self._pending.setdefault((group, quantity), []).append(x[mask])
         self.history[slot, np.arange(n)] = wind
         ended = info["success"] | info["crash"] | info["timeout"] | info["nonfinite"]
         self.age = np.where(ended, 0, self.age + 1)  # the next step starts a new episode
+
+    @property
+    def counts(self):
+        """(group, quantity) -> histogram counts (bins,), with every recorded step binned."""
+        for key, xs in self._pending.items():
+            x = np.concatenate(xs)
+            self._counts[key] = self._counts.get(key, 0) + bin_counts(x[np.isfinite(x)], *EXPOSURE_BINS[key[1]])
+        self._pending = {}
+        return self._counts
 
     def rows(self):
         out = []
@@ -103,7 +110,8 @@ class Exposure:
         return {"rows": [[g, q, [int(c) for c in v]] for (g, q), v in sorted(self.counts.items())]}
 
     def load_state_dict(self, state):
-        self.counts = {(g, q): np.array(v, dtype=np.int64) for g, q, v in state["rows"]}
+        self._counts = {(g, q): np.array(v, dtype=np.int64) for g, q, v in state["rows"]}
+        self._pending = {}
         self.new_episodes()
 
     def write_csv(self, path):

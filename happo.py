@@ -40,8 +40,9 @@ class HAPPOConfig:
     max_grad_norm: float = 10.0
     value_norm: bool = True
     feature_norm: bool = True
-    # Implementation detail: the paper does not give these; full-batch-ish updates spend
-    # the CPU where it pays (issue 4), and an initial std of ~0.6 does not flip the drone.
+    # Implementation detail: the paper does not give these. Two minibatches per epoch (one
+    # was measured no faster: 661 vs 671 ms per stage-3 update, bench/bench_train.py), and
+    # an initial std of ~0.6 does not flip the drone.
     num_minibatches: int = 2
     init_log_std: float = -0.5
     # Implementation detail: the Gaussian's mean is tanh of the MLP's output, so it stays in
@@ -68,6 +69,16 @@ def config_from_json(d):
     d.setdefault("bounded_mean", False)
     d.setdefault("max_log_std", None)  # likewise: older runs had no cap on the log-std
     return HAPPOConfig(**d)
+
+
+def load_fitting(load, path):
+    """Call ``load()`` (a load_state_dict of what ``path`` holds); a checkpoint whose keys or
+    shapes do not fit this version's networks becomes a ValueError a user can act on."""
+    try:
+        load()
+    except (RuntimeError, KeyError) as e:
+        raise ValueError(f"{path} does not fit this version's networks (was it written by an older version "
+                         f"of the kit?): {str(e).splitlines()[0]}") from None
 
 
 class RunningNorm(nn.Module):

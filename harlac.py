@@ -29,7 +29,7 @@ import torch
 import catch_env as ce
 from exposure import Exposure
 from curriculum import StageCurriculum, get_stage, sigma_update
-from happo import HAPPOConfig, Team, config_from_json, gae, happo_update
+from happo import HAPPOConfig, Team, config_from_json, gae, happo_update, load_fitting
 
 
 @dataclass
@@ -338,11 +338,7 @@ def load_checkpoint(trainer, path):
     if "exposure" not in state:  # written before the exposure histograms existed
         print(f"{path} has no exposure histograms (an older checkpoint): they restart empty", file=sys.stderr)
         state["exposure"] = Exposure(ce.CONTROL_DT_S).state_dict()
-    try:
-        trainer.load_state_dict(state)
-    except (RuntimeError, KeyError) as e:
-        raise ValueError(f"{path} does not fit this version's networks or trainer (was it written by an "
-                         f"older version of the kit?): {str(e).splitlines()[0]}") from None
+    load_fitting(lambda: trainer.load_state_dict(state), path)
 
 
 def train(cfg, resume=False, progress=True, overwrite=False):
@@ -485,6 +481,16 @@ def train_command(argv):
     return 130 if trainer.stopped else 0
 
 
+def add_eval_flags(parser):
+    """The flags `eval` and `reproduce` share: episodes per sea state and the sea states."""
+    import evaluation
+
+    parser.add_argument("--episodes", type=int, default=1024, help="eval episodes per sea state (default 1024)")
+    parser.add_argument("--sea-states", type=int, nargs="+", default=sorted(evaluation.SEA_STATE_SIGMA),
+                        choices=sorted(evaluation.SEA_STATE_SIGMA), metavar="S",
+                        help="sea states to evaluate, of 0 4 5 7 8 10 (default: all)")
+
+
 def eval_command(argv):
     """`python harlac.py eval RUN_DIR`: Sec. 4.3 evaluation across sea states -> eval.csv."""
     import evaluation
@@ -493,10 +499,7 @@ def eval_command(argv):
                                      "DR wind, no adversary, waves where the wind blows) at each sea state "
                                      "(Sec. 4.3, Table 2; sigmas of DESIGN 8) and write eval.csv.")
     parser.add_argument("run_dir", nargs="?", help="run folder of `harlac.py train` (its checkpoint.pt)")
-    parser.add_argument("--episodes", type=int, default=1024, help="episodes per sea state (default 1024)")
-    parser.add_argument("--sea-states", type=int, nargs="+", default=sorted(evaluation.SEA_STATE_SIGMA),
-                        choices=sorted(evaluation.SEA_STATE_SIGMA), metavar="S",
-                        help="sea states to evaluate, of 0 4 5 7 8 10 (default: all)")
+    add_eval_flags(parser)
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation envs (default 0)")
     parser.add_argument("--num-envs", type=int, default=64, help="scenes simulated together (default 64)")
     parser.add_argument("--policy", choices=("learned", "scripted"), default="learned",
@@ -545,10 +548,7 @@ def reproduce_command(argv):
     parser.add_argument("--workers", type=int, default=2, help="jobs run at once; one core each (default 2)")
     parser.add_argument("--total-steps", type=int, default=TrainConfig.total_steps,
                         help=f"training budget per run (default {TrainConfig.total_steps:,}, as `train`)")
-    parser.add_argument("--episodes", type=int, default=1024, help="eval episodes per sea state (default 1024)")
-    parser.add_argument("--sea-states", type=int, nargs="+", default=sorted(evaluation.SEA_STATE_SIGMA),
-                        choices=sorted(evaluation.SEA_STATE_SIGMA), metavar="S",
-                        help="sea states to evaluate, of 0 4 5 7 8 10 (default: all)")
+    add_eval_flags(parser)
     parser.add_argument("--num-envs", type=int, default=TrainConfig.num_envs,
                         help=f"scenes per run, for new runs and eval (default {TrainConfig.num_envs})")
     parser.add_argument("--out", default="results", help="folder of the run folders <method>-seed<k> "

@@ -121,14 +121,13 @@ def trained_steps(run):
     return int(torch.load(path, weights_only=True)["env_step"])
 
 
-def eval_covers(run, sea_states, episodes):
-    """Whether the run's eval.csv evaluated its current checkpoint at every asked sea state
-    with at least ``episodes`` episodes."""
+def eval_covers(run, steps, sea_states, episodes):
+    """Whether the run's eval.csv evaluated its checkpoint of ``steps`` env steps (its
+    current one, ``trained_steps``) at every asked sea state with at least ``episodes``."""
     path = os.path.join(run, "eval.csv")
     if not os.path.exists(path):
         return False
     rows = read_csv(path)
-    steps = trained_steps(run)
     have = {int(r["sea_state"]): int(r["episodes"]) for r in rows if r.get("checkpoint_step") == str(steps)}
     return all(have.get(s, 0) >= episodes for s in sea_states)
 
@@ -163,7 +162,7 @@ def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=
         else:  # nothing trained worth keeping (at most a few iterations before a first checkpoint)
             cmds.append(["train", "--method", method, "--seed", str(seed), "--total-steps", str(total_steps),
                          "--num-envs", str(num_envs), "--out", run, "--overwrite", "--no-progress"])
-    if cmds or not eval_covers(run, sea_states, episodes):
+    if cmds or not eval_covers(run, steps, sea_states, episodes):
         cmds.append(["eval", run, "--episodes", str(episodes), "--num-envs", str(num_envs), "--no-progress",
                      "--sea-states", *map(str, sea_states)])
     return cmds
@@ -176,8 +175,8 @@ def run_job(run, cmds, stop, total_steps):
         for cmd in cmds:
             if stop["requested"]:
                 return "not finished: interrupted"
-            if cmd[0] == "eval" and trained_steps(run) < total_steps:
-                return f"not evaluated: trained {trained_steps(run):,} of {total_steps:,} steps"
+            if cmd[0] == "eval" and (steps := trained_steps(run)) < total_steps:
+                return f"not evaluated: trained {steps:,} of {total_steps:,} steps"
             log.write(f"$ python harlac.py {' '.join(cmd)}\n")
             log.flush()
             rc = subprocess.run([sys.executable, HARLAC, *cmd], stdout=log, stderr=subprocess.STDOUT).returncode
@@ -244,7 +243,7 @@ def complete_runs(out, method, seeds, sea_states, total_steps=None, episodes=1):
         steps = trained_steps(run)
         if total_steps and steps < total_steps:
             left_out.append((run, f"trained {steps:,} of {total_steps:,} steps"))
-        elif not eval_covers(run, sea_states, episodes):
+        elif not eval_covers(run, steps, sea_states, episodes):
             left_out.append((run, "not evaluated on its last checkpoint at every sea state"))
         else:
             complete.append(run)

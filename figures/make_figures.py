@@ -21,7 +21,6 @@ without any run folder are left out of the plots (and named in the output); so i
 scripted reference line of Fig. 3 if ``scripted/eval.csv`` is missing.
 """
 
-import csv
 import glob
 import os
 import re
@@ -39,7 +38,7 @@ import curriculum  # noqa: E402
 import sea  # noqa: E402
 import wind  # noqa: E402
 from catch_env import METHODS  # noqa: E402
-from reproduce import METRICS, final_transition_steps, mean_ci  # noqa: E402
+from reproduce import METRICS, final_transition_steps, mean_ci, read_csv  # noqa: E402
 
 LABELS = {"harl-ac": "HARL-AC (adversarial)", "dr": "DR (stochastic)", "baseline-ss4": "Baseline SS4"}
 COLORS = {"harl-ac": "tab:red", "dr": "tab:blue", "baseline-ss4": "tab:gray"}
@@ -54,8 +53,7 @@ def read_needed_csv(path, how):
     """Rows of a CSV a figure needs; ``how`` says how the file is made, for the error."""
     if not os.path.exists(path):
         raise MissingResults(f"{path} is missing: {how}.")
-    with open(path) as f:
-        return list(csv.DictReader(f))
+    return read_csv(path)
 
 
 def made_by_train(run):
