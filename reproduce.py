@@ -189,8 +189,9 @@ def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, n
     """Train and evaluate every method x seed (skipping finished work), then summarise."""
     from tqdm import tqdm
 
+    # Seed-major order: an interrupted reproduction holds every method at the same seeds.
     jobs = [(m, s, job_commands(out, m, s, total_steps, episodes, sea_states, num_envs))
-            for m in methods for s in range(seeds)]
+            for s in range(seeds) for m in methods]
     todo = [(m, s, c) for m, s, c in jobs if c]
     print(f"{len(jobs)} jobs, {len(jobs) - len(todo)} finished already, {len(todo)} to run on {workers} workers")
     stop, failures, start = {"requested": False}, [], time.perf_counter()
