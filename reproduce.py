@@ -141,8 +141,8 @@ def check_run_config(run, method, seed, num_envs):
 
     from harlac import TrainConfig, config_to_json
 
-    with open(path) as f:
-        saved = json.load(f)
+    with open(path) as f:  # resolved as train --resume reads it: an older file's missing keys get
+        saved = json.loads(config_to_json(TrainConfig(**json.load(f))))  # their old meaning
     want = json.loads(config_to_json(TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run)))
     differ = sorted(k for k in want if k not in ("out", "total_steps") and saved.get(k) != want[k])
     if differ:

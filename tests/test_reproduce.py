@@ -120,3 +120,20 @@ def test_reproduce_refuses_a_run_folder_of_another_config(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 1 and "another config" in err and "rollout_steps" in err
     assert json.load(open(run / "config.json"))["rollout_steps"] == 16  # untouched
+
+
+def test_a_default_run_written_before_max_log_std_existed_is_accepted(tmp_path):
+    """config.json of session 2's committed runs has no max_log_std key: read as None, it is
+    the default config, so reproduce must take the run folder rather than refuse it."""
+    import json
+
+    run = tmp_path / "harl-ac-seed0"
+    run.mkdir()
+    saved = json.loads(harlac.config_to_json(harlac.TrainConfig(method="harl-ac", seed=0, out=str(run))))
+    del saved["happo"]["max_log_std"]
+    (run / "config.json").write_text(json.dumps(saved))
+    reproduce.check_run_config(str(run), "harl-ac", 0, 64)  # no error
+    saved["happo"]["max_log_std"] = -0.5  # a capped run is another config
+    (run / "config.json").write_text(json.dumps(saved))
+    with pytest.raises(ValueError, match="happo"):
+        reproduce.check_run_config(str(run), "harl-ac", 0, 64)
