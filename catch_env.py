@@ -289,13 +289,16 @@ class CatchEnv:
 
         The arm's joint state is the servo's own (``q``, ``qd``), set into PyBullet each step.
         """
-        c = self.client
-        poses = [p.getBasePositionAndOrientation(self.drone_ids[i], physicsClientId=c) for i in ids]
-        vels = [p.getBaseVelocity(self.drone_ids[i], physicsClientId=c) for i in ids]
-        self.drone_pos[ids] = np.array([x[0] for x in poses]) - self.origins[ids]
-        self.drone_quat[ids] = [x[1] for x in poses]
-        self.drone_vel[ids] = [x[0] for x in vels]
-        self.drone_angvel[ids] = [x[1] for x in vels]
+        c, rows = self.client, []
+        for i in np.asarray(ids).tolist():  # one row (pos 3, quat 4, lin vel 3, ang vel 3) per drone
+            (pos, quat), (lin, ang) = (p.getBasePositionAndOrientation(self.drone_ids[i], physicsClientId=c),
+                                       p.getBaseVelocity(self.drone_ids[i], physicsClientId=c))
+            rows.append(pos + quat + lin + ang)
+        state = np.array(rows)
+        self.drone_pos[ids] = state[:, 0:3] - self.origins[ids]
+        self.drone_quat[ids] = state[:, 3:7]
+        self.drone_vel[ids] = state[:, 7:10]
+        self.drone_angvel[ids] = state[:, 10:13]
         self.drone_R = quat_to_matrix(self.drone_quat)
 
     # ----------------------------------------------------------------- kinematics

@@ -7,6 +7,14 @@ the bare loop gravity is switched off so the drones float where ``step`` left th
 same bodies, shapes, motors and contacts, with no thrust to apply), instead of falling onto
 the arms and adding contacts the real loop does not have. It prints both rates and their
 ratio (env time / bare time: 1.0 would be a free environment).
+
+It also splits the env step's time into the parts a reader can act on: ``sim`` is the
+env's own ``stepSimulation`` call (dearer than the bare one, because the arms are re-posed
+and the drones fly), ``api`` is the same per-env PyBullet calls the env makes each step,
+timed alone (re-pose every arm, read every drone's pose and velocity, apply every drone's
+force and torque, and in stage 3 move every deck), and ``numpy`` is the rest: the wind, the
+sea, the kinematics, the rewards and the observations. Each is given in units of the bare
+step, so ``sim + api + numpy`` is the ratio.
 """
 
 import argparse
@@ -29,17 +37,53 @@ def bench(num_envs, stage, steps, method):
                for _ in range(16)]
     for k in range(20):
         env.step(actions[k % 16])
-    t0 = time.perf_counter()
-    for k in range(steps):
-        env.step(actions[k % 16])
-    t_env = time.perf_counter() - t0
+    step_simulation, t_sim = p.stepSimulation, [0.0]
+
+    def timed_step_simulation(**kwargs):  # the env's own physics step, timed inside env.step
+        t = time.perf_counter()
+        step_simulation(**kwargs)
+        t_sim[0] += time.perf_counter() - t
+
+    p.stepSimulation = timed_step_simulation
+    try:
+        t0 = time.perf_counter()
+        for k in range(steps):
+            env.step(actions[k % 16])
+        t_env = time.perf_counter() - t0
+    finally:
+        p.stepSimulation = step_simulation
+    t_api = api_calls(env, steps)
     p.setGravity(0, 0, 0, physicsClientId=env.client)
     t0 = time.perf_counter()
     for _ in range(steps):
         p.stepSimulation(physicsClientId=env.client)
     t_bare = time.perf_counter() - t0
     env.close()
-    return num_envs * steps / t_env, num_envs * steps / t_bare
+    return {"env": num_envs * steps / t_env, "bare": num_envs * steps / t_bare, "ratio": t_env / t_bare,
+            "sim": t_sim[0] / t_bare, "api": t_api / t_bare, "numpy": (t_env - t_sim[0] - t_api) / t_bare}
+
+
+def api_calls(env, steps):
+    """Seconds for ``steps`` rounds of the per-env PyBullet calls that one ``env.step`` makes,
+    with the env's current state as arguments (the poses do not change: only the calls count)."""
+    c, n = env.client, env.num_envs
+    pose = env.q[:, :, None].tolist()
+    zero = [[0.0]] * 6
+    origins = env.origins.tolist()
+    moving_arm, moving_deck = not env.stage_cfg.arm_frozen, env.stage_cfg.ocean
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        for i in range(n):
+            d = env.drone_ids[i]
+            p.applyExternalForce(d, -1, [0.0, 0.0, 0.0], origins[i], p.WORLD_FRAME, physicsClientId=c)
+            p.applyExternalTorque(d, -1, [0.0, 0.0, 0.0], p.WORLD_FRAME, physicsClientId=c)
+            if moving_arm:
+                p.resetJointStatesMultiDof(env.arm_ids[i], range(6), pose[i], zero, physicsClientId=c)
+            if moving_deck:
+                p.resetBasePositionAndOrientation(env.arm_ids[i], origins[i], [0, 0, 0, 1], physicsClientId=c)
+            p.getBasePositionAndOrientation(d, physicsClientId=c)
+            p.getBaseVelocity(d, physicsClientId=c)
+    return time.perf_counter() - t0
 
 
 def main():
@@ -51,10 +95,11 @@ def main():
     args = parser.parse_args()
     print(f"stage {args.stage}, method {args.method}, {args.steps} steps per size, "
           f"dt {ce.CONTROL_DT_S} s x {ce.PHYSICS_SUBSTEPS} substep(s)")
-    print(f"{'N':>5} {'env steps/s':>12} {'bare steps/s':>13} {'ratio':>6}")
+    print(f"{'N':>5} {'env steps/s':>12} {'bare steps/s':>13} {'ratio':>6}   = {'sim':>5} + {'api':>5} + {'numpy':>5}")
     for n in args.sizes:
-        env_rate, bare_rate = bench(n, args.stage, args.steps, args.method)
-        print(f"{n:>5} {env_rate:>12,.0f} {bare_rate:>13,.0f} {bare_rate / env_rate:>6.2f}")
+        r = bench(n, args.stage, args.steps, args.method)
+        print(f"{n:>5} {r['env']:>12,.0f} {r['bare']:>13,.0f} {r['ratio']:>6.2f}   = "
+              f"{r['sim']:>5.2f} + {r['api']:>5.2f} + {r['numpy']:>5.2f}")
 
 
 if __name__ == "__main__":
