@@ -68,34 +68,48 @@ def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None
     if sea_state not in SEA_STATE_SIGMA:
         raise ValueError(f"unknown sea state {sea_state}; known: {sorted(SEA_STATE_SIGMA)} (DESIGN 8).")
     sigma = SEA_STATE_SIGMA[sea_state]
-    quota = math.ceil(episodes / num_envs)
     env = ce.CatchEnv(num_envs, stage=EVAL_STAGE, method="dr", seed=seed, sigma=sigma)
-    played = np.zeros(num_envs, dtype=int)
+    try:
+        r = play_counted(policy, env, episodes, on_step, exposure, f"sea state {sea_state}")
+    finally:
+        env.close()
+    return {"sea_state": sea_state, "sigma": sigma,
+            **{k: r[k] for k in ("episodes", "success", "crash", "timeout", "capture_time_s")}}
+
+
+def play_counted(policy, env, episodes, on_step=None, exposure=None, group=None):
+    """Play ``policy`` in ``env`` until each env has ended ceil(episodes / N) episodes.
+
+    Returns the counted episodes' number, outcome rates, mean time to capture, and each
+    crash cause's share of the episodes (``crash_<cause>``, DESIGN 4).
+    """
+    n = env.num_envs
+    quota = math.ceil(episodes / n)
+    played = np.zeros(n, dtype=int)
     counts = {"success": 0, "crash": 0, "timeout": 0}
+    causes = np.zeros(len(ce.CRASH_CAUSES), dtype=int)
     capture_steps = []
     obs = env.reset()
     if exposure is not None:
         exposure.new_episodes()
-    try:
-        while (played < quota).any():
-            counting = played < quota  # envs still playing a counted episode
-            obs, _, _, _, info = env.step(policy(obs))
-            if exposure is not None:
-                exposure.record(f"sea state {sea_state}", info, counting)
-            ended = info["success"] | info["crash"] | info["timeout"]
-            counted = ended & counting
-            for k in counts:
-                counts[k] += int((info[k] & counted).sum())
-            capture_steps += info["episode_length"][info["success"] & counted].tolist()
-            played += ended
-            if on_step is not None:
-                on_step(int(counted.sum()))
-    finally:
-        env.close()
+    while (played < quota).any():
+        counting = played < quota  # envs still playing a counted episode
+        obs, _, _, _, info = env.step(policy(obs))
+        if exposure is not None:
+            exposure.record(group, info, counting)
+        ended = info["success"] | info["crash"] | info["timeout"]
+        counted = ended & counting
+        for k in counts:
+            counts[k] += int((info[k] & counted).sum())
+        causes += np.bincount(info["crash_cause"][info["crash"] & counted], minlength=len(causes))
+        capture_steps += info["episode_length"][info["success"] & counted].tolist()
+        played += ended
+        if on_step is not None:
+            on_step(int(counted.sum()))
     total = sum(counts.values())
-    return {"sea_state": sea_state, "sigma": sigma, "episodes": total,
-            **{k: v / total for k, v in counts.items()},
-            "capture_time_s": float(np.mean(capture_steps)) * ce.CONTROL_DT_S if capture_steps else float("nan")}
+    return {"episodes": total, **{k: v / total for k, v in counts.items()},
+            "capture_time_s": float(np.mean(capture_steps)) * ce.CONTROL_DT_S if capture_steps else float("nan"),
+            **{f"crash_{name}": causes[k] / total for k, name in enumerate(ce.CRASH_CAUSES) if k}}
 
 
 def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True, exposure=None):

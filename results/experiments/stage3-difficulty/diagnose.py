@@ -1,0 +1,52 @@
+"""Why stage 3 at sigma 7 (sea state 5) is so much harder here than in the paper.
+
+Run from the repo root: ``python results/experiments/stage3-difficulty/diagnose.py``.
+Plays the scripted controller and the committed seed-0 HARL-AC and DR policies (mean actions,
+the DR wind, no adversary: the evaluation conditions) with and without the deck motion, at
+sigma 4 and 7, and writes each condition's outcome rates, crash causes and the deck's heave
+(std of its vertical offset over the counted steps) to ``diagnose.csv`` beside this file.
+Stage 2 is stage 3 without the ocean (same spawn and bounds), so the two rows of one sigma
+differ only by the waves.
+"""
+
+import os
+import sys
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+sys.path.insert(0, ROOT)
+import catch_env as ce  # noqa: E402
+from evaluation import load_policy, play_counted, write_csv  # noqa: E402
+
+EPISODES, NUM_ENVS, SEED = 512, 64, 0
+KEYS = ("policy", "stage", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s",
+        *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), "heave_std_m")
+
+
+def main():
+    policies = {"scripted": ce.scripted_policy}
+    for run in ("harl-ac-seed0", "dr-seed0"):
+        policies[run] = load_policy(os.path.join(ROOT, "results", run))
+    rows = []
+    for name, policy in policies.items():
+        for sigma in (4.0, 7.0):
+            for stage in (2, 3):
+                env = ce.CatchEnv(NUM_ENVS, stage=stage, method="dr", seed=SEED, sigma=sigma)
+                heave = []
+
+                def act(obs, policy=policy, env=env, heave=heave):
+                    heave.append(env.deck_offset[:, 2].copy())
+                    return policy(obs)
+
+                r = play_counted(act, env, EPISODES)
+                env.close()
+                rows.append({"policy": name, "stage": stage, "sigma": sigma, **r,
+                             "heave_std_m": float(np.std(heave))})
+                print(" ".join(f"{k}={rows[-1][k]:.3f}" if isinstance(rows[-1][k], float) else f"{k}={rows[-1][k]}"
+                               for k in KEYS), flush=True)
+    write_csv(os.path.join(os.path.dirname(os.path.abspath(__file__)), "diagnose.csv"), KEYS, rows)
+
+
+if __name__ == "__main__":
+    main()
