@@ -83,3 +83,21 @@ def test_play_an_old_or_missing_checkpoint_is_a_one_line_error(tmp_path, capsys)
     with pytest.raises(SystemExit):
         harlac.main(["play", str(tmp_path)])
     assert "checkpoint.pt is missing" in capsys.readouterr().err
+
+
+def test_play_counted_splits_the_crashes_by_cause_and_counts_the_quota():
+    """The scripted controller at sea state 5 in 8 envs: 3 episodes each (quota ceil(20 / 8)),
+    and the crash causes' shares add up to the crash rate (it crashes there: DESIGN 4's
+    'arm' cause, mostly)."""
+    import catch_env as ce
+
+    env = ce.CatchEnv(8, stage=3, method="dr", seed=2, sigma=7.0)
+    try:
+        r = evaluation.play_counted(ce.scripted_policy, env, 20)
+    finally:
+        env.close()
+    assert r["episodes"] == 24
+    assert r["success"] + r["crash"] + r["timeout"] == pytest.approx(1.0)
+    causes = [r[f"crash_{c}"] for c in ce.CRASH_CAUSES[1:]]
+    assert sum(causes) == pytest.approx(r["crash"]) and r["crash"] > 0
+    assert all(round(x * 24) == pytest.approx(x * 24) for x in causes)  # whole episodes
