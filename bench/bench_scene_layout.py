@@ -13,9 +13,14 @@ the separate scene's.
 Then the same N scenes (one body per arm) split over K PyBullet clients of N / K scenes,
 stepped one after the other in this process: the physics step's cost per scene grows with
 the number of scenes in a client, so K clients can be cheaper than one.
+
+Last, where that growth comes from: the physics step alone with the arms as ``CatchEnv``
+loads them (six revolute joints, each with PyBullet's joint motor constraint, zero force),
+with their joints welded (no motors), and welded with the links merged into one body.
 """
 
 import argparse
+import contextlib
 import os
 import re
 import sys
@@ -43,9 +48,25 @@ def merged_urdf(origins):
     return "\n".join(parts)
 
 
-def scene(num_envs, group, folder, first=0):
+@contextlib.contextmanager
+def quiet_stdout():
+    """Silence what C code writes to file descriptor 1 while the block runs."""
+    sys.stdout.flush()
+    saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+def scene(num_envs, group, folder, first=0, welded=None):
     """A DIRECT client with ``num_envs`` drones and the arms, ``group`` to a body (1: one body
-    per arm, as ``CatchEnv``); returns (client, [(body, joints)])."""
+    per arm, as ``CatchEnv``); returns (client, [(body, joints)]). ``welded`` ("joints" or
+    "merged") instead loads each arm with its joints fixed: PyBullet then makes no joint motor
+    constraints for it, and "merged" also fuses its links into one rigid body."""
     c = p.connect(p.DIRECT)
     p.setGravity(0, 0, 0, physicsClientId=c)
     p.setPhysicsEngineParameter(fixedTimeStep=ce.CONTROL_DT_S, numSubSteps=ce.PHYSICS_SUBSTEPS,
@@ -54,7 +75,15 @@ def scene(num_envs, group, folder, first=0):
     grid = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1).reshape(-1, 2)
     origins = np.zeros((num_envs, 3))
     origins[:, :2] = grid[first:first + num_envs] * ce.SCENE_SPACING_M
-    if group > 1:
+    if welded:
+        path = os.path.join(folder, "ur10_welded.urdf")
+        with open(path, "w") as f:
+            f.write(robots.ur10_urdf().replace('type="revolute"', 'type="fixed"'))
+        flags = p.URDF_MERGE_FIXED_LINKS if welded == "merged" else 0
+        with quiet_stdout():  # PyBullet prints a line per merged link
+            arms = [(p.loadURDF(path, o.tolist(), useFixedBase=True, flags=flags, physicsClientId=c), [])
+                    for o in origins]
+    elif group > 1:
         arms = []
         for start in range(0, num_envs, group):
             path = os.path.join(folder, f"arms_{start}_{group}.urdf")
@@ -66,7 +95,7 @@ def scene(num_envs, group, folder, first=0):
     else:
         arms = [(p.loadURDF(robots.UR10_URDF, o.tolist(), useFixedBase=True, physicsClientId=c), list(range(6)))
                 for o in origins]
-    for body, joints in arms:
+    for body, joints in [a for a in arms if a[1]]:
         p.setJointMotorControlArray(body, joints, p.VELOCITY_CONTROL, forces=[0.0] * len(joints), physicsClientId=c)
     for o in origins:
         p.loadURDF(robots.QUADROTOR_URDF, (o + [0.0, 0.0, 1.8]).tolist(), physicsClientId=c)
@@ -91,6 +120,19 @@ def bench(num_envs, group, steps, folder):
             t_pose, t_step = t_pose + t1 - t0, t_step + time.perf_counter() - t1
     p.disconnect(c)
     return t_pose / steps, t_step / steps
+
+
+def bench_physics(num_envs, welded, steps, folder):
+    """Seconds per ``stepSimulation`` with nothing re-posed, for one way of loading the arms."""
+    c, _ = scene(num_envs, 1, folder, welded=welded)
+    for _ in range(10):
+        p.stepSimulation(physicsClientId=c)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        p.stepSimulation(physicsClientId=c)
+    t = (time.perf_counter() - t0) / steps
+    p.disconnect(c)
+    return t
 
 
 def bench_clients(num_envs, clients, steps, folder):
@@ -133,6 +175,12 @@ def main():
             for k in [k for k in args.clients if 1 < k <= n and n % k == 0]:
                 t = bench_clients(n, k, args.steps, folder)
                 print(f"{n:>5} {k:>9} {t * 1e3:>11.3f} {t / one:>10.2f}")
+        print(f"\n{'N':>5} {'arms':>14} {'physics ms':>11} {'physics x':>10}")
+        for n in args.sizes:
+            base = bench_physics(n, None, args.steps, folder)
+            for name, welded in (("joints+motors", None), ("welded", "joints"), ("welded+merged", "merged")):
+                t = base if welded is None else bench_physics(n, welded, args.steps, folder)
+                print(f"{n:>5} {name:>14} {t * 1e3:>11.3f} {t / base:>10.2f}")
 
 
 if __name__ == "__main__":
