@@ -555,8 +555,12 @@ def reproduce_command(argv):
                         "and summary.csv (default results)")
     parser.add_argument("--summarize-only", action="store_true",
                         help="run nothing; aggregate the run folders that exist into summary.csv")
+    parser.add_argument("--markdown", action="store_true",
+                        help="with --summarize-only: print the summary as the README's Markdown tables")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    if args.markdown and not args.summarize_only:
+        parser.error("--markdown goes with --summarize-only.")
     for name in ("seeds", "workers", "total_steps", "episodes", "num_envs"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be a positive integer.")
@@ -564,7 +568,7 @@ def reproduce_command(argv):
         rows = reproduce.summarize(args.out, args.methods, args.seeds, args.sea_states, args.total_steps,
                                    args.episodes)
         evaluation.write_csv(os.path.join(args.out, "summary.csv"), reproduce.SUMMARY_KEYS, rows)
-        print(reproduce.format_summary(rows))
+        print(reproduce.summary_markdown(rows) if args.markdown else reproduce.format_summary(rows))
         return 0
     try:
         reproduce.reproduce(args.methods, args.seeds, args.workers, args.total_steps, args.episodes,

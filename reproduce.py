@@ -283,6 +283,48 @@ def summarize(out, methods, seeds, sea_states, total_steps=None, episodes=1):
     return rows
 
 
+def summary_markdown(rows):
+    """The summary as the README's Markdown tables: eval success, crash and timeout per
+    sea state (mean over seeds, with the 95% CI of the success where n > 1), the final
+    training rates, and the stage transitions each method kept; the paper's beside ours."""
+    by = {(r["method"], r["kind"], r["key"], r["metric"]): r for r in rows}
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    states = list(dict.fromkeys(r["key"] for r in rows if r["kind"] == "eval"))
+
+    def pct(r, ci=False):
+        if not r["n"]:
+            return "-"
+        text = f"{100 * r['mean']:.1f}"
+        return text + (f" [{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}]" if ci and r["n"] > 1 else "")
+
+    def paper(r, scale=100, unit=""):
+        return f"{scale * r['paper']:.1f}{unit}" if np.isfinite(r["paper"]) else "-"
+
+    lines = ["| method (runs) | " + " | ".join(f"sea state {k}" for k in states) + " |",
+             "|---|" + "---|" * len(states)]
+    for m in methods:
+        n = by[(m, "eval", states[0], "success")]["n"]
+        cells = [" / ".join(pct(by[(m, "eval", k, metric)], metric == "success") for metric in METRICS)
+                 for k in states]
+        lines.append(f"| {m} ({n}) | " + " | ".join(cells) + " |")
+        lines.append(f"| paper, {m} | " + " | ".join(paper(by[(m, "eval", k, "success")]) for k in states) + " |")
+    lines += ["", "| method (runs) | training, last 512 episodes | paper (success) | 0->1 | 1->2 | 2->3 |",
+              "|---|---|---|---|---|---|"]
+    for m in methods:
+        final = [by[(m, "train", "final", metric)] for metric in METRICS]
+        cells = []
+        for k in ("0->1", "1->2", "2->3"):
+            r = by.get((m, "transition", k, "env_step"))
+            if r is None:
+                cells.append("no curriculum")
+                continue
+            ours = f"{r['mean'] / 1e6:.2f} M (kept by {r['n']})" if r["n"] else "kept by none"
+            cells.append(ours + (f"; paper {r['paper'] / 1e6:.0f} M" if np.isfinite(r["paper"]) else ""))
+        lines.append(f"| {m} ({final[0]['n']}) | " + " / ".join(pct(r) for r in final)
+                     + f" | {paper(final[0])} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def format_summary(rows):
     """The summary as text: ours (median; mean [95% CI], n runs) beside the paper's number."""
 

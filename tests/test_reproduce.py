@@ -137,3 +137,20 @@ def test_a_default_run_written_before_max_log_std_existed_is_accepted(tmp_path):
     (run / "config.json").write_text(json.dumps(saved))
     with pytest.raises(ValueError, match="happo"):
         reproduce.check_run_config(str(run), "harl-ac", 0, 64)
+
+
+def test_summary_markdown_puts_ours_beside_the_papers():
+    rows = [reproduce.stats_row("harl-ac", "eval", "5", m, v, p) for m, v, p in
+            (("success", [0.2, 0.4], 0.94), ("crash", [0.5, 0.5], math.nan), ("timeout", [0.3, 0.1], math.nan))]
+    rows += [reproduce.stats_row("harl-ac", "transition", k, "env_step", v, p) for k, v, p in
+             (("0->1", [4e6, 6e6], 37e6), ("1->2", [], 93e6), ("2->3", [], 108e6))]
+    rows += [reproduce.stats_row("harl-ac", "train", "final", m, [v, v], 0.908 if m == "success" else math.nan)
+             for m, v in (("success", 0.7), ("crash", 0.1), ("timeout", 0.2))]
+    text = reproduce.summary_markdown(rows).splitlines()
+    assert text[0] == "| method (runs) | sea state 5 |"
+    half = 12.706205 * (0.02 ** 0.5) / 2 ** 0.5  # t_{0.975, 1} s / sqrt(n), s^2 = (0.1^2 + 0.1^2) / 1
+    lo, hi = 0.3 - half, 0.3 + half
+    assert text[2] == f"| harl-ac (2) | 30.0 [{100 * lo:.1f}, {100 * hi:.1f}] / 50.0 / 20.0 |"
+    assert text[3] == "| paper, harl-ac | 94.0 |"
+    assert text[-1] == ("| harl-ac (2) | 70.0 / 10.0 / 20.0 | 90.8 | 5.00 M (kept by 2); paper 37 M "
+                        "| kept by none; paper 93 M | kept by none; paper 108 M |")
