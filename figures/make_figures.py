@@ -22,6 +22,7 @@ scripted reference line of Fig. 3 if ``scripted/eval.csv`` is missing.
 """
 
 import glob
+import json
 import os
 import re
 import sys
@@ -38,7 +39,7 @@ import curriculum  # noqa: E402
 import sea  # noqa: E402
 import wind  # noqa: E402
 from catch_env import METHODS  # noqa: E402
-from reproduce import METRICS, final_transition_steps, mean_ci, read_csv  # noqa: E402
+from reproduce import METRICS, final_transition_steps, mean_ci, read_csv, trained_steps  # noqa: E402
 
 LABELS = {"harl-ac": "HARL-AC (adversarial)", "dr": "DR (stochastic)", "baseline-ss4": "Baseline SS4"}
 COLORS = {"harl-ac": "tab:red", "dr": "tab:blue", "baseline-ss4": "tab:gray"}
@@ -64,12 +65,28 @@ def made_by_eval(run):
     return f"run `python harlac.py eval {run}`"
 
 
+def still_training(run):
+    """(steps trained, budget) of a run whose checkpoint is short of its config's
+    ``total_steps`` (an interrupted or running reproduction job), else None."""
+    ckpt, config = os.path.join(run, "checkpoint.pt"), os.path.join(run, "config.json")
+    if not (os.path.exists(ckpt) and os.path.exists(config)):
+        return None
+    with open(config) as f:
+        budget = int(json.load(f)["total_steps"])
+    steps = trained_steps(run)
+    return (steps, budget) if steps < budget else None
+
+
 def find_runs(results):
-    """{method: [run folder, ...]} of the ``<method>-seed<k>`` folders under results."""
+    """{method: [run folder, ...]} of the ``<method>-seed<k>`` folders under results; runs
+    still short of their training budget are left out, with a note."""
     runs = {}
     for path in sorted(glob.glob(os.path.join(results, "*-seed*"))):
         m = re.fullmatch(r"(.+)-seed(\d+)", os.path.basename(path))
         if m and m.group(1) in METHODS and os.path.isdir(path):
+            if short := still_training(path):
+                print(f"{path} is trained {short[0]:,} of {short[1]:,} steps: left out of the figures")
+                continue
             runs.setdefault(m.group(1), []).append(path)
     if not runs:
         raise MissingResults(f"no run folders <method>-seed<k> under {results}; "

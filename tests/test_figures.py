@@ -118,3 +118,20 @@ def test_fig2_mean_and_ci_over_seeds():
     half = 4.302653 * 0.2 / np.sqrt(3)
     np.testing.assert_allclose(stats[0, 0], [0.4, 0.4 - half, 0.4 + half], atol=1e-6)
     assert np.isnan(make_figures.ci_band(values[:1])[0, 0, 1])
+
+
+def test_a_run_still_short_of_its_budget_is_left_out(tmp_path, capsys):
+    """An interrupted reproduction leaves run folders with a checkpoint short of the
+    config's total_steps and no eval.csv: the figures skip them, and say so."""
+    import json
+
+    import torch
+
+    synthetic_results(str(tmp_path / "results"))
+    run = tmp_path / "results" / "baseline-ss4-seed1"
+    write(str(run / "progress.csv"), [{"iteration": 1, "env_step": 8192, "stage": 3, "sigma": 4.0,
+                                       "success": 0.5, "crash": 0.3, "timeout": 0.2}])
+    (run / "config.json").write_text(json.dumps({"total_steps": 20_000_000}))
+    torch.save({"env_step": 8192}, run / "checkpoint.pt")
+    assert harlac.main(["figures", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "figs")]) == 0
+    assert "baseline-ss4-seed1 is trained 8,192 of 20,000,000 steps: left out" in capsys.readouterr().out
