@@ -297,8 +297,8 @@ def summary_markdown(rows):
         text = f"{100 * r['mean']:.1f}"
         return text + (f" [{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}]" if ci and r["n"] > 1 else "")
 
-    def paper(r, scale=100, unit=""):
-        return f"{scale * r['paper']:.1f}{unit}" if np.isfinite(r["paper"]) else "-"
+    def paper(r):
+        return f"{100 * r['paper']:.1f}" if np.isfinite(r["paper"]) else "-"
 
     lines = ["| method (runs) | " + " | ".join(f"sea state {k}" for k in states) + " |",
              "|---|" + "---|" * len(states)]
