@@ -20,6 +20,7 @@ import csv
 import functools
 import math
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -180,6 +181,9 @@ def run_job(run, cmds, stop, total_steps):
             log.write(f"$ python harlac.py {' '.join(cmd)}\n")
             log.flush()
             rc = subprocess.run([sys.executable, HARLAC, *cmd], stdout=log, stderr=subprocess.STDOUT).returncode
+            if rc == 130:  # the child was stopped by Ctrl-C (and saved): start no more jobs
+                stop["requested"] = True
+                return "not finished: interrupted"
             if rc:
                 return f"`harlac.py {' '.join(cmd[:1])}` exited with {rc} (see {log.name})"
     return None
@@ -195,6 +199,9 @@ def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, n
     todo = [(m, s, c) for m, s, c in jobs if c]
     print(f"{len(jobs)} jobs, {len(jobs) - len(todo)} finished already, {len(todo)} to run on {workers} workers")
     stop, failures, start = {"requested": False}, [], time.perf_counter()
+    # A process started in the background by a shell has SIGINT ignored; take it back, so
+    # that a Ctrl-C (or kill -INT) stops the reproduction and not only the current jobs.
+    previous_handler = signal.signal(signal.SIGINT, signal.default_int_handler)
     bar = tqdm(total=len(todo), unit="job", disable=not progress)
     pool = ThreadPoolExecutor(max_workers=workers)
     try:
@@ -213,6 +220,8 @@ def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, n
         bar.close()
         print("interrupted: run the same command again to continue where it stopped", file=sys.stderr)
         raise
+    finally:
+        signal.signal(signal.SIGINT, previous_handler)
     pool.shutdown()
     bar.close()
     rows = summarize(out, methods, seeds, sea_states, total_steps, episodes)

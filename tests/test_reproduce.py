@@ -154,3 +154,22 @@ def test_summary_markdown_puts_ours_beside_the_papers():
     assert text[3] == "| paper, harl-ac | 94.0 |"
     assert text[-1] == ("| harl-ac (2) | 70.0 / 10.0 / 20.0 | 90.8 | 5.00 M (kept by 2); paper 37 M "
                         "| kept by none; paper 93 M | kept by none; paper 108 M |")
+
+
+def test_a_job_stopped_by_ctrl_c_stops_the_reproduction(tmp_path, monkeypatch):
+    """A child that exits with 130 (train stopped by SIGINT, checkpoint saved) must not be
+    followed by its eval or by new jobs: run_job sets the shared stop flag."""
+    import types
+
+    calls = []
+
+    def fake_run(cmd, **kwargs):
+        calls.append(cmd)
+        return types.SimpleNamespace(returncode=130)
+
+    monkeypatch.setattr(reproduce.subprocess, "run", fake_run)
+    stop = {"requested": False}
+    error = reproduce.run_job(str(tmp_path / "dr-seed3"), [["train", "--out", "x"], ["eval", "x"]], stop, 100)
+    assert error == "not finished: interrupted" and stop["requested"] and len(calls) == 1
+    assert reproduce.run_job(str(tmp_path / "dr-seed4"), [["train"]], stop, 100) == "not finished: interrupted"
+    assert len(calls) == 1  # the next job starts nothing
