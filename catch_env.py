@@ -174,6 +174,25 @@ def thrust_from_action(a_thrust, quad=QUADROTOR):
     return np.clip(quad.mass_kg * GRAVITY_MPS2 * (1.0 + a_thrust), 0.0, quad.max_thrust_n)
 
 
+def connect_world(gui=False):
+    """A PyBullet client set up as the env's world: no gravity (the drone's weight is an
+    external force), the control step as the physics step, deterministic contact order."""
+    c = p.connect(p.GUI if gui else p.DIRECT)
+    p.setGravity(0, 0, 0, physicsClientId=c)
+    p.setPhysicsEngineParameter(fixedTimeStep=CONTROL_DT_S, numSubSteps=PHYSICS_SUBSTEPS,
+                                deterministicOverlappingPairs=1, physicsClientId=c)
+    return c
+
+
+def scene_origins(num_envs):
+    """World origins (N, 3) of N scenes on a square grid ``SCENE_SPACING_M`` apart."""
+    side = int(np.ceil(np.sqrt(num_envs)))
+    grid = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1)
+    origins = np.zeros((num_envs, 3))
+    origins[:, :2] = grid.reshape(-1, 2)[:num_envs] * SCENE_SPACING_M
+    return origins
+
+
 class CatchEnv:
     """N scenes of the catch task in one PyBullet client (Sec. 3.1, Appendix D)."""
 
@@ -188,15 +207,8 @@ class CatchEnv:
                              "CONTROL_DT_S / PHYSICS_SUBSTEPS must divide the control step exactly.")
         self.num_envs, self.method, self.weights = num_envs, method, reward_weights
         self.rng = np.random.default_rng(seed)
-        self.client = p.connect(p.GUI if gui else p.DIRECT)
-        c = self.client
-        p.setGravity(0, 0, 0, physicsClientId=c)  # the drone's weight is an external force
-        p.setPhysicsEngineParameter(fixedTimeStep=CONTROL_DT_S, numSubSteps=PHYSICS_SUBSTEPS,
-                                    deterministicOverlappingPairs=1, physicsClientId=c)
-        side = int(np.ceil(np.sqrt(num_envs)))
-        grid = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1)
-        self.origins = np.zeros((num_envs, 3))
-        self.origins[:, :2] = grid.reshape(-1, 2)[:num_envs] * SCENE_SPACING_M
+        self.client = c = connect_world(gui)
+        self.origins = scene_origins(num_envs)
         self.arm_ids, self.drone_ids = [], []
         for o in self.origins:
             arm = p.loadURDF(robots.UR10_URDF, o.tolist(), useFixedBase=True, physicsClientId=c)

@@ -62,19 +62,13 @@ def quiet_stdout():
         os.close(devnull)
 
 
-def scene(num_envs, group, folder, first=0, welded=None):
-    """A DIRECT client with ``num_envs`` drones and the arms, ``group`` to a body (1: one body
-    per arm, as ``CatchEnv``); returns (client, [(body, joints)]). ``welded`` ("joints" or
-    "merged") instead loads each arm with its joints fixed: PyBullet then makes no joint motor
-    constraints for it, and "merged" also fuses its links into one rigid body."""
-    c = p.connect(p.DIRECT)
-    p.setGravity(0, 0, 0, physicsClientId=c)
-    p.setPhysicsEngineParameter(fixedTimeStep=ce.CONTROL_DT_S, numSubSteps=ce.PHYSICS_SUBSTEPS,
-                                deterministicOverlappingPairs=1, physicsClientId=c)
-    side = int(np.ceil(np.sqrt(first + num_envs)))
-    grid = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1).reshape(-1, 2)
-    origins = np.zeros((num_envs, 3))
-    origins[:, :2] = grid[first:first + num_envs] * ce.SCENE_SPACING_M
+def scene(num_envs, group, folder, welded=None):
+    """A client set up as ``CatchEnv``'s, with ``num_envs`` drones and the arms, ``group`` to
+    a body (1: one body per arm, as ``CatchEnv``); returns (client, [(body, joints)]).
+    ``welded`` ("joints" or "merged") instead loads each arm with its joints fixed: PyBullet
+    then makes no joint motor constraints for it, and "merged" also fuses its links into one
+    rigid body."""
+    c, origins = ce.connect_world(), ce.scene_origins(num_envs)
     if welded:
         path = os.path.join(folder, "ur10_welded.urdf")
         with open(path, "w") as f:
@@ -122,24 +116,11 @@ def bench(num_envs, group, steps, folder):
     return t_pose / steps, t_step / steps
 
 
-def bench_physics(num_envs, welded, steps, folder):
-    """Seconds per ``stepSimulation`` with nothing re-posed, for one way of loading the arms."""
-    c, _ = scene(num_envs, 1, folder, welded=welded)
-    for _ in range(10):
-        p.stepSimulation(physicsClientId=c)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        p.stepSimulation(physicsClientId=c)
-    t = (time.perf_counter() - t0) / steps
-    p.disconnect(c)
-    return t
-
-
-def bench_clients(num_envs, clients, steps, folder):
-    """Seconds per step of ``stepSimulation`` on each of ``clients`` clients of N / K scenes."""
-    per = num_envs // clients
-    scenes = [scene(per, 1, folder, k * per) for k in range(clients)]
-    for _ in range(10):
+def bench_clients(num_envs, clients, steps, folder, welded=None):
+    """Seconds per round of ``stepSimulation`` on each of ``clients`` clients of N / K scenes
+    (nothing re-posed), the arms loaded as ``scene`` does with ``welded``."""
+    scenes = [scene(num_envs // clients, 1, folder, welded) for _ in range(clients)]
+    for _ in range(10):  # the first steps build the contact caches
         for c, _ in scenes:
             p.stepSimulation(physicsClientId=c)
     t0 = time.perf_counter()
@@ -177,9 +158,9 @@ def main():
                 print(f"{n:>5} {k:>9} {t * 1e3:>11.3f} {t / one:>10.2f}")
         print(f"\n{'N':>5} {'arms':>14} {'physics ms':>11} {'physics x':>10}")
         for n in args.sizes:
-            base = bench_physics(n, None, args.steps, folder)
+            base = bench_clients(n, 1, args.steps, folder)
             for name, welded in (("joints+motors", None), ("welded", "joints"), ("welded+merged", "merged")):
-                t = base if welded is None else bench_physics(n, welded, args.steps, folder)
+                t = base if welded is None else bench_clients(n, 1, args.steps, folder, welded)
                 print(f"{n:>5} {name:>14} {t * 1e3:>11.3f} {t / base:>10.2f}")
 
 
