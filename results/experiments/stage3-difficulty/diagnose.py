@@ -4,7 +4,7 @@ Run from the repo root: ``python results/experiments/stage3-difficulty/diagnose.
 Plays the scripted controller and the committed seed-0 HARL-AC and DR policies (mean actions,
 the DR wind, no adversary: the evaluation conditions) with and without the deck motion, at
 sigma 4 and 7, and writes each condition's outcome rates, crash causes and the deck's heave
-(std of its vertical offset over the counted steps) to ``diagnose.csv`` beside this file.
+(std of its vertical offset over every played step) to ``diagnose.csv`` beside this file.
 Stage 2 is stage 3 without the ocean (same spawn and bounds), so the two rows of one sigma
 differ only by the waves.
 """
