@@ -39,11 +39,12 @@ def load_policy(run_dir):
         if not os.path.exists(path):
             raise FileNotFoundError(f"{path} is missing: is {run_dir} a run folder of `harlac.py train`?")
     with open(config) as f:
-        happo_cfg = json.load(f)["happo"]
-    happo_cfg = config_from_json(happo_cfg)
-    from harlac import TEAM_A_AGENTS  # the agent layout of training, in one place
+        saved = json.load(f)
+    happo_cfg = config_from_json(saved["happo"])
+    ee_velocity = bool(saved.get("drone_sees_ee_velocity", False))  # older runs: the paper's layout
+    from harlac import actor_inputs, team_a_agents  # the agent layout of training, in one place
 
-    team = Team("A", TEAM_A_AGENTS, ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, happo_cfg)
+    team = Team("A", team_a_agents(ee_velocity), ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, happo_cfg)
     state = torch.load(ckpt, weights_only=True)
     load_fitting(lambda: team.load_state_dict(state["teams"]["A"]), ckpt)
 
@@ -51,8 +52,9 @@ def load_policy(run_dir):
     def policy(obs):
         n = len(obs["drone"])
         actions = {"wind": np.zeros((n, ce.WIND_ACT_DIM))}
+        inputs = actor_inputs(obs, ee_velocity)
         for name, actor in team.actors.items():
-            actions[name] = actor.act(torch.as_tensor(obs[name], dtype=torch.float32), True)[0].numpy()
+            actions[name] = actor.act(torch.as_tensor(inputs[name], dtype=torch.float32), True)[0].numpy()
         return actions
 
     policy.env_step = int(state["env_step"])  # the checkpoint's training step, for eval.csv

@@ -44,6 +44,10 @@ class TrainConfig:
     out: str = ""  # run folder; default runs/<method>-seed<seed>
     torch_threads: int = 1  # one core steps PyBullet; torch is small at this batch
     checkpoint_every: int = 25  # iterations between rolling checkpoints
+    # Implementation detail, off by default (DESIGN 3 keeps the paper's 23-D drone obs): the
+    # drone's actor also reads the end effector's linear velocity from the arm's obs, so it
+    # can follow a goal the waves move (see ``actor_inputs``).
+    drone_sees_ee_velocity: bool = False
     happo: HAPPOConfig = field(default_factory=HAPPOConfig)
 
     def __post_init__(self):
@@ -72,9 +76,35 @@ HELP = {
     "out": "run folder (default runs/<method>-seed<seed>)",
     "torch_threads": "torch CPU threads",
     "checkpoint_every": "iterations between rolling checkpoints",
+    "drone_sees_ee_velocity": "an experiment, not the paper's layout: the drone's actor also reads "
+                              "the end effector's linear velocity (26-D input instead of 23-D)",
 }
 
-TEAM_A_AGENTS = {"drone": (ce.DRONE_OBS_DIM, ce.DRONE_ACT_DIM), "arm": (ce.ARM_OBS_DIM, ce.ARM_ACT_DIM)}
+EE_VEL_DIM = ce.ARM_OBS["ee_lin_vel"].stop - ce.ARM_OBS["ee_lin_vel"].start
+
+
+def team_a_agents(drone_sees_ee_velocity=False):
+    """Team A's actors as name -> (input size, action size)."""
+    drone_in = ce.DRONE_OBS_DIM + (EE_VEL_DIM if drone_sees_ee_velocity else 0)
+    return {"drone": (drone_in, ce.DRONE_ACT_DIM), "arm": (ce.ARM_OBS_DIM, ce.ARM_ACT_DIM)}
+
+
+def actor_inputs(obs, drone_sees_ee_velocity=False):
+    """What each actor reads: its own obs (DESIGN 3), or, with ``drone_sees_ee_velocity``,
+    the drone's 23-D obs followed by the arm's observed end-effector velocity (3).
+
+    Why the option exists: in stage 3 the waves move the goal (heave std 0.37 m at sigma 7),
+    and a memoryless actor that sees only the goal's position cannot lead it. The scripted
+    controller goes from 36 % to 83 % success at sigma 7 with waves when it tracks the goal's
+    velocity (results/experiments/goal-velocity). The critics are unchanged: Team A's already
+    sees the arm's obs.
+    """
+    if not drone_sees_ee_velocity:
+        return obs
+    drone = np.concatenate([obs["drone"], obs["arm"][:, ce.ARM_OBS["ee_lin_vel"]]], axis=1)
+    return {**obs, "drone": drone}
+
+
 TEAM_B_AGENTS = {"wind": (ce.WIND_OBS_DIM, ce.WIND_ACT_DIM)}
 BASELINE_STAGE, BASELINE_SIGMA = 3, 4.0  # DESIGN 7: sea state 4 = sigma 4 DR wind with waves
 WINDOW_EPISODES = 512  # outcome rates in the log: the last 512 finished episodes
@@ -94,7 +124,8 @@ class Trainer:
         torch.set_num_threads(cfg.torch_threads)
         self.gen = torch.Generator().manual_seed(cfg.seed)
         self.adversarial = cfg.method == "harl-ac"
-        self.teams = {"A": Team("A", TEAM_A_AGENTS, ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, cfg.happo)}
+        team_a = team_a_agents(cfg.drone_sees_ee_velocity)
+        self.teams = {"A": Team("A", team_a, ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, cfg.happo)}
         if self.adversarial:
             self.teams["B"] = Team("B", TEAM_B_AGENTS, ce.WIND_OBS_DIM, cfg.happo)
         self.curriculum = None if cfg.method == "baseline-ss4" else StageCurriculum()
@@ -151,12 +182,13 @@ class Trainer:
         final_cobs = {k: [] for k in self.teams}
         done_buf, trunc_buf, terms, outcomes = [], [], {}, []
         for _ in range(T):
-            actions = self.act(obs)
+            inputs = actor_inputs(obs, self.cfg.drone_sees_ee_velocity)
+            actions = self.act(inputs)
             next_obs, rewards, terminated, truncated, info = self.env.step(actions)
             self.exposure.record(f"stage {self.stage}", info)
             c = critic_obs(obs)
             for a in agents:
-                obs_buf[a].append(obs[a])
+                obs_buf[a].append(inputs[a])
                 act_buf[a].append(actions[a])
             if truncated.any():
                 final = critic_obs(info["final_obs"])
@@ -439,6 +471,9 @@ def parse_train_args(argv):
         kind = type(getattr(defaults, f.name))
         extra = {"choices": ce.METHODS} if f.name == "method" else {}
         shown = "" if f.name == "out" else f" (default: {getattr(defaults, f.name)})"
+        if kind is bool:  # a switch: given means True; not given leaves the default (or the run's)
+            parser.add_argument(flag, action="store_true", default=None, help=HELP[f.name] + shown)
+            continue
         parser.add_argument(flag, type=kind, default=None, help=HELP[f.name] + shown, **extra)
     parser.add_argument("--resume", metavar="DIR", default=None,
                         help="continue the run in DIR from its last checkpoint; other flags must match "

@@ -184,3 +184,33 @@ def test_resume_trains_in_the_folder_given_even_when_moved(tmp_path):
     trainer = run(tmp_path / "b", "--resume", str(tmp_path / "b"), "--total-steps", "128")
     assert trainer.env_step == 128 and not (tmp_path / "a").exists()
     assert [int(r["iteration"]) for r in read_csv(tmp_path / "b" / "progress.csv")] == [1, 2]
+
+
+def test_actor_inputs_default_is_design_layout_and_option_appends_the_ee_velocity():
+    """DESIGN 3 by default (the very obs); with the option the drone reads 23 + 3 numbers,
+    the last three the arm's observed end-effector linear velocity."""
+    rng = np.random.default_rng(0)
+    obs = {"drone": rng.normal(size=(3, 23)), "arm": rng.normal(size=(3, 37)), "wind": rng.normal(size=(3, 19))}
+    assert harlac.actor_inputs(obs) is obs
+    wide = harlac.actor_inputs(obs, True)
+    assert wide["drone"].shape == (3, 26) and wide["arm"] is obs["arm"] and wide["wind"] is obs["wind"]
+    np.testing.assert_array_equal(wide["drone"][:, :23], obs["drone"])
+    np.testing.assert_array_equal(wide["drone"][:, 23:], obs["arm"][:, harlac.ce.ARM_OBS["ee_lin_vel"]])
+    assert harlac.team_a_agents(True)["drone"] == (26, 4) and harlac.team_a_agents()["drone"] == (23, 4)
+
+
+def test_drone_sees_ee_velocity_trains_resumes_and_evaluates(tmp_path):
+    """The switch reaches config.json, a resume keeps it, and eval builds the 26-D actor."""
+    import evaluation
+
+    run(tmp_path, "--total-steps", "128", "--drone-sees-ee-velocity")
+    with open(tmp_path / "config.json") as f:
+        assert json.load(f)["drone_sees_ee_velocity"] is True
+    cfg, resume, _, _ = harlac.parse_train_args(["--resume", str(tmp_path), "--total-steps", "192"])
+    assert resume and cfg.drone_sees_ee_velocity
+    harlac.train(cfg, resume=True, progress=False)
+    policy = evaluation.load_policy(str(tmp_path))
+    r = evaluation.evaluate_sea_state(policy, 4, episodes=4, num_envs=4, seed=0)
+    assert abs(r["success"] + r["crash"] + r["timeout"] - 1.0) < 1e-9
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    assert state["teams"]["A"]["actor_drone"]["mean_net.0.weight"].shape == (128, 26)
