@@ -189,6 +189,12 @@ def run_job(run, cmds, stop, total_steps):
     return None
 
 
+def timed(fn, *args):
+    """fn(*args) and the seconds it took (a job's own wall time, beside the reproduction's)."""
+    t0 = time.perf_counter()
+    return fn(*args), time.perf_counter() - t0
+
+
 def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, num_envs=64, progress=True):
     """Train and evaluate every method x seed (skipping finished work), then summarise."""
     from tqdm import tqdm
@@ -205,13 +211,13 @@ def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, n
     bar = tqdm(total=len(todo), unit="job", disable=not progress)
     pool = ThreadPoolExecutor(max_workers=workers)
     try:
-        futures = {pool.submit(run_job, run_dir(out, m, s), c, stop, total_steps): (m, s) for m, s, c in todo}
+        futures = {pool.submit(timed, run_job, run_dir(out, m, s), c, stop, total_steps): (m, s) for m, s, c in todo}
         for fut in as_completed(futures):
             m, s = futures[fut]
-            error = fut.result()
+            error, job_s = fut.result()
             bar.update()
             bar.write(f"{m} seed {s}: {'done' if error is None else error} "
-                      f"({(time.perf_counter() - start) / 60:.1f} min)")
+                      f"(the job {job_s / 60:.1f} min; {(time.perf_counter() - start) / 60:.1f} min since the start)")
             if error:
                 failures.append((m, s, error))
     except KeyboardInterrupt:
