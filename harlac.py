@@ -318,17 +318,20 @@ def append_csv(path, keys, row):
 
 
 def truncate_csv(path, keep):
-    """Drop rows after the last checkpointed iteration (a resumed run repeats none)."""
+    """Drop rows after the last checkpointed iteration (a resumed run repeats none); returns
+    the rows kept."""
     if not os.path.exists(path):
-        return
+        return []
     with open(path) as f:
         rows = list(csv.DictReader(f))
+    kept = [r for r in rows if keep(r)]
     fields = rows[0].keys() if rows else None
     with open(path, "w", newline="") as f:
         if fields:
             writer = csv.DictWriter(f, fieldnames=list(fields))
             writer.writeheader()
-            writer.writerows(r for r in rows if keep(r))
+            writer.writerows(kept)
+    return kept
 
 
 def config_to_json(cfg):
@@ -382,10 +385,12 @@ def train(cfg, resume=False, progress=True, overwrite=False):
         prepare_run_folder(cfg.out, overwrite)
     trainer = Trainer(cfg)
     ckpt = os.path.join(cfg.out, "checkpoint.pt")
+    wall_before = 0.0  # the run's own clock: a resumed run carries on from its kept rows' time
     if resume:
         load_checkpoint(trainer, ckpt)
         last = trainer.iteration
-        truncate_csv(os.path.join(cfg.out, "progress.csv"), lambda r: int(r["iteration"]) <= last)
+        kept = truncate_csv(os.path.join(cfg.out, "progress.csv"), lambda r: int(r["iteration"]) <= last)
+        wall_before = float(kept[-1]["wall_s"]) if kept else 0.0
         truncate_csv(os.path.join(cfg.out, "transitions.csv"),
                      lambda r: int(r["env_step"]) <= trainer.env_step)
     with open(os.path.join(cfg.out, "config.json"), "w") as f:
@@ -414,7 +419,7 @@ def train(cfg, resume=False, progress=True, overwrite=False):
             changes, reset_obs = trainer.advance_curriculum(outcomes)
             obs = next_obs if reset_obs is None else reset_obs
             row = progress_row(trainer, batch, logs, outcomes, time.perf_counter() - t0,
-                               time.perf_counter() - start)
+                               wall_before + time.perf_counter() - start)
             append_csv(os.path.join(cfg.out, "progress.csv"), PROGRESS_KEYS, row)
             for change in changes:
                 append_csv(os.path.join(cfg.out, "transitions.csv"), TRANSITION_KEYS, change)

@@ -89,6 +89,22 @@ def test_resume_continues_without_losing_or_repeating_iterations(tmp_path):
     assert trainer.iteration == 4 and trainer.env_step == 256
 
 
+def test_resume_carries_the_runs_clock_on(tmp_path):
+    """wall_s is the run's own clock: a resumed run adds its time to that of the rows it keeps
+    (here the kept rows say 1,000 s, so every new row must say more)."""
+    run(tmp_path, "--total-steps", "128")
+    rows = read_csv(tmp_path / "progress.csv")
+    for r in rows:
+        r["wall_s"] = str(1000.0 + float(r["wall_s"]))
+    with open(tmp_path / "progress.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    run(tmp_path, "--resume", str(tmp_path), "--total-steps", "256")
+    wall = [float(r["wall_s"]) for r in read_csv(tmp_path / "progress.csv")]
+    assert wall[2] > wall[1] > 1000.0 and wall[3] > wall[2]
+
+
 def test_resume_with_another_config_is_a_clear_error(tmp_path, capsys):
     run(tmp_path, "--total-steps", "64")
     with pytest.raises(SystemExit):
