@@ -1,0 +1,47 @@
+"""The README's per-run table of the reproduction: one row per run folder under results/.
+
+Run from the repo root: ``python results/per_run_table.py [RESULTS]``. For each
+<method>-seed<k> folder with an eval.csv: eval success per sea state, where training ended
+(stage, sigma, success / crash / timeout of its last 512 episodes) and its wall time by the
+run's own clock. Runs resumed before ``wall_s`` carried on across a resume (session 4) have a
+clock that restarts at each resume; their segments are added up here.
+"""
+
+import csv
+import os
+import sys
+
+METHODS, SEEDS = ("harl-ac", "dr", "baseline-ss4"), range(5)
+
+
+def read(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def wall_minutes(rows):
+    """Training wall time in minutes: the sum of the clock's segments (a drop starts one)."""
+    w = [float(r["wall_s"]) for r in rows]
+    return (sum(w[i - 1] for i in range(1, len(w)) if w[i] < w[i - 1]) + w[-1]) / 60
+
+
+def main(results="results"):
+    print("| run | success at sea states " + " / ".join(r["sea_state"] for r in read(
+        os.path.join(results, "harl-ac-seed0", "eval.csv"))) + " | training end: stage, sigma, last 512 "
+          "S / C / T | wall time |")
+    print("|---|---|---|---|")
+    for m in METHODS:
+        for s in SEEDS:
+            run = os.path.join(results, f"{m}-seed{s}")
+            if not os.path.exists(os.path.join(run, "eval.csv")):
+                continue
+            rows = read(os.path.join(run, "progress.csv"))
+            last = rows[-1]
+            succ = " / ".join(f"{100 * float(e['success']):.1f}" for e in read(os.path.join(run, "eval.csv")))
+            end = (f"{last['stage']}, {float(last['sigma']):.2f}, "
+                   + " / ".join(f"{100 * float(last[k]):.0f}" for k in ("success", "crash", "timeout")))
+            print(f"| {m} seed {s} | {succ} | {end} | {wall_minutes(rows):.1f} min |")
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])
