@@ -169,6 +169,7 @@ def fig2_training(runs, out):
     if not curves:
         raise MissingResults("Fig. 2 needs harl-ac or dr run folders.")
     fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    x_max = max(grid[-1] for grid, _ in curves.values()) / 1e6
     for method, (grid, rates) in curves.items():
         x = grid / 1e6
         stats = ci_band(rates)  # (M, 3 metrics, mean/lo/hi)
@@ -193,6 +194,7 @@ def fig2_training(runs, out):
         ax.set_title(f"({'abc'[METRICS.index(metric)]}) training {metric} rate ({better} is better); bars: "
                      "stage transitions 0->1, 1->2, 2->3 kept by a run (mean, band 95% CI)", fontsize=9)
     axes[0].legend(fontsize=8, loc="lower right")
+    axes[-1].set_xlim(0, x_max)  # a transition's CI band may run past the runs (few seeds): cut at them
     axes[-1].set_xlabel("env steps (millions)")
     fig.tight_layout()
     return save(fig, out, "fig2_training.png")

@@ -135,6 +135,7 @@ def test_ctrl_c_saves_the_last_complete_iteration(tmp_path):
     import signal
     import threading
 
+    before = signal.getsignal(signal.SIGINT)  # default, or SIG_IGN when pytest runs in the background
     timer = threading.Timer(3.0, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     try:
@@ -145,7 +146,7 @@ def test_ctrl_c_saves_the_last_complete_iteration(tmp_path):
     rows = read_csv(tmp_path / "progress.csv")
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert state["iteration"] == trainer.iteration == int(rows[-1]["iteration"]) == len(rows)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+    assert signal.getsignal(signal.SIGINT) is before  # handler restored
     assert trainer.stopped  # so that `harlac.py train` exits with 130, not 0
 
 
