@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 import catch_env as ce
-from happo import Team, config_from_json, load_fitting
+from happo import Team, load_fitting
 
 SEA_STATE_SIGMA = {0: 0.0, 4: 4.0, 5: 7.0, 7: 16.0, 8: 25.0, 10: 40.0}  # DESIGN 8
 EVAL_STAGE = 3  # Table 2: evaluation in the full task (waves on where the wind blows)
@@ -38,13 +38,12 @@ def load_policy(run_dir):
     for path in (ckpt, config):
         if not os.path.exists(path):
             raise FileNotFoundError(f"{path} is missing: is {run_dir} a run folder of `harlac.py train`?")
-    with open(config) as f:
-        saved = json.load(f)
-    happo_cfg = config_from_json(saved["happo"])
-    ee_velocity = bool(saved.get("drone_sees_ee_velocity", False))  # older runs: the paper's layout
-    from harlac import actor_inputs, team_a_agents  # the agent layout of training, in one place
+    from harlac import TrainConfig, actor_inputs, team_a_agents  # training's layout, in one place
 
-    team = Team("A", team_a_agents(ee_velocity), ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, happo_cfg)
+    with open(config) as f:
+        cfg = TrainConfig(**json.load(f))  # as --resume reads it: keys an older run lacks take defaults
+    ee_velocity = cfg.drone_sees_ee_velocity
+    team = Team("A", team_a_agents(ee_velocity), ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, cfg.happo)
     state = torch.load(ckpt, weights_only=True)
     load_fitting(lambda: team.load_state_dict(state["teams"]["A"]), ckpt)
 

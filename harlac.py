@@ -95,7 +95,7 @@ def actor_inputs(obs, drone_sees_ee_velocity=False):
 
     Why the option exists: in stage 3 the waves move the goal (heave std 0.37 m at sigma 7),
     and a memoryless actor that sees only the goal's position cannot lead it. The scripted
-    controller goes from 36 % to 83 % success at sigma 7 with waves when it tracks the goal's
+    controller goes from 36 % to 84 % success at sigma 7 with waves when it tracks the goal's
     velocity (results/experiments/goal-velocity). The critics are unchanged: Team A's already
     sees the arm's obs.
     """

@@ -7,16 +7,13 @@ run's own clock. Runs resumed before ``wall_s`` carried on across a resume (sess
 clock that restarts at each resume; their segments are added up here.
 """
 
-import csv
 import os
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from reproduce import read_csv as read  # noqa: E402
+
 METHODS, SEEDS = ("harl-ac", "dr", "baseline-ss4"), range(5)
-
-
-def read(path):
-    with open(path) as f:
-        return list(csv.DictReader(f))
 
 
 def wall_minutes(rows):
