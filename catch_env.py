@@ -453,6 +453,7 @@ class CatchEnv:
         self.prev_drone_action, self.prev_arm_action = a["drone"], a["arm"]
 
         obs = self._observe(kinematics)
+        final_clock = self.episode_clock()
         done = success | crash | timeout | nonfinite
         info = {"success": success, "crash": crash, "timeout": timeout,
                 "crash_cause": np.where(crash, cause, 0), "nonfinite": nonfinite,
@@ -460,7 +461,7 @@ class CatchEnv:
                 "tilt_rad": np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)), "wind": self.wind_vel.copy(),
                 "wind_force": self.wind_force.copy(),
                 "reward_terms": terms,
-                "final_obs": {k: v.copy() for k, v in obs.items()}}
+                "final_obs": {k: v.copy() for k, v in obs.items()}, "final_clock": final_clock}
         ids = np.flatnonzero(done)
         if len(ids):
             self.nonfinite_resets += int(nonfinite.sum())
@@ -469,6 +470,13 @@ class CatchEnv:
         info["nonfinite_resets"] = self.nonfinite_resets
         terminated = success | crash | nonfinite
         return obs, {"A": r_a, "B": r_b}, terminated, timeout, info
+
+    def episode_clock(self):
+        """Where each env is in its episode, (N, 2): elapsed steps / 250 and the hold counter
+        / 150 (DESIGN 4), for the current observation. Not in any agent's obs (DESIGN 3); a
+        critic may read it (``harlac.TrainConfig.critic_sees_clock``). ``info["final_clock"]``
+        keeps it for an episode that just ended."""
+        return np.stack([self.steps / EPISODE_STEPS, self.hold / CAPTURE_HOLD_STEPS], axis=1)
 
     def _crash_cause(self, R):
         """DESIGN 4: crash causes, as indices into CRASH_CAUSES (0 = none)."""

@@ -32,18 +32,22 @@ EVAL_STAGE = 3  # Table 2: evaluation in the full task (waves on where the wind 
 EVAL_KEYS = ("sea_state", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s", "checkpoint_step")
 
 
-def load_policy(run_dir):
-    """Team A's actors from a run folder's final checkpoint: a function obs -> mean actions."""
+def load_policy(run_dir, deterministic=True):
+    """Team A's actors from a run folder's final checkpoint: a function obs -> actions.
+
+    The actions are the actors' means (evaluation), or with ``deterministic=False`` draws
+    from their Gaussians, as in training.
+    """
     ckpt, config = os.path.join(run_dir, "checkpoint.pt"), os.path.join(run_dir, "config.json")
     for path in (ckpt, config):
         if not os.path.exists(path):
             raise FileNotFoundError(f"{path} is missing: is {run_dir} a run folder of `harlac.py train`?")
-    from harlac import TrainConfig, actor_inputs, team_a_agents  # training's layout, in one place
+    from harlac import TrainConfig, actor_inputs, critic_dims, team_a_agents  # training's layout, in one place
 
     with open(config) as f:
         cfg = TrainConfig(**json.load(f))  # as --resume reads it: keys an older run lacks take defaults
     ee_velocity = cfg.drone_sees_ee_velocity
-    team = Team("A", team_a_agents(ee_velocity), ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, cfg.happo)
+    team = Team("A", team_a_agents(ee_velocity), critic_dims(cfg.critic_sees_clock)["A"], cfg.happo)
     state = torch.load(ckpt, weights_only=True)
     load_fitting(lambda: team.load_state_dict(state["teams"]["A"]), ckpt)
 
@@ -53,7 +57,7 @@ def load_policy(run_dir):
         actions = {"wind": np.zeros((n, ce.WIND_ACT_DIM))}
         inputs = actor_inputs(obs, ee_velocity)
         for name, actor in team.actors.items():
-            actions[name] = actor.act(torch.as_tensor(inputs[name], dtype=torch.float32), True)[0].numpy()
+            actions[name] = actor.act(torch.as_tensor(inputs[name], dtype=torch.float32), deterministic)[0].numpy()
         return actions
 
     policy.env_step = int(state["env_step"])  # the checkpoint's training step, for eval.csv
@@ -133,6 +137,11 @@ def write_csv(path, keys, rows):
         writer = csv.DictWriter(f, fieldnames=keys)
         writer.writeheader()
         writer.writerows(rows)
+
+
+def format_row(row, keys):
+    """One result row as ``key=value`` pairs (floats to 3 decimals): the experiments' log lines."""
+    return " ".join(f"{k}={row[k]:.3f}" if isinstance(row[k], float) else f"{k}={row[k]}" for k in keys)
 
 
 def format_table(rows):

@@ -48,6 +48,11 @@ class TrainConfig:
     # drone's actor also reads the end effector's linear velocity from the arm's obs, so it
     # can follow a goal the waves move (see ``actor_inputs``).
     drone_sees_ee_velocity: bool = False
+    # Implementation detail, off by default (Sec. 3.1 gives Team A's critic the 60-D obs):
+    # both critics also read the episode clock (elapsed time and the capture hold counter,
+    # ``CatchEnv.episode_clock``), on which the return depends but no obs holds. See
+    # ``critic_obs``.
+    critic_sees_clock: bool = False
     happo: HAPPOConfig = field(default_factory=HAPPOConfig)
 
     def __post_init__(self):
@@ -78,6 +83,8 @@ HELP = {
     "checkpoint_every": "iterations between rolling checkpoints",
     "drone_sees_ee_velocity": "an experiment, not the paper's layout: the drone's actor also reads "
                               "the end effector's linear velocity (26-D input instead of 23-D)",
+    "critic_sees_clock": "an experiment, not the paper's critics: both team critics also read the "
+                         "episode's elapsed time and capture hold counter (62-D and 21-D inputs)",
 }
 
 EE_VEL_DIM = ce.ARM_OBS["ee_lin_vel"].stop - ce.ARM_OBS["ee_lin_vel"].start
@@ -110,9 +117,30 @@ BASELINE_STAGE, BASELINE_SIGMA = 3, 4.0  # DESIGN 7: sea state 4 = sigma 4 DR wi
 WINDOW_EPISODES = 512  # outcome rates in the log: the last 512 finished episodes
 
 
-def critic_obs(obs):
-    """Sec. 3.1: Team A's critic sees drone ++ arm (60-D); Team B's the wind obs (19-D)."""
-    return {"A": np.concatenate([obs["drone"], obs["arm"]], axis=1), "B": obs["wind"]}
+CLOCK_DIM = 2  # CatchEnv.episode_clock: elapsed steps / 250, hold counter / 150
+
+
+def critic_dims(critic_sees_clock=False):
+    """Input sizes of the team critics: 60 and 19 (Sec. 3.1), each + 2 with the clock."""
+    extra = CLOCK_DIM if critic_sees_clock else 0
+    return {"A": ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM + extra, "B": ce.WIND_OBS_DIM + extra}
+
+
+def critic_obs(obs, clock=None):
+    """Sec. 3.1: Team A's critic sees drone ++ arm (60-D); Team B's the wind obs (19-D).
+
+    With ``clock`` ((N, 2), ``CatchEnv.episode_clock``) both also see the episode clock.
+    Why the option exists: a catch pays the magnet bonus after 150 consecutive steps in the
+    sphere, so the value of a state inside it depends on how long the hold has lasted (0.99^150
+    = 0.22 of the bonus at its start, 0.99 at its end) and on the time left, and neither is in
+    any obs. Without them the critic averages over holds, and a step that breaks a long hold
+    looks little worse than one that breaks a short one. In the seed-0 runs every timed-out
+    episode had been inside the sphere and broken its hold (results/experiments/timeouts).
+    """
+    out = {"A": np.concatenate([obs["drone"], obs["arm"]], axis=1), "B": obs["wind"]}
+    if clock is None:
+        return out
+    return {k: np.concatenate([v, clock], axis=1) for k, v in out.items()}
 
 
 class Trainer:
@@ -125,9 +153,10 @@ class Trainer:
         self.gen = torch.Generator().manual_seed(cfg.seed)
         self.adversarial = cfg.method == "harl-ac"
         team_a = team_a_agents(cfg.drone_sees_ee_velocity)
-        self.teams = {"A": Team("A", team_a, ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM, cfg.happo)}
+        dims = critic_dims(cfg.critic_sees_clock)
+        self.teams = {"A": Team("A", team_a, dims["A"], cfg.happo)}
         if self.adversarial:
-            self.teams["B"] = Team("B", TEAM_B_AGENTS, ce.WIND_OBS_DIM, cfg.happo)
+            self.teams["B"] = Team("B", TEAM_B_AGENTS, dims["B"], cfg.happo)
         self.curriculum = None if cfg.method == "baseline-ss4" else StageCurriculum()
         self.stage = BASELINE_STAGE if self.curriculum is None else self.curriculum.stage
         self.sigma = BASELINE_SIGMA if self.curriculum is None else get_stage(self.stage).sigma
@@ -181,17 +210,18 @@ class Trainer:
         cobs_buf, rew_buf = {k: [] for k in self.teams}, {k: [] for k in self.teams}
         final_cobs = {k: [] for k in self.teams}
         done_buf, trunc_buf, terms, outcomes = [], [], {}, []
+        clock = self.env.episode_clock if self.cfg.critic_sees_clock else lambda: None
         for _ in range(T):
             inputs = actor_inputs(obs, self.cfg.drone_sees_ee_velocity)
+            c = critic_obs(obs, clock())  # the clock of obs: read before the step
             actions = self.act(inputs)
             next_obs, rewards, terminated, truncated, info = self.env.step(actions)
             self.exposure.record(f"stage {self.stage}", info)
-            c = critic_obs(obs)
             for a in agents:
                 obs_buf[a].append(inputs[a])
                 act_buf[a].append(actions[a])
             if truncated.any():
-                final = critic_obs(info["final_obs"])
+                final = critic_obs(info["final_obs"], info["final_clock"] if self.cfg.critic_sees_clock else None)
             for k in self.teams:
                 cobs_buf[k].append(c[k])
                 rew_buf[k].append(rewards[k])
@@ -205,7 +235,7 @@ class Trainer:
             outcomes += [(int(info["success"][i]), int(info["crash"][i]), int(info["timeout"][i]),
                           int(info["crash_cause"][i])) for i in ended]
             obs = next_obs
-        last = critic_obs(obs)
+        last = critic_obs(obs, clock())
         batch = {"obs": {a: np.array(v) for a, v in obs_buf.items()},
                  "act": {a: np.array(v) for a, v in act_buf.items()},
                  "critic_obs": {k: np.array(v) for k, v in cobs_buf.items()},

@@ -307,6 +307,22 @@ def test_250_steps_is_a_timeout_and_a_truncation(env_factory):
     assert info["reward_terms"]["wind_attrition"][0] == pytest.approx(8.0)
     # the final observation is the ended episode's; the returned one is a fresh episode
     assert not np.array_equal(info["final_obs"]["drone"], obs["drone"])
+    # the clock: the ended episode's in info, the fresh episode's from the env
+    np.testing.assert_array_equal(info["final_clock"], [[1.0, 0.0]])
+    np.testing.assert_array_equal(env.episode_clock(), [[0.0, 0.0]])
+
+
+def test_the_episode_clock_counts_steps_and_the_hold(env_factory):
+    """episode_clock = (steps / 250, hold / 150): the hold counts only inside the sphere."""
+    env = env_factory(1, stage=1, method="dr", seed=10)
+    env.reset()
+    place_drone(env, 0, (0.0, 0.0, 0.0))  # at the goal, still: inside from the first step
+    for k in range(1, 11):
+        env.step(hover(1))
+        np.testing.assert_allclose(env.episode_clock(), [[k / 250, k / 150]])
+    place_drone(env, 0, (0.9, 0.0, 0.0))  # outside: the hold breaks, the time runs on
+    env.step(hover(1))
+    np.testing.assert_allclose(env.episode_clock(), [[11 / 250, 0.0]])
 
 
 def run_scripted(env, episodes):

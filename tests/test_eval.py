@@ -39,6 +39,22 @@ def test_eval_rates_sum_to_one_and_repeat_with_the_seed(tiny_run):
     np.testing.assert_equal(run_eval(tiny_run, "--seed", "1"), rows)  # NaN capture time == NaN
 
 
+def test_load_policy_gives_means_or_training_draws(tiny_run):
+    import torch
+
+    import catch_env as ce
+
+    obs = ce.CatchEnv(4, stage=1, method="dr", seed=0).reset()
+    mean, draws = evaluation.load_policy(tiny_run), evaluation.load_policy(tiny_run, deterministic=False)
+    np.testing.assert_array_equal(mean(obs)["drone"], mean(obs)["drone"])
+    torch.manual_seed(0)
+    first = draws(obs)
+    torch.manual_seed(0)
+    np.testing.assert_array_equal(draws(obs)["arm"], first["arm"])  # the draws repeat with torch's seed
+    for agent in ("drone", "arm"):  # and are not the means: the initial std is exp(-0.5)
+        assert np.abs(first[agent] - mean(obs)[agent]).mean() > 0.1
+
+
 def test_scripted_reference_row(tmp_path):
     rows = harlac.eval_command(["--policy", "scripted", "--out", str(tmp_path), "--episodes", "8",
                                 "--num-envs", "4", "--sea-states", "0", "--no-progress"])

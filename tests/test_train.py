@@ -231,3 +231,35 @@ def test_drone_sees_ee_velocity_trains_resumes_and_evaluates(tmp_path):
     assert abs(r["success"] + r["crash"] + r["timeout"] - 1.0) < 1e-9
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert state["teams"]["A"]["actor_drone"]["mean_net.0.weight"].shape == (128, 26)
+
+
+def test_critic_sees_clock_trains_resumes_and_evaluates(tmp_path):
+    """The switch widens both critics by the episode clock (62-D, 21-D), which the rollout
+    reads for each observation: 0 at an episode's start, + 1/250 a step until it ends."""
+    import evaluation
+
+    obs = {"drone": np.zeros((2, 23)), "arm": np.zeros((2, 37)), "wind": np.zeros((2, 19))}
+    c = harlac.critic_obs(obs, np.full((2, 2), 0.5))
+    assert c["A"].shape == (2, 62) and c["B"].shape == (2, 21) and (c["A"][:, 60:] == 0.5).all()
+    assert harlac.critic_dims(True) == {"A": 62, "B": 21} and harlac.critic_dims() == {"A": 60, "B": 19}
+
+    trainer = run(tmp_path, "--total-steps", "128", "--critic-sees-clock")
+    with open(tmp_path / "config.json") as f:
+        assert json.load(f)["critic_sees_clock"] is True
+    cfg, resume, _, _ = harlac.parse_train_args(["--resume", str(tmp_path), "--total-steps", "192"])
+    assert resume and cfg.critic_sees_clock
+    trainer = harlac.Trainer(cfg)
+    batch, _, _ = trainer.rollout(trainer.env.reset())
+    trainer.env.close()
+    for k in ("A", "B"):
+        clock = batch["critic_obs"][k][:, :, -2:]  # (T, N, 2)
+        np.testing.assert_array_equal(clock[0], 0.0)
+        expected = np.where(batch["done"][:-1] > 0, 0.0, clock[:-1, :, 0] + 1 / 250)
+        np.testing.assert_allclose(clock[1:, :, 0], expected, atol=1e-12)
+        assert ((clock[:, :, 1] >= 0) & (clock[:, :, 1] <= 1)).all()
+    harlac.train(cfg, resume=True, progress=False)
+    policy = evaluation.load_policy(str(tmp_path))
+    r = evaluation.evaluate_sea_state(policy, 4, episodes=4, num_envs=4, seed=0)
+    assert abs(r["success"] + r["crash"] + r["timeout"] - 1.0) < 1e-9
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    assert state["teams"]["A"]["critic"]["net.0.weight"].shape[1] == 62

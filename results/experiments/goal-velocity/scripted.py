@@ -20,7 +20,7 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 sys.path.insert(0, ROOT)
 import catch_env as ce  # noqa: E402
-from evaluation import play_counted, write_csv  # noqa: E402
+from evaluation import format_row, play_counted, write_csv  # noqa: E402
 
 EPISODES, NUM_ENVS, SEED = 512, 64, 0
 KEYS = ("policy", "stage", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s",
@@ -44,8 +44,7 @@ def main():
             finally:
                 env.close()
             rows.append({"policy": name, "stage": 3, "sigma": sigma, **r})
-            print(" ".join(f"{k}={rows[-1][k]:.3f}" if isinstance(rows[-1][k], float) else f"{k}={rows[-1][k]}"
-                           for k in KEYS), flush=True)
+            print(format_row(rows[-1], KEYS), flush=True)
     write_csv(os.path.join(os.path.dirname(os.path.abspath(__file__)), "scripted.csv"), KEYS, rows)
 
 

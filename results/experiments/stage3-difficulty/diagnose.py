@@ -17,7 +17,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 sys.path.insert(0, ROOT)
 import catch_env as ce  # noqa: E402
-from evaluation import load_policy, play_counted, write_csv  # noqa: E402
+from evaluation import format_row, load_policy, play_counted, write_csv  # noqa: E402
 
 EPISODES, NUM_ENVS, SEED = 512, 64, 0
 KEYS = ("policy", "stage", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s",
@@ -43,8 +43,7 @@ def main():
                 env.close()
                 rows.append({"policy": name, "stage": stage, "sigma": sigma, **r,
                              "heave_std_m": float(np.std(heave))})
-                print(" ".join(f"{k}={rows[-1][k]:.3f}" if isinstance(rows[-1][k], float) else f"{k}={rows[-1][k]}"
-                               for k in KEYS), flush=True)
+                print(format_row(rows[-1], KEYS), flush=True)
     write_csv(os.path.join(os.path.dirname(os.path.abspath(__file__)), "diagnose.csv"), KEYS, rows)
 
 
