@@ -42,10 +42,10 @@ def load_policy(run_dir, deterministic=True):
     for path in (ckpt, config):
         if not os.path.exists(path):
             raise FileNotFoundError(f"{path} is missing: is {run_dir} a run folder of `harlac.py train`?")
-    from harlac import TrainConfig, actor_inputs, critic_dims, team_a_agents  # training's layout, in one place
+    from harlac import actor_inputs, critic_dims, team_a_agents, train_config_from_json  # training's layout
 
     with open(config) as f:
-        cfg = TrainConfig(**json.load(f))  # as --resume reads it: keys an older run lacks take defaults
+        cfg = train_config_from_json(json.load(f))  # as --resume reads it
     ee_velocity = cfg.drone_sees_ee_velocity
     team = Team("A", team_a_agents(ee_velocity), critic_dims(cfg.critic_sees_clock)["A"], cfg.happo)
     state = torch.load(ckpt, weights_only=True)

@@ -48,11 +48,13 @@ class TrainConfig:
     # drone's actor also reads the end effector's linear velocity from the arm's obs, so it
     # can follow a goal the waves move (see ``actor_inputs``).
     drone_sees_ee_velocity: bool = False
-    # Implementation detail, off by default (Sec. 3.1 gives Team A's critic the 60-D obs):
-    # both critics also read the episode clock (elapsed time and the capture hold counter,
-    # ``CatchEnv.episode_clock``), on which the return depends but no obs holds. See
-    # ``critic_obs``.
-    critic_sees_clock: bool = False
+    # Implementation detail, on by default (Sec. 3.1 gives the critics the 60-D and 19-D
+    # obs; ``--no-critic-sees-clock`` restores them): both critics also read the episode
+    # clock (elapsed time and the capture hold counter, ``CatchEnv.episode_clock``), on which
+    # the return depends but no obs holds. Without it, stage 3 trained at sigma about 4.5 and
+    # ended under 80 % success; with it, at sigma's cap of 7 (see ``critic_obs``, README).
+    # The actors, and so the policies as deployed, are the paper's either way.
+    critic_sees_clock: bool = True
     happo: HAPPOConfig = field(default_factory=HAPPOConfig)
 
     def __post_init__(self):
@@ -71,6 +73,16 @@ class TrainConfig:
         return self.num_envs * self.rollout_steps
 
 
+def train_config_from_json(d):
+    """A run's config.json as a TrainConfig, as ``--resume``, ``eval`` and ``reproduce`` read it.
+
+    A key that an older run's file lacks takes the meaning it had when that run was trained,
+    which is not always today's default: runs without ``critic_sees_clock`` had the paper's
+    critics.
+    """
+    return TrainConfig(**{"critic_sees_clock": False, **d})
+
+
 HELP = {
     "method": "harl-ac (learned wind adversary + bidirectional sigma), dr (stochastic wind, "
               "sigma fixed per stage) or baseline-ss4 (no curriculum, sea state 4)",
@@ -83,8 +95,9 @@ HELP = {
     "checkpoint_every": "iterations between rolling checkpoints",
     "drone_sees_ee_velocity": "an experiment, not the paper's layout: the drone's actor also reads "
                               "the end effector's linear velocity (26-D input instead of 23-D)",
-    "critic_sees_clock": "an experiment, not the paper's critics: both team critics also read the "
-                         "episode's elapsed time and capture hold counter (62-D and 21-D inputs)",
+    "critic_sees_clock": "both team critics also read the episode's elapsed time and capture hold "
+                         "counter (62-D and 21-D inputs); --no-critic-sees-clock gives the paper's "
+                         "60-D and 19-D critics",
 }
 
 EE_VEL_DIM = ce.ARM_OBS["ee_lin_vel"].stop - ce.ARM_OBS["ee_lin_vel"].start
@@ -506,8 +519,9 @@ def parse_train_args(argv):
         kind = type(getattr(defaults, f.name))
         extra = {"choices": ce.METHODS} if f.name == "method" else {}
         shown = "" if f.name == "out" else f" (default: {getattr(defaults, f.name)})"
-        if kind is bool:  # a switch: given means True; not given leaves the default (or the run's)
-            parser.add_argument(flag, action="store_true", default=None, help=HELP[f.name] + shown)
+        if kind is bool:  # --x / --no-x; not given leaves the default (or the run's)
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=None,
+                                help=HELP[f.name] + shown)
             continue
         parser.add_argument(flag, type=kind, default=None, help=HELP[f.name] + shown, **extra)
     parser.add_argument("--resume", metavar="DIR", default=None,
@@ -533,7 +547,7 @@ def parse_train_args(argv):
                 f"{k} (run: {a!r}, given: {b!r})" for k, (a, b) in clash.items()))
         saved.update(given)
         saved["out"] = args.resume  # the folder given, wherever the run was started from
-        return TrainConfig(**saved), True, not args.no_progress, False
+        return train_config_from_json(saved), True, not args.no_progress, False
     try:
         return TrainConfig(**given), False, not args.no_progress, args.overwrite
     except ValueError as e:

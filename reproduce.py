@@ -140,10 +140,10 @@ def check_run_config(run, method, seed, num_envs):
         return
     import json
 
-    from harlac import TrainConfig, config_to_json
+    from harlac import TrainConfig, config_to_json, train_config_from_json
 
     with open(path) as f:  # resolved as train --resume reads it: an older file's missing keys get
-        saved = json.loads(config_to_json(TrainConfig(**json.load(f))))  # their old meaning
+        saved = json.loads(config_to_json(train_config_from_json(json.load(f))))  # their old meaning
     want = json.loads(config_to_json(TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run)))
     differ = sorted(k for k in want if k not in ("out", "total_steps") and saved.get(k) != want[k])
     if differ:

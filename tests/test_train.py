@@ -263,3 +263,25 @@ def test_critic_sees_clock_trains_resumes_and_evaluates(tmp_path):
     assert abs(r["success"] + r["crash"] + r["timeout"] - 1.0) < 1e-9
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert state["teams"]["A"]["critic"]["net.0.weight"].shape[1] == 62
+
+
+def test_the_paper_critics_by_flag_and_for_runs_older_than_the_clock(tmp_path):
+    """--no-critic-sees-clock trains the paper's 60-D / 19-D critics; a config.json written
+    before the switch existed (no key) means those critics, for --resume and eval alike."""
+    import evaluation
+
+    run(tmp_path, "--total-steps", "64", "--no-critic-sees-clock")
+    path = tmp_path / "config.json"
+    with open(path) as f:
+        saved = json.load(f)
+    assert saved["critic_sees_clock"] is False and harlac.TrainConfig().critic_sees_clock is True
+    del saved["critic_sees_clock"]  # as the runs before it have it
+    with open(path, "w") as f:
+        json.dump(saved, f)
+    cfg, resume, _, _ = harlac.parse_train_args(["--resume", str(tmp_path), "--total-steps", "128"])
+    assert resume and cfg.critic_sees_clock is False
+    harlac.train(cfg, resume=True, progress=False)
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    assert state["teams"]["A"]["critic"]["net.0.weight"].shape[1] == 60
+    assert state["teams"]["B"]["critic"]["net.0.weight"].shape[1] == 19
+    evaluation.load_policy(str(tmp_path))  # builds the 60-D critic it loads

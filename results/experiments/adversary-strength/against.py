@@ -31,7 +31,7 @@ sys.path.insert(0, ROOT)
 import catch_env as ce  # noqa: E402
 from evaluation import format_row, load_policy, play_counted, write_csv  # noqa: E402
 from happo import Team  # noqa: E402
-from harlac import TEAM_B_AGENTS, TrainConfig  # noqa: E402
+from harlac import TEAM_B_AGENTS, critic_dims, train_config_from_json  # noqa: E402
 
 EPISODES, NUM_ENVS, SEED, SIGMA = 512, 64, 0, 7.0
 RUN = os.path.join(ROOT, "results", "harl-ac-seed0")
@@ -43,8 +43,8 @@ from scripted import scripted_relative  # noqa: E402
 
 def learned_wind(deterministic):
     with open(os.path.join(RUN, "config.json")) as f:
-        cfg = TrainConfig(**json.load(f))
-    team = Team("B", TEAM_B_AGENTS, ce.WIND_OBS_DIM, cfg.happo)
+        cfg = train_config_from_json(json.load(f))
+    team = Team("B", TEAM_B_AGENTS, critic_dims(cfg.critic_sees_clock)["B"], cfg.happo)
     team.load_state_dict(torch.load(os.path.join(RUN, "checkpoint.pt"), weights_only=True)["teams"]["B"])
     actor = team.actors["wind"]
 

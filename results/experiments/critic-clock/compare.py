@@ -1,0 +1,50 @@
+"""Stage-3 training of the critic-clock runs beside the seed-0 runs without the clock.
+
+Run from the repo root: ``python results/experiments/critic-clock/compare.py``. For each run
+folder: its stage transitions, and over each 5 M-step span of stage 3 the mean success of
+the 512-episode windows, the median sigma and the share of iterations at sigma's cap (7);
+then the last window's success / crash / timeout.
+"""
+
+import os
+import sys
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+sys.path.insert(0, ROOT)
+from reproduce import read_csv  # noqa: E402
+
+RUNS = {
+    "23-D, no clock (results/harl-ac-seed0)": "results/harl-ac-seed0",
+    "26-D, no clock (goal-velocity)": "results/experiments/goal-velocity/harl-ac-seed0",
+    "23-D, clock": "results/experiments/critic-clock/harl-ac-seed0",
+    "26-D, clock": "results/experiments/critic-clock/harl-ac-seed0-ee-velocity",
+}
+SPANS = ((0, 5e6), (5e6, 10e6), (10e6, 15e6), (15e6, 20e6))
+
+
+def main():
+    for label, run in RUNS.items():
+        path = os.path.join(ROOT, run)
+        if not os.path.exists(os.path.join(path, "progress.csv")):
+            continue
+        rows = read_csv(os.path.join(path, "progress.csv"))
+        moves = ", ".join(f"{r['from_stage']}->{r['to_stage']} {int(r['env_step']) / 1e6:.2f} M"
+                          for r in read_csv(os.path.join(path, "transitions.csv")))
+        last = rows[-1]
+        print(f"{label}: {int(last['env_step']) / 1e6:.2f} M steps, {float(last['wall_s']) / 60:.1f} min; {moves}")
+        for lo, hi in SPANS:
+            span = [r for r in rows if int(r["stage"]) == 3 and lo < int(r["env_step"]) <= hi]
+            if span:
+                s = np.array([float(r["success"]) for r in span])
+                sigma = np.array([float(r["sigma"]) for r in span])
+                print(f"    stage 3, {lo / 1e6:.0f}-{hi / 1e6:.0f} M: {len(span)} iterations, success mean "
+                      f"{100 * s.mean():.1f}% (max {100 * s.max():.1f}), sigma median {np.median(sigma):.2f}, "
+                      f"at the cap {100 * np.mean(sigma >= 7.0 - 1e-9):.0f}%")
+        print(f"    last 512 episodes: {100 * float(last['success']):.1f} / {100 * float(last['crash']):.1f} / "
+              f"{100 * float(last['timeout']):.1f}% in stage {last['stage']} at sigma {float(last['sigma']):.2f}")
+
+
+if __name__ == "__main__":
+    main()
