@@ -637,6 +637,10 @@ def reproduce_command(argv):
                         help=f"scenes per run, for new runs and eval (default {TrainConfig.num_envs})")
     parser.add_argument("--out", default="results", help="folder of the run folders <method>-seed<k> "
                         "and summary.csv (default results)")
+    parser.add_argument("--critic-sees-clock", action=argparse.BooleanOptionalAction, default=True,
+                        help="the runs' critics read the episode clock, as `train` does by default; "
+                             "--no-critic-sees-clock trains (and accepts) runs with the paper's critics, "
+                             "as the committed results/ were trained (default: True)")
     parser.add_argument("--summarize-only", action="store_true",
                         help="run nothing; aggregate the run folders that exist into summary.csv")
     parser.add_argument("--markdown", action="store_true",
@@ -656,7 +660,8 @@ def reproduce_command(argv):
         return 0
     try:
         reproduce.reproduce(args.methods, args.seeds, args.workers, args.total_steps, args.episodes,
-                            args.sea_states, args.out, args.num_envs, progress=not args.no_progress)
+                            args.sea_states, args.out, args.num_envs, progress=not args.no_progress,
+                            critic_sees_clock=args.critic_sees_clock)
     except (RuntimeError, ValueError) as e:
         print(f"harlac.py reproduce: {e}", file=sys.stderr)
         return 1

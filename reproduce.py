@@ -133,7 +133,7 @@ def eval_covers(run, steps, sea_states, episodes):
     return all(have.get(s, 0) >= episodes for s in sea_states)
 
 
-def check_run_config(run, method, seed, num_envs):
+def check_run_config(run, method, seed, num_envs, critic_sees_clock=True):
     """A run folder that exists must hold the run asked for (same config but the budget)."""
     path = os.path.join(run, "config.json")
     if not os.path.exists(path):
@@ -144,25 +144,32 @@ def check_run_config(run, method, seed, num_envs):
 
     with open(path) as f:  # resolved as train --resume reads it: an older file's missing keys get
         saved = json.loads(config_to_json(train_config_from_json(json.load(f))))  # their old meaning
-    want = json.loads(config_to_json(TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run)))
+    want = json.loads(config_to_json(TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run,
+                                                 critic_sees_clock=critic_sees_clock)))
     differ = sorted(k for k in want if k not in ("out", "total_steps") and saved.get(k) != want[k])
     if differ:
         raise ValueError(f"{run} holds a run with another config ({', '.join(differ)} differ from a default "
-                         f"`train --method {method} --seed {seed} --num-envs {num_envs}`): move it away or "
-                         "give reproduce another --out.")
+                         f"`train --method {method} --seed {seed} --num-envs {num_envs} {clock_flag(critic_sees_clock)}`): "
+                         "move it away or give reproduce another --out (runs trained before the critics read the "
+                         "clock need --no-critic-sees-clock).")
 
 
-def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=64):
+def clock_flag(critic_sees_clock):
+    return "--critic-sees-clock" if critic_sees_clock else "--no-critic-sees-clock"
+
+
+def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=64, critic_sees_clock=True):
     """The ``harlac.py`` commands still needed for one method x seed (maybe none)."""
     run, cmds = run_dir(out, method, seed), []
-    check_run_config(run, method, seed, num_envs)
+    check_run_config(run, method, seed, num_envs, critic_sees_clock)
     steps = trained_steps(run)
     if steps < total_steps:
         if steps:
             cmds.append(["train", "--resume", run, "--total-steps", str(total_steps), "--no-progress"])
         else:  # nothing trained worth keeping (at most a few iterations before a first checkpoint)
             cmds.append(["train", "--method", method, "--seed", str(seed), "--total-steps", str(total_steps),
-                         "--num-envs", str(num_envs), "--out", run, "--overwrite", "--no-progress"])
+                         "--num-envs", str(num_envs), clock_flag(critic_sees_clock), "--out", run, "--overwrite",
+                         "--no-progress"])
     if cmds or not eval_covers(run, steps, sea_states, episodes):
         cmds.append(["eval", run, "--episodes", str(episodes), "--num-envs", str(num_envs), "--no-progress",
                      "--sea-states", *map(str, sea_states)])
@@ -195,12 +202,13 @@ def timed(fn, *args):
     return fn(*args), time.perf_counter() - t0
 
 
-def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, num_envs=64, progress=True):
+def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, num_envs=64, progress=True,
+              critic_sees_clock=True):
     """Train and evaluate every method x seed (skipping finished work), then summarise."""
     from tqdm import tqdm
 
     # Seed-major order: an interrupted reproduction holds every method at the same seeds.
-    jobs = [(m, s, job_commands(out, m, s, total_steps, episodes, sea_states, num_envs))
+    jobs = [(m, s, job_commands(out, m, s, total_steps, episodes, sea_states, num_envs, critic_sees_clock))
             for s in range(seeds) for m in methods]
     todo = [(m, s, c) for m, s, c in jobs if c]
     print(f"{len(jobs)} jobs, {len(jobs) - len(todo)} finished already, {len(todo)} to run on {workers} workers")

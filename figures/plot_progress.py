@@ -1,6 +1,6 @@
 """Plot the learning curves of training runs from their progress.csv and transitions.csv.
 
-``python figures/plot_progress.py RUN_DIR [RUN_DIR ...] --out figures/training.png``
+``python figures/plot_progress.py RUN_DIR [RUN_DIR ...] [--labels A B ...] --out figures/training.png``
 
 Four panels over env steps: success / crash / timeout rates of the last 512 episodes (one
 line style per run), the curriculum stage with the stage EMA r_bar and sigma, Team A's
@@ -34,13 +34,17 @@ def number(x):
     return float(x) if x not in ("", None) else float("nan")
 
 
-def plot(run_dirs, out):
+def plot(run_dirs, out, labels=None):
+    """The figure; ``labels`` name the runs in the legends (default: their folder names)."""
+    if labels is not None and len(labels) != len(run_dirs):
+        raise SystemExit(f"--labels gives {len(labels)} names for {len(run_dirs)} runs: give one per run.")
     fig, axes = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
     for k, run in enumerate(run_dirs):
         rows = read_rows(os.path.join(run, "progress.csv"))
         if not rows:
             raise SystemExit(f"{run}: no progress.csv; is it a run folder of `harlac.py train`?")
-        name, ls = os.path.basename(os.path.normpath(run)), STYLES[k % len(STYLES)]
+        name = labels[k] if labels else os.path.basename(os.path.normpath(run))
+        ls = STYLES[k % len(STYLES)]
         x = [int(r["env_step"]) / 1e6 for r in rows]
         for key, color in (("success", "tab:green"), ("crash", "tab:red"), ("timeout", "tab:orange")):
             axes[0].plot(x, [number(r[key]) for r in rows], ls, color=color, label=f"{name} {key}")
@@ -71,9 +75,11 @@ def plot(run_dirs, out):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", help="run folders")
+    parser.add_argument("--labels", nargs="+", default=None,
+                        help="a name per run for the legends (default: the folder names)")
     parser.add_argument("--out", default="figures/training.png", help="PNG to write")
     args = parser.parse_args()
-    plot(args.runs, args.out)
+    plot(args.runs, args.out, args.labels)
 
 
 if __name__ == "__main__":

@@ -139,6 +139,26 @@ def test_a_default_run_written_before_max_log_std_existed_is_accepted(tmp_path):
         reproduce.check_run_config(str(run), "harl-ac", 0, 64)
 
 
+def test_runs_trained_before_the_clock_are_the_paper_critics_config(tmp_path):
+    """The committed results/ have no critic_sees_clock key: reproduce takes them with
+    --no-critic-sees-clock, refuses them by default with a message that names the flag, and
+    trains new runs with the flag it was given."""
+    import json
+
+    run = tmp_path / "dr-seed0"
+    run.mkdir()
+    saved = json.loads(harlac.config_to_json(harlac.TrainConfig(method="dr", seed=0, out=str(run))))
+    del saved["critic_sees_clock"]
+    (run / "config.json").write_text(json.dumps(saved))
+    reproduce.check_run_config(str(run), "dr", 0, 64, critic_sees_clock=False)  # no error
+    with pytest.raises(ValueError, match="critic_sees_clock.*--no-critic-sees-clock"):
+        reproduce.check_run_config(str(run), "dr", 0, 64)
+    train = reproduce.job_commands(str(tmp_path), "harl-ac", 1, 64, 4, [0], 4, critic_sees_clock=False)[0]
+    assert train[0] == "train" and "--no-critic-sees-clock" in train
+    cfg, _, _, _ = harlac.parse_train_args(train[1:])
+    assert cfg.critic_sees_clock is False
+
+
 def test_summary_markdown_puts_ours_beside_the_papers():
     rows = [reproduce.stats_row("harl-ac", "eval", "5", m, v, p) for m, v, p in
             (("success", [0.2, 0.4], 0.94), ("crash", [0.5, 0.5], math.nan), ("timeout", [0.3, 0.1], math.nan))]
