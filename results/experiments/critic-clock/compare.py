@@ -1,4 +1,4 @@
-"""Stage-3 training of the critic-clock runs beside the seed-0 runs without the clock.
+"""Stage-3 training of the critic-clock runs beside the same seeds without the clock.
 
 Run from the repo root: ``python results/experiments/critic-clock/compare.py``. For each run
 folder: its stage transitions, and over each 5 M-step span of stage 3 the mean success of
@@ -20,6 +20,14 @@ RUNS = {
     "26-D, no clock (goal-velocity)": "results/experiments/goal-velocity/harl-ac-seed0",
     "23-D, clock": "results/experiments/critic-clock/harl-ac-seed0",
     "26-D, clock": "results/experiments/critic-clock/harl-ac-seed0-ee-velocity",
+    "HARL-AC seed 1, no clock (results/harl-ac-seed1)": "results/harl-ac-seed1",
+    "HARL-AC seed 1, clock": "results/experiments/critic-clock/harl-ac-seed1",
+    "DR seed 0, no clock (results/dr-seed0)": "results/dr-seed0",
+    "DR seed 0, clock": "results/experiments/critic-clock/dr-seed0",
+    "DR seed 1, no clock (results/dr-seed1)": "results/dr-seed1",
+    "DR seed 1, clock": "results/experiments/critic-clock/dr-seed1",
+    "Baseline SS4 seed 0, no clock (results/baseline-ss4-seed0)": "results/baseline-ss4-seed0",
+    "Baseline SS4 seed 0, clock": "results/experiments/critic-clock/baseline-ss4-seed0",
 }
 SPANS = ((0, 5e6), (5e6, 10e6), (10e6, 15e6), (15e6, 20e6))
 
