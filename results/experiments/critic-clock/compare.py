@@ -3,7 +3,9 @@
 Run from the repo root: ``python results/experiments/critic-clock/compare.py``. For each run
 folder: its stage transitions, and over each 5 M-step span of stage 3 the mean success of
 the 512-episode windows, the median sigma and the share of iterations at sigma's cap (7);
-then the last window's success / crash / timeout.
+then the last window's success / crash / timeout. With ``--markdown`` it prints the README's
+table instead: each clock run's eval success per sea state and last training window,
+beside the same seed's run with the paper's critics.
 """
 
 import os
@@ -30,6 +32,25 @@ RUNS = {
     "Baseline SS4 seed 0, clock": "results/experiments/critic-clock/baseline-ss4-seed0",
 }
 SPANS = ((0, 5e6), (5e6, 10e6), (10e6, 15e6), (15e6, 20e6))
+PAIRS = (("HARL-AC seed 0", "harl-ac-seed0"), ("HARL-AC seed 1", "harl-ac-seed1"), ("DR seed 0", "dr-seed0"),
+         ("DR seed 1", "dr-seed1"), ("Baseline SS4 seed 0", "baseline-ss4-seed0"))
+SEA_STATES = (0, 4, 5, 7, 8, 10)
+
+
+def markdown():
+    print("| run | critics | sea state 0 | 4 | 5 | 7 | 8 | 10 | training, last 512 episodes S / C / T | wall time |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for label, name in PAIRS:
+        for critics, folder in (("+ clock", f"results/experiments/critic-clock/{name}"), ("paper", f"results/{name}")):
+            path = os.path.join(ROOT, folder)
+            if not os.path.exists(os.path.join(path, "eval.csv")):
+                print(f"| {label} | {critics} | not trained and evaluated yet | | | | | | | |")
+                continue
+            success = {int(r["sea_state"]): 100 * float(r["success"]) for r in read_csv(os.path.join(path, "eval.csv"))}
+            last = read_csv(os.path.join(path, "progress.csv"))[-1]
+            rates = " / ".join(f"{100 * float(last[k]):.1f}" for k in ("success", "crash", "timeout"))
+            print(f"| {label} | {critics} | {' | '.join(f'{success[s]:.1f}' for s in SEA_STATES)} | {rates}% "
+                  f"(stage {last['stage']}, sigma {float(last['sigma']):.2f}) | {float(last['wall_s']) / 60:.1f} min |")
 
 
 def main():
@@ -55,4 +76,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    markdown() if "--markdown" in sys.argv[1:] else main()
