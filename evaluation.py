@@ -32,24 +32,34 @@ EVAL_STAGE = 3  # Table 2: evaluation in the full task (waves on where the wind 
 EVAL_KEYS = ("sea_state", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s", "checkpoint_step")
 
 
+def load_team(run_dir, name):
+    """Team ``name`` ("A" or "B") of a run folder's final checkpoint, built as its config.json
+    says (actor inputs, critic sizes); returns (team, config, checkpoint state)."""
+    ckpt, config = os.path.join(run_dir, "checkpoint.pt"), os.path.join(run_dir, "config.json")
+    for path in (ckpt, config):
+        if not os.path.exists(path):
+            raise FileNotFoundError(f"{path} is missing: is {run_dir} a run folder of `harlac.py train`?")
+    from harlac import TEAM_B_AGENTS, critic_dims, team_a_agents, train_config_from_json  # training's layout
+
+    with open(config) as f:
+        cfg = train_config_from_json(json.load(f))  # as --resume reads it
+    agents = team_a_agents(cfg.drone_sees_ee_velocity) if name == "A" else TEAM_B_AGENTS
+    team = Team(name, agents, critic_dims(cfg.critic_sees_clock)[name], cfg.happo)
+    state = torch.load(ckpt, weights_only=True)
+    load_fitting(lambda: team.load_state_dict(state["teams"][name]), ckpt)
+    return team, cfg, state
+
+
 def load_policy(run_dir, deterministic=True):
     """Team A's actors from a run folder's final checkpoint: a function obs -> actions.
 
     The actions are the actors' means (evaluation), or with ``deterministic=False`` draws
     from their Gaussians, as in training.
     """
-    ckpt, config = os.path.join(run_dir, "checkpoint.pt"), os.path.join(run_dir, "config.json")
-    for path in (ckpt, config):
-        if not os.path.exists(path):
-            raise FileNotFoundError(f"{path} is missing: is {run_dir} a run folder of `harlac.py train`?")
-    from harlac import actor_inputs, critic_dims, team_a_agents, train_config_from_json  # training's layout
+    from harlac import actor_inputs
 
-    with open(config) as f:
-        cfg = train_config_from_json(json.load(f))  # as --resume reads it
+    team, cfg, state = load_team(run_dir, "A")
     ee_velocity = cfg.drone_sees_ee_velocity
-    team = Team("A", team_a_agents(ee_velocity), critic_dims(cfg.critic_sees_clock)["A"], cfg.happo)
-    state = torch.load(ckpt, weights_only=True)
-    load_fitting(lambda: team.load_state_dict(state["teams"]["A"]), ckpt)
 
     @torch.no_grad()
     def policy(obs):

@@ -44,7 +44,9 @@ def test_load_policy_gives_means_or_training_draws(tiny_run):
 
     import catch_env as ce
 
-    obs = ce.CatchEnv(4, stage=1, method="dr", seed=0).reset()
+    env = ce.CatchEnv(4, stage=1, method="dr", seed=0)
+    obs = env.reset()
+    env.close()
     mean, draws = evaluation.load_policy(tiny_run), evaluation.load_policy(tiny_run, deterministic=False)
     np.testing.assert_array_equal(mean(obs)["drone"], mean(obs)["drone"])
     torch.manual_seed(0)

@@ -243,7 +243,7 @@ def test_critic_sees_clock_trains_resumes_and_evaluates(tmp_path):
     assert c["A"].shape == (2, 62) and c["B"].shape == (2, 21) and (c["A"][:, 60:] == 0.5).all()
     assert harlac.critic_dims(True) == {"A": 62, "B": 21} and harlac.critic_dims() == {"A": 60, "B": 19}
 
-    trainer = run(tmp_path, "--total-steps", "128", "--critic-sees-clock")
+    run(tmp_path, "--total-steps", "128", "--critic-sees-clock")
     with open(tmp_path / "config.json") as f:
         assert json.load(f)["critic_sees_clock"] is True
     cfg, resume, _, _ = harlac.parse_train_args(["--resume", str(tmp_path), "--total-steps", "192"])

@@ -19,7 +19,6 @@ Team A: the scripted controller with its D term relative to the goal (the best w
 ../goal-velocity), and the committed HARL-AC seed-0 Team A. Writes ``against.csv``.
 """
 
-import json
 import os
 import sys
 
@@ -29,9 +28,7 @@ import torch
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 sys.path.insert(0, ROOT)
 import catch_env as ce  # noqa: E402
-from evaluation import format_row, load_policy, play_counted, write_csv  # noqa: E402
-from happo import Team  # noqa: E402
-from harlac import TEAM_B_AGENTS, critic_dims, train_config_from_json  # noqa: E402
+from evaluation import format_row, load_policy, load_team, play_counted, write_csv  # noqa: E402
 
 EPISODES, NUM_ENVS, SEED, SIGMA = 512, 64, 0, 7.0
 RUN = os.path.join(ROOT, "results", "harl-ac-seed0")
@@ -42,11 +39,7 @@ from scripted import scripted_relative  # noqa: E402
 
 
 def learned_wind(deterministic):
-    with open(os.path.join(RUN, "config.json")) as f:
-        cfg = train_config_from_json(json.load(f))
-    team = Team("B", TEAM_B_AGENTS, critic_dims(cfg.critic_sees_clock)["B"], cfg.happo)
-    team.load_state_dict(torch.load(os.path.join(RUN, "checkpoint.pt"), weights_only=True)["teams"]["B"])
-    actor = team.actors["wind"]
+    actor = load_team(RUN, "B")[0].actors["wind"]
 
     @torch.no_grad()
     def wind(obs):

@@ -1,8 +1,8 @@
 """What a timed-out episode looks like: late arrival, or arrival and a broken hold?
 
 Run from the repo root: ``python results/experiments/timeouts/anatomy.py [--runs ...]``.
-Plays a committed policy in stage 3 (DR wind at the given sigmas, waves on) with its actions
-sampled as in training (``--sample``) or at their means (evaluation), and sorts every
+Plays committed policies in stage 3 (DR wind at the given sigmas, waves on) with their actions
+at their means (evaluation) and drawn as in training, and sorts every
 timed-out episode by what happened in it (DESIGN 4: a catch needs 150 consecutive steps
 inside the 0.5 m sphere below 3 m/s, so an episode must be inside by step 100 to succeed):
 
@@ -47,8 +47,9 @@ def anatomy(policy, sigma, episodes, num_envs=64, seed=0):
         hold_before = env.hold.copy()
         obs, _, _, _, info = env.step(policy(obs))
         dist = info["distance"]
-        speed = np.linalg.norm(info["final_obs"]["drone"][:, ce.DRONE_OBS["lin_vel"]], axis=1)
-        inside = (dist < ce.CAPTURE_RADIUS_M) & (speed < ce.CAPTURE_SPEED_MPS)
+        # the env's own hold counter after the step, before any auto-reset (DESIGN 4's rule)
+        hold = np.rint(info["final_clock"][:, 1] * ce.CAPTURE_HOLD_STEPS).astype(int)
+        inside = hold > 0
         step = env.steps.copy()
         ended = info["success"] | info["crash"] | info["timeout"]
         step = np.where(ended, info["episode_length"], step)
@@ -57,7 +58,7 @@ def anatomy(policy, sigma, episodes, num_envs=64, seed=0):
         broke = (hold_before > 0) & ~inside & ~info["success"]
         breaks_leave += broke & (dist >= ce.CAPTURE_RADIUS_M)
         breaks_speed += broke & (dist < ce.CAPTURE_RADIUS_M)
-        longest = np.maximum(longest, np.where(inside, hold_before + 1, 0))
+        longest = np.maximum(longest, hold)
         for i in np.flatnonzero(ended & (played < quota)):
             outcome = "success" if info["success"][i] else "crash" if info["crash"][i] else "timeout"
             rows.append((outcome, first_in[i], breaks_leave[i], breaks_speed[i], longest[i], spawn[i]))
