@@ -30,6 +30,13 @@ more than the rest of the scene (bench/bench_env.py). So that gravity does not m
 motorless links within a step, the world has no gravity and the drone's weight is applied
 as an external force with its thrust.
 
+A kinematic arm has nothing for PyBullet to integrate between re-poses (zero velocity, no
+gravity, no motor force), so the arms are loaded with ``URDF_ENABLE_SLEEPING``: an arm at
+rest falls asleep and skips the articulated-body dynamics, which were most of the physics
+step (``python bench/bench_env.py --compare-awake``); a re-pose moves a sleeping arm's links
+and their collision shapes all the same, and a drone's contact wakes it. The drone never
+sleeps: its thrust must act every step.
+
 | symbol               | code name            | units |
 |----------------------|----------------------|-------|
 | dt                   | ``CONTROL_DT_S``     | s     |
@@ -211,7 +218,8 @@ class CatchEnv:
         self.origins = scene_origins(num_envs)
         self.arm_ids, self.drone_ids = [], []
         for o in self.origins:
-            arm = p.loadURDF(robots.UR10_URDF, o.tolist(), useFixedBase=True, physicsClientId=c)
+            arm = p.loadURDF(robots.UR10_URDF, o.tolist(), useFixedBase=True, flags=p.URDF_ENABLE_SLEEPING,
+                             physicsClientId=c)  # the kinematic arm may sleep (module docstring)
             drone = p.loadURDF(robots.QUADROTOR_URDF, (o + [0, 0, 3]).tolist(), physicsClientId=c)
             # Collision groups: drones meet arms (group 1) but never each other; scenes are
             # SCENE_SPACING_M apart, so no drone can reach another scene's arm.
@@ -514,6 +522,13 @@ class CatchEnv:
                             ("ee_pos", ee_pos), ("mean_wind", self.wind.mean_wind)):
             wind[:, WIND_OBS[name]] = value
         return {"drone": drone, "arm": arm, "wind": wind}
+
+    def keep_arms_awake(self):
+        """Switch sleeping off for every arm (module docstring), as the env was before session
+        6: for the comparisons in bench/bench_env.py and results/experiments/sleeping-arms."""
+        for arm in self.arm_ids:
+            p.changeDynamics(arm, -1, activationState=p.ACTIVATION_STATE_WAKE_UP | p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                             physicsClientId=self.client)
 
     def close(self):
         if p.isConnected(self.client):

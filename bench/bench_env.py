@@ -1,6 +1,7 @@
 """Benchmark: env-steps per second of CatchEnv.step against the bare simulator step.
 
-Run by hand: ``python bench/bench_env.py [--stage 2] [--steps 300] [--sizes 16 64 128]``.
+Run by hand: ``python bench/bench_env.py [--stage 2] [--steps 300] [--sizes 16 64 128]
+[--compare-awake]``.
 For each batch size N it times ``CatchEnv.step`` (hover actions, all agents on) and then,
 in the same process and on the same scene, a loop that only calls ``stepSimulation``. In
 the bare loop gravity is switched off so the drones float where ``step`` left them (the
@@ -15,6 +16,12 @@ timed alone (re-pose every arm, read every drone's pose and velocity, apply ever
 force and torque, and in stage 3 move every deck), and ``numpy`` is the rest: the wind, the
 sea, the kinematics, the rewards and the observations. Each is given in units of the bare
 step, so ``sim + api + numpy`` is the ratio.
+
+The arms may sleep (``catch_env``'s docstring): they fall asleep after about 2 s at rest, so
+the timed steps follow a warm-up of 150 steps, as in training, where the envs run on. With
+``--compare-awake`` it times ``CatchEnv.step`` again, in the same run, with sleeping
+switched off for every arm (as the env was before session 6), and prints the ratio of the
+two step times.
 """
 
 import argparse
@@ -29,14 +36,43 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import catch_env as ce  # noqa: E402
 
 
-def bench(num_envs, stage, steps, method):
+WARMUP_STEPS = 150  # 3 s: longer than an arm's 2 s to fall asleep
+
+
+def make_env(num_envs, stage, method, arms_awake=False):
+    """A CatchEnv run on for ``WARMUP_STEPS`` hover steps, and its 16 hover actions."""
     env = ce.CatchEnv(num_envs, stage=stage, method=method, seed=0)
+    if arms_awake:
+        env.keep_arms_awake()
     env.reset()
     rng = np.random.default_rng(0)
     actions = [{k: rng.uniform(-0.05, 0.05, (num_envs, d)) for k, d in ce.ACT_DIMS.items()}
                for _ in range(16)]
-    for k in range(20):
+    for k in range(WARMUP_STEPS):
         env.step(actions[k % 16])
+    return env, actions
+
+
+def time_steps(env, actions, steps):
+    """Seconds for ``steps`` calls of ``env.step``."""
+    t0 = time.perf_counter()
+    for k in range(steps):
+        env.step(actions[k % 16])
+    return time.perf_counter() - t0
+
+
+def awake_over_asleep(num_envs, stage, steps, method):
+    """Env step time with every arm kept awake over that with sleeping arms, same process."""
+    times = []
+    for awake in (True, False):
+        env, actions = make_env(num_envs, stage, method, arms_awake=awake)
+        times.append(time_steps(env, actions, steps))
+        env.close()
+    return times[0] / times[1]
+
+
+def bench(num_envs, stage, steps, method):
+    env, actions = make_env(num_envs, stage, method)
     step_simulation, t_sim = p.stepSimulation, [0.0]
 
     def timed_step_simulation(**kwargs):  # the env's own physics step, timed inside env.step
@@ -46,10 +82,7 @@ def bench(num_envs, stage, steps, method):
 
     p.stepSimulation = timed_step_simulation
     try:
-        t0 = time.perf_counter()
-        for k in range(steps):
-            env.step(actions[k % 16])
-        t_env = time.perf_counter() - t0
+        t_env = time_steps(env, actions, steps)
     finally:
         p.stepSimulation = step_simulation
     t_api = api_calls(env, steps)
@@ -92,6 +125,8 @@ def main():
     parser.add_argument("--method", default="harl-ac", choices=ce.METHODS, help="wind model")
     parser.add_argument("--steps", type=int, default=300, help="timed control steps per size")
     parser.add_argument("--sizes", type=int, nargs="+", default=[16, 64, 128], help="batch sizes N")
+    parser.add_argument("--compare-awake", action="store_true",
+                        help="also time the env step with every arm kept awake, and print awake / asleep")
     args = parser.parse_args()
     print(f"stage {args.stage}, method {args.method}, {args.steps} steps per size, "
           f"dt {ce.CONTROL_DT_S} s x {ce.PHYSICS_SUBSTEPS} substep(s)")
@@ -100,6 +135,10 @@ def main():
         r = bench(n, args.stage, args.steps, args.method)
         print(f"{n:>5} {r['env']:>12,.0f} {r['bare']:>13,.0f} {r['ratio']:>6.2f}   = "
               f"{r['sim']:>5.2f} + {r['api']:>5.2f} + {r['numpy']:>5.2f}")
+    if args.compare_awake:
+        print("env step with every arm kept awake, over the step with sleeping arms:")
+        for n in args.sizes:
+            print(f"{n:>5} {awake_over_asleep(n, args.stage, args.steps, args.method):>6.2f}x")
 
 
 if __name__ == "__main__":

@@ -295,6 +295,27 @@ def test_touching_the_forearm_is_a_crash(env_factory):
     assert info["crash"][0] and ce.CRASH_CAUSES[info["crash_cause"][0]] == "arm"
 
 
+def test_an_arm_that_has_slept_collides_where_its_kinematics_put_it(env_factory):
+    """The arms may sleep (catch_env's docstring): after 3 s at rest, a move of the arm must
+    still move its collision shapes, so a drone on the moved forearm is an arm crash."""
+    env = env_factory(1, stage=1, method="dr", seed=11)
+    env.reset()
+    place_drone(env, 0, (0.0, 0.0, 0.8))
+    for _ in range(150):  # 3 s at rest: longer than PyBullet's 2 s before a body sleeps
+        _, _, term, _, _ = env.step(hover(1))
+        assert not term[0]
+    old_forearm = robots.ur10_frames(env.q[0])[0, 2:4, :3, 3].mean(0)
+    lift = hover(1)
+    lift["arm"][0, 1] = 1.0  # shoulder lift to q_0 + 0.5 rad
+    for _ in range(30):
+        env.step(lift)
+    forearm_mid = robots.ur10_frames(env.q[0])[0, 2:4, :3, 3].mean(0)
+    assert np.linalg.norm(forearm_mid - old_forearm) > 0.3  # the forearm really moved
+    teleport_drone(env, 0, forearm_mid + [0.1, 0, 0])
+    _, _, term, _, info = env.step(hover(1))
+    assert info["crash"][0] and ce.CRASH_CAUSES[info["crash_cause"][0]] == "arm"
+
+
 def test_250_steps_is_a_timeout_and_a_truncation(env_factory):
     env = env_factory(1, stage=1, method="dr", seed=10)
     env.reset()
