@@ -27,18 +27,23 @@ RUNS = {
     "HARL-AC seed 1, clock": "results/experiments/critic-clock/harl-ac-seed1",
     "HARL-AC seed 2, no clock (results/harl-ac-seed2)": "results/harl-ac-seed2",
     "HARL-AC seed 2, clock": "results/experiments/critic-clock/harl-ac-seed2",
+    "HARL-AC seed 3, no clock (results/harl-ac-seed3)": "results/harl-ac-seed3",
+    "HARL-AC seed 3, clock, sleeping arms": "results/experiments/critic-clock/harl-ac-seed3",
     "DR seed 0, no clock (results/dr-seed0)": "results/dr-seed0",
     "DR seed 0, clock": "results/experiments/critic-clock/dr-seed0",
     "DR seed 1, no clock (results/dr-seed1)": "results/dr-seed1",
     "DR seed 1, clock": "results/experiments/critic-clock/dr-seed1",
     "DR seed 2, no clock (results/dr-seed2)": "results/dr-seed2",
     "DR seed 2, clock": "results/experiments/critic-clock/dr-seed2",
+    "DR seed 3, no clock (results/dr-seed3)": "results/dr-seed3",
+    "DR seed 3, clock, sleeping arms": "results/experiments/critic-clock/dr-seed3",
     "Baseline SS4 seed 0, no clock (results/baseline-ss4-seed0)": "results/baseline-ss4-seed0",
     "Baseline SS4 seed 0, clock": "results/experiments/critic-clock/baseline-ss4-seed0",
 }
 SPANS = ((0, 5e6), (5e6, 10e6), (10e6, 15e6), (15e6, 20e6))
 PAIRS = (("HARL-AC seed 0", "harl-ac-seed0"), ("HARL-AC seed 1", "harl-ac-seed1"), ("HARL-AC seed 2", "harl-ac-seed2"),
-         ("DR seed 0", "dr-seed0"), ("DR seed 1", "dr-seed1"), ("DR seed 2", "dr-seed2"),
+         ("HARL-AC seed 3", "harl-ac-seed3"), ("DR seed 0", "dr-seed0"), ("DR seed 1", "dr-seed1"),
+         ("DR seed 2", "dr-seed2"), ("DR seed 3", "dr-seed3"),
          ("Baseline SS4 seed 0", "baseline-ss4-seed0"))
 SEA_STATES = (0, 4, 5, 7, 8, 10)
 
