@@ -33,7 +33,7 @@ as an external force with its thrust.
 A kinematic arm has nothing for PyBullet to integrate between re-poses (zero velocity, no
 gravity, no motor force), so the arms are loaded with ``URDF_ENABLE_SLEEPING``: an arm at
 rest for 2 s (100 steps: the physics step halves there) falls asleep and skips the
-articulated-body dynamics, which were most of the physics step (``python
+articulated-body dynamics, about half of the physics step at N = 64 (``python
 bench/bench_env.py --compare-awake``); a re-pose moves a sleeping arm's links and their
 collision shapes all the same, and a drone's contact wakes it. The drone never sleeps: its
 thrust must act every step.

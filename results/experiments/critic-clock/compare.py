@@ -17,34 +17,18 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.a
 sys.path.insert(0, ROOT)
 from reproduce import read_csv  # noqa: E402
 
-RUNS = {
-    "23-D, no clock (results/harl-ac-seed0)": "results/harl-ac-seed0",
-    "26-D, no clock (goal-velocity)": "results/experiments/goal-velocity/harl-ac-seed0",
-    "23-D, clock": "results/experiments/critic-clock/harl-ac-seed0",
-    "23-D, clock, sleeping arms (session 6)": "results/experiments/sleeping-arms/harl-ac-seed0",
-    "26-D, clock": "results/experiments/critic-clock/harl-ac-seed0-ee-velocity",
-    "HARL-AC seed 1, no clock (results/harl-ac-seed1)": "results/harl-ac-seed1",
-    "HARL-AC seed 1, clock": "results/experiments/critic-clock/harl-ac-seed1",
-    "HARL-AC seed 2, no clock (results/harl-ac-seed2)": "results/harl-ac-seed2",
-    "HARL-AC seed 2, clock": "results/experiments/critic-clock/harl-ac-seed2",
-    "HARL-AC seed 3, no clock (results/harl-ac-seed3)": "results/harl-ac-seed3",
-    "HARL-AC seed 3, clock, sleeping arms": "results/experiments/critic-clock/harl-ac-seed3",
-    "DR seed 0, no clock (results/dr-seed0)": "results/dr-seed0",
-    "DR seed 0, clock": "results/experiments/critic-clock/dr-seed0",
-    "DR seed 1, no clock (results/dr-seed1)": "results/dr-seed1",
-    "DR seed 1, clock": "results/experiments/critic-clock/dr-seed1",
-    "DR seed 2, no clock (results/dr-seed2)": "results/dr-seed2",
-    "DR seed 2, clock": "results/experiments/critic-clock/dr-seed2",
-    "DR seed 3, no clock (results/dr-seed3)": "results/dr-seed3",
-    "DR seed 3, clock, sleeping arms": "results/experiments/critic-clock/dr-seed3",
-    "Baseline SS4 seed 0, no clock (results/baseline-ss4-seed0)": "results/baseline-ss4-seed0",
-    "Baseline SS4 seed 0, clock": "results/experiments/critic-clock/baseline-ss4-seed0",
+CLOCK, PAPER = "results/experiments/critic-clock", "results"  # the runs with and without the clock
+PAIRS = tuple((f"{label} seed {seed}", f"{name}-seed{seed}")  # the same seed in both folders
+              for label, name, seeds in (("HARL-AC", "harl-ac", 4), ("DR", "dr", 4), ("Baseline SS4", "baseline-ss4", 1))
+              for seed in range(seeds))
+RUNS = {  # label -> run folder, for the stage-3 spans: seed 0's variants, then every pair
+    "HARL-AC seed 0, 26-D, no clock (goal-velocity)": "results/experiments/goal-velocity/harl-ac-seed0",
+    "HARL-AC seed 0, 26-D, clock": f"{CLOCK}/harl-ac-seed0-ee-velocity",
+    "HARL-AC seed 0, clock, sleeping arms (session 6)": "results/experiments/sleeping-arms/harl-ac-seed0",
+    **{k: v for label, name in PAIRS
+       for k, v in ((f"{label}, no clock ({PAPER}/{name})", f"{PAPER}/{name}"), (f"{label}, clock", f"{CLOCK}/{name}"))},
 }
 SPANS = ((0, 5e6), (5e6, 10e6), (10e6, 15e6), (15e6, 20e6))
-PAIRS = (("HARL-AC seed 0", "harl-ac-seed0"), ("HARL-AC seed 1", "harl-ac-seed1"), ("HARL-AC seed 2", "harl-ac-seed2"),
-         ("HARL-AC seed 3", "harl-ac-seed3"), ("DR seed 0", "dr-seed0"), ("DR seed 1", "dr-seed1"),
-         ("DR seed 2", "dr-seed2"), ("DR seed 3", "dr-seed3"),
-         ("Baseline SS4 seed 0", "baseline-ss4-seed0"))
 SEA_STATES = (0, 4, 5, 7, 8, 10)
 
 
@@ -52,7 +36,7 @@ def markdown():
     print("| run | critics | sea state 0 | 4 | 5 | 7 | 8 | 10 | training, last 512 episodes S / C / T | wall time |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for label, name in PAIRS:
-        for critics, folder in (("+ clock", f"results/experiments/critic-clock/{name}"), ("paper", f"results/{name}")):
+        for critics, folder in (("+ clock", f"{CLOCK}/{name}"), ("paper", f"{PAPER}/{name}")):
             path = os.path.join(ROOT, folder)
             if not os.path.exists(os.path.join(path, "eval.csv")):
                 print(f"| {label} | {critics} | not trained and evaluated yet | | | | | | | |")
