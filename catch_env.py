@@ -17,13 +17,11 @@ One control step (dt = 0.02 s, DESIGN 2):
 3. one physics step; read the state once into named arrays;
 4. outcome (DESIGN 4), reward terms (``rewards.py``), auto-reset, observations.
 
-Rate controller (Implementation detail: the paper does not give its controller): thrust
-T = m g (1 + a_0), so a zero action hovers; body-rate targets w* = max_rate * a_1..3; body
-torque tau = I k (w* - w) + w x I w with k = ``Quadrotor.rate_gain_per_s``.
+The drone's rate controller and thrust mapping, and the arm's joint servo, are in
+``control.py`` (Implementation details: the paper gives no controller).
 
-Arm servo (Implementation detail): the UR10 is driven as an ideal joint servo, a first-order
-lag towards the joint targets (``ARM_SERVO_TAU_S``) limited to the UR10's joint speeds,
-integrated in NumPy and set as a kinematic pose in PyBullet before each physics step, where
+Arm servo (Implementation detail): the UR10 is driven as an ideal joint servo (``control.
+arm_servo_step``), integrated in NumPy and set as a kinematic pose in PyBullet before each physics step, where
 its links collide with the drone. An industrial arm's own controller tracks joint targets far
 faster than a 50 Hz policy acts; simulating PyBullet motor constraints for it instead cost
 more than the rest of the scene (bench/bench_env.py). So that gravity does not move the
@@ -52,22 +50,28 @@ import pybullet as p
 
 import rewards
 import robots
+from constants import CONTROL_DT_S, EPISODE_STEPS, GRAVITY_MPS2
+from control import (
+    arm_servo_step,
+    deck_rotation,
+    matrix_to_quat,
+    matvec,
+    quat_to_matrix,
+    rate_controller,
+    thrust_from_action,
+)
 from curriculum import get_stage
 from robots import ARM_DEFAULT_Q, QUADROTOR, cross
 from sea import Sea
 from wind import AdversarialWind, StochasticWind, drag_force
 
-CONTROL_DT_S = 0.02  # Appendix B / DESIGN 2: 50 Hz control
 PHYSICS_SUBSTEPS = 1  # DESIGN 11: 1/50 s x 1 is stable here and the fastest
-EPISODE_STEPS = 250  # Appendix B: 5 s episodes
-GRAVITY_MPS2 = 9.81
 SCENE_SPACING_M = 20.0  # grid pitch: no scene can reach another (bounds 2.5 m, reach 1.5 m)
 GOAL_ABOVE_EE_M = 0.4  # DESIGN 4: "a point just above the end effector" (world up)
 CAPTURE_RADIUS_M = 0.5  # Sec. 3.1: 0.5 m bubble
 CAPTURE_SPEED_MPS = 3.0  # Sec. 3.1: speed < 3 m/s
 CAPTURE_HOLD_STEPS = 150  # Sec. 3.1: 3 s at 50 Hz
 ARM_ACTION_SCALE_RAD = 0.5  # Implementation detail: joint target = q_0 + 0.5 rad * a
-ARM_SERVO_TAU_S = 0.1  # Implementation detail: time constant of the arm's joint servo
 ARM_SAFE_LINKS = (3, 4, 5, 6)  # Implementation detail: the wrist and tool may touch the drone (the catch)
 METHODS = ("harl-ac", "dr", "baseline-ss4")
 CRASH_CAUSES = ("none", "bounds", "deck", "arm", "flip")
@@ -96,52 +100,6 @@ WIND_ACT, WIND_ACT_DIM = layout(("wind", 3))
 ACT_DIMS = {"drone": DRONE_ACT_DIM, "arm": ARM_ACT_DIM, "wind": WIND_ACT_DIM}
 
 
-def _quadratic_form_of_rotation():
-    """M (16, 9) with R.flat = (q outer q).flat @ M for a unit quaternion q = (x, y, z, w)."""
-    x, y, z, w = range(4)
-    entries = [  # R_ij as sum of coefficient * q_a * q_b (homogeneous: valid for |q| = 1)
-        [(1, x, x), (-1, y, y), (-1, z, z), (1, w, w)], [(2, x, y), (-2, z, w)], [(2, x, z), (2, y, w)],
-        [(2, x, y), (2, z, w)], [(-1, x, x), (1, y, y), (-1, z, z), (1, w, w)], [(2, y, z), (-2, x, w)],
-        [(2, x, z), (-2, y, w)], [(2, y, z), (2, x, w)], [(-1, x, x), (-1, y, y), (1, z, z), (1, w, w)],
-    ]
-    M = np.zeros((4, 4, 9))
-    for k, terms in enumerate(entries):
-        for coef, a, b in terms:
-            M[a, b, k] += coef
-    return M.reshape(16, 9)
-
-
-_QUAT_TO_MATRIX = _quadratic_form_of_rotation()
-
-
-def quat_to_matrix(q):
-    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) in PyBullet's x y z w order."""
-    qq = (q[:, :, None] * q[:, None, :]).reshape(-1, 16)
-    return (qq @ _QUAT_TO_MATRIX).reshape(-1, 3, 3)
-
-
-def matrix_to_quat(R):
-    """Unit quaternions (N, 4), x y z w with w >= 0, of rotation matrices (N, 3, 3)."""
-    w = np.sqrt(np.maximum(0.0, 1 + R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2])) / 2
-    x = np.sqrt(np.maximum(0.0, 1 + R[:, 0, 0] - R[:, 1, 1] - R[:, 2, 2])) / 2
-    y = np.sqrt(np.maximum(0.0, 1 - R[:, 0, 0] + R[:, 1, 1] - R[:, 2, 2])) / 2
-    z = np.sqrt(np.maximum(0.0, 1 - R[:, 0, 0] - R[:, 1, 1] + R[:, 2, 2])) / 2
-    x = np.copysign(x, R[:, 2, 1] - R[:, 1, 2])
-    y = np.copysign(y, R[:, 0, 2] - R[:, 2, 0])
-    z = np.copysign(z, R[:, 1, 0] - R[:, 0, 1])
-    return np.stack([x, y, z, w], axis=1)
-
-
-def deck_rotation(roll, pitch):
-    """Deck attitude R = Ry(pitch) Rx(roll), (N, 3, 3), from the sea's roll and pitch (rad)."""
-    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
-    R = np.zeros(roll.shape + (3, 3))
-    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cp, sp * sr, sp * cr
-    R[:, 1, 1], R[:, 1, 2] = cr, -sr
-    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -sp, cp * sr, cp * cr
-    return R
-
-
 def sample_spawn(rng, n, radius_range_m):
     """Table 1 spawn: offsets from the goal, distance uniform in the stage's range, direction
     uniform on the upper half sphere (Implementation detail: never below the goal, where the
@@ -153,35 +111,6 @@ def sample_spawn(rng, n, radius_range_m):
     return radius * direction
 
 
-def matvec(M, v):
-    """Batched matrix-vector product (N, i, j) x (N, j) -> (N, i)."""
-    return (M @ v[..., None])[..., 0]
-
-
-def rate_controller(R, ang_vel_world, rate_target_body, quad=QUADROTOR):
-    """Implementation detail: body-rate P controller with gyroscopic feed-forward -> world torque."""
-    inertia = quad.inertia_kgm2
-    w_body = matvec(R.transpose(0, 2, 1), ang_vel_world)  # R^T w
-    tau_body = inertia * quad.rate_gain_per_s * (rate_target_body - w_body)
-    tau_body += cross(w_body, inertia * w_body)
-    return matvec(R, tau_body)
-
-
-def arm_servo_step(q, q_target, dt=CONTROL_DT_S, tau=ARM_SERVO_TAU_S,
-                   qd_max=np.asarray(robots.UR10_MAX_SPEED_RADPS)):
-    """Implementation detail: joint servo q' = q + (1 - e^(-dt/tau))(q* - q), speed-limited.
-
-    Returns the new joint positions and the joint velocities over the step, each (N, 6).
-    """
-    dq = np.clip((1.0 - np.exp(-dt / tau)) * (q_target - q), -qd_max * dt, qd_max * dt)
-    return q + dq, dq / dt
-
-
-def thrust_from_action(a_thrust, quad=QUADROTOR):
-    """Implementation detail: collective thrust T = m g (1 + a) in [0, T_max]; a = 0 hovers."""
-    return np.clip(quad.mass_kg * GRAVITY_MPS2 * (1.0 + a_thrust), 0.0, quad.max_thrust_n)
-
-
 def connect_world(gui=False):
     """A PyBullet client set up as the env's world: no gravity (the drone's weight is an
     external force), the control step as the physics step, deterministic contact order."""
@@ -190,6 +119,35 @@ def connect_world(gui=False):
     p.setPhysicsEngineParameter(fixedTimeStep=CONTROL_DT_S, numSubSteps=PHYSICS_SUBSTEPS,
                                 deterministicOverlappingPairs=1, physicsClientId=c)
     return c
+
+
+def crash_cause(out_of_bounds, deck, arm, flip):
+    """DESIGN 4: each env's crash cause as an index into ``CRASH_CAUSES`` (0 = none), (N,).
+
+    Where several hold at once the first of bounds, deck, arm, flip is named."""
+    cause = np.zeros(len(out_of_bounds), dtype=int)
+    for k, flag in ((4, flip), (3, arm), (2, deck), (1, out_of_bounds)):
+        cause = np.where(flag, k, cause)
+    return cause
+
+
+def episode_outcome(dist_m, speed_mps, hold, steps, cause, nonfinite):
+    """DESIGN 4, Sec. 3.1: the outcome rule of one control step, batched over N envs.
+
+    The capture point counts as inside when it is within ``CAPTURE_RADIUS_M`` of the goal at
+    a speed under ``CAPTURE_SPEED_MPS``; ``hold`` counts consecutive inside steps and drops to
+    0 outside. Success: ``CAPTURE_HOLD_STEPS`` in a row. Crash: a crash cause (> 0) without
+    success (success wins). Timeout: ``steps`` reached ``EPISODE_STEPS`` with neither. An env
+    whose physics is not finite has no outcome (the env resets it, and it counts apart).
+    dist_m, speed_mps: (N,) floats; hold, steps, cause: (N,) ints; nonfinite: (N,) bools.
+    Returns (new hold, success, crash, timeout); at most one of the three is True per env.
+    """
+    inside = (dist_m < CAPTURE_RADIUS_M) & (speed_mps < CAPTURE_SPEED_MPS)
+    hold = np.where(inside, hold + 1, 0)
+    success = (hold >= CAPTURE_HOLD_STEPS) & ~nonfinite
+    crash = (cause > 0) & ~success & ~nonfinite
+    timeout = (steps >= EPISODE_STEPS) & ~success & ~crash & ~nonfinite
+    return hold, success, crash, timeout
 
 
 def scene_origins(num_envs):
@@ -441,16 +399,10 @@ class CatchEnv:
         dist = np.linalg.norm(capture - goal, axis=1)
         speed = np.linalg.norm(self.drone_vel, axis=1)
 
-        # DESIGN 4: outcome rules, one outcome per episode; success wins over a crash.
-        inside = (dist < CAPTURE_RADIUS_M) & (speed < CAPTURE_SPEED_MPS)
-        self.hold = np.where(inside, self.hold + 1, 0)
-        success = self.hold >= CAPTURE_HOLD_STEPS
         cause = self._crash_cause(R)
-        crash = (cause > 0) & ~success
-        timeout = (self.steps >= EPISODE_STEPS) & ~success & ~crash
         nonfinite = ~(np.isfinite(self.drone_pos).all(1) & np.isfinite(self.drone_vel).all(1)
                       & np.isfinite(self.q).all(1) & np.isfinite(self.qd).all(1))
-        success, crash, timeout = success & ~nonfinite, crash & ~nonfinite, timeout & ~nonfinite
+        self.hold, success, crash, timeout = episode_outcome(dist, speed, self.hold, self.steps, cause, nonfinite)
 
         state = {"dist_m": dist, "drone_vel": self.drone_vel, "drone_up": R[:, :, 2],
                  "ee_axis": ee_R[:, :, 2], "joint_dev": self.q - ARM_DEFAULT_Q, "joint_vel": self.qd,
@@ -483,7 +435,7 @@ class CatchEnv:
     def episode_clock(self):
         """Where each env is in its episode, (N, 2): elapsed steps / 250 and the hold counter
         / 150 (DESIGN 4), for the current observation. Not in any agent's obs (DESIGN 3); a
-        critic may read it (``harlac.TrainConfig.critic_sees_clock``). ``info["final_clock"]``
+        critic may read it (``config.TrainConfig.critic_sees_clock``). ``info["final_clock"]``
         keeps it for an episode that just ended."""
         return np.stack([self.steps / EPISODE_STEPS, self.hold / CAPTURE_HOLD_STEPS], axis=1)
 
@@ -495,10 +447,7 @@ class CatchEnv:
         out |= self.drone_pos[:, 2] < self.deck_offset[:, 2]  # below the deck's top
         deck, arm = self._contacts()
         flip = R[:, 2, 2] < 0.0  # body z axis pointing down
-        cause = np.zeros(self.num_envs, dtype=int)
-        for k, flag in ((4, flip), (3, arm), (2, deck), (1, out)):
-            cause = np.where(flag, k, cause)
-        return cause
+        return crash_cause(out, deck, arm, flip)
 
     def _observe(self, kinematics=None):
         """DESIGN 3: the three agents' observations from the named state arrays."""
@@ -525,8 +474,8 @@ class CatchEnv:
         return {"drone": drone, "arm": arm, "wind": wind}
 
     def keep_arms_awake(self):
-        """Switch sleeping off for every arm (module docstring), as the env was before session
-        6: for the comparisons in bench/bench_env.py and results/experiments/sleeping-arms."""
+        """Switch sleeping off for every arm (module docstring), for the comparisons of
+        ``python bench/bench_env.py --compare-awake`` and ``python -m experiments.sleeping_arms``."""
         for arm in self.arm_ids:
             p.changeDynamics(arm, -1, activationState=p.ACTIVATION_STATE_WAKE_UP | p.ACTIVATION_STATE_DISABLE_SLEEPING,
                              physicsClientId=self.client)
@@ -534,42 +483,3 @@ class CatchEnv:
     def close(self):
         if p.isConnected(self.client):
             p.disconnect(self.client)
-
-
-# Implementation detail: gains of the classical reference controller (not in the paper).
-SCRIPTED_KP, SCRIPTED_KD, SCRIPTED_KATT = 4.0, 3.0, 8.0
-SCRIPTED_MAX_TILT_RAD = 0.6
-
-
-def scripted_policy(obs, quad=QUADROTOR):
-    """Classical reference: a PD drone controller flying the capture point to the goal.
-
-    The drone's desired acceleration is a PD law on the capture point's error to the goal
-    (``GOAL_ABOVE_EE_M`` above the observed flange), plus gravity, minus the observed wind
-    force over the mass; its direction is the desired body z axis (tilt limited), its
-    projection on the body z axis the collective thrust, and a P law on the tilt error gives
-    the body rates. The arm holds its upright pose (action 0) and the wind action is 0.
-    Returns an action dict for ``CatchEnv.step``.
-    """
-    d = obs["drone"]
-    n = len(d)
-    R = quat_to_matrix(d[:, DRONE_OBS["quat"]])
-    capture = d[:, DRONE_OBS["pos"]] - quad.capture_offset_m * R[:, :, 2]
-    goal = d[:, DRONE_OBS["ee_pos"]] + [0.0, 0.0, GOAL_ABOVE_EE_M]
-    acc = SCRIPTED_KP * (goal - capture) - SCRIPTED_KD * d[:, DRONE_OBS["lin_vel"]]
-    acc -= d[:, DRONE_OBS["wind_force"]] / quad.mass_kg
-    horizontal = np.linalg.norm(acc[:, :2], axis=1, keepdims=True)
-    acc[:, 2] = np.maximum(acc[:, 2] + GRAVITY_MPS2, 0.2 * GRAVITY_MPS2)
-    limit = np.tan(SCRIPTED_MAX_TILT_RAD) * acc[:, 2:3]
-    acc[:, :2] *= np.minimum(1.0, limit / np.maximum(horizontal, 1e-9))
-    z_des = acc / np.linalg.norm(acc, axis=1, keepdims=True)
-    thrust = quad.mass_kg * np.sum(acc * R[:, :, 2], axis=1)
-    z_des_body = matvec(R.transpose(0, 2, 1), z_des)  # R^T z_des
-    tilt_axis = cross(np.array([0.0, 0.0, 1.0]), z_des_body)  # body frame rotation towards z_des
-    rates = np.zeros((n, 3))
-    rates[:, :2] = SCRIPTED_KATT * tilt_axis[:, :2]
-    drone = np.zeros((n, DRONE_ACT_DIM))
-    drone[:, 0] = thrust / (quad.mass_kg * GRAVITY_MPS2) - 1.0
-    drone[:, 1:] = rates / np.asarray(quad.max_rate_radps)
-    return {"drone": np.clip(drone, -1, 1), "arm": np.zeros((n, ARM_ACT_DIM)),
-            "wind": np.zeros((n, WIND_ACT_DIM))}

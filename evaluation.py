@@ -12,66 +12,21 @@ endings.
 
 | symbol               | code name            | units |
 |----------------------|----------------------|-------|
-| sea state -> sigma   | ``SEA_STATE_SIGMA``  | m/s   |
+| sea state -> sigma   | ``constants.SEA_STATE_SIGMA`` | m/s |
 | time to capture      | ``capture_time_s``   | s     |
 """
 
-import csv
-import json
 import math
-import os
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 import catch_env as ce
-from happo import Team, load_fitting
+from constants import SEA_STATE_SIGMA
 
-SEA_STATE_SIGMA = {0: 0.0, 4: 4.0, 5: 7.0, 7: 16.0, 8: 25.0, 10: 40.0}  # DESIGN 8
 EVAL_STAGE = 3  # Table 2: evaluation in the full task (waves on where the wind blows)
 EVAL_KEYS = ("sea_state", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s", "checkpoint_step")
-
-
-def load_team(run_dir, name):
-    """Team ``name`` ("A" or "B") of a run folder's final checkpoint, built as its config.json
-    says (actor inputs, critic sizes); returns (team, config, checkpoint state)."""
-    ckpt, config = os.path.join(run_dir, "checkpoint.pt"), os.path.join(run_dir, "config.json")
-    for path in (ckpt, config):
-        if not os.path.exists(path):
-            raise FileNotFoundError(f"{path} is missing: is {run_dir} a run folder of `harlac.py train`?")
-    from harlac import TEAM_B_AGENTS, critic_dims, team_a_agents, train_config_from_json  # training's layout
-
-    with open(config) as f:
-        cfg = train_config_from_json(json.load(f))  # as --resume reads it
-    agents = team_a_agents(cfg.drone_sees_ee_velocity) if name == "A" else TEAM_B_AGENTS
-    team = Team(name, agents, critic_dims(cfg.critic_sees_clock)[name], cfg.happo)
-    state = torch.load(ckpt, weights_only=True)
-    load_fitting(lambda: team.load_state_dict(state["teams"][name]), ckpt)
-    return team, cfg, state
-
-
-def load_policy(run_dir, deterministic=True):
-    """Team A's actors from a run folder's final checkpoint: a function obs -> actions.
-
-    The actions are the actors' means (evaluation), or with ``deterministic=False`` draws
-    from their Gaussians, as in training.
-    """
-    from harlac import actor_inputs
-
-    team, cfg, state = load_team(run_dir, "A")
-    ee_velocity = cfg.drone_sees_ee_velocity
-
-    @torch.no_grad()
-    def policy(obs):
-        n = len(obs["drone"])
-        actions = {"wind": np.zeros((n, ce.WIND_ACT_DIM))}
-        inputs = actor_inputs(obs, ee_velocity)
-        for name, actor in team.actors.items():
-            actions[name] = actor.act(torch.as_tensor(inputs[name], dtype=torch.float32), deterministic)[0].numpy()
-        return actions
-
-    policy.env_step = int(state["env_step"])  # the checkpoint's training step, for eval.csv
-    return policy
 
 
 def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None, exposure=None):
@@ -129,8 +84,6 @@ def play_counted(policy, env, episodes, on_step=None, exposure=None, group=None)
 
 def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True, exposure=None):
     """Evaluate a policy at every sea state; returns one row (dict) per sea state."""
-    from tqdm import tqdm
-
     torch.set_num_threads(1)  # batches of N observations: threads only add overhead
     quota = math.ceil(episodes / num_envs) * num_envs
     rows = []
@@ -139,14 +92,6 @@ def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True, e
             bar.set_postfix_str(f"sea state {s}")
             rows.append(evaluate_sea_state(policy, s, episodes, num_envs, seed, bar.update, exposure))
     return rows
-
-
-def write_csv(path, keys, rows):
-    """Write rows (dicts) as CSV with the columns ``keys``: eval.csv, summary.csv."""
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=keys)
-        writer.writeheader()
-        writer.writerows(rows)
 
 
 def format_row(row, keys):

@@ -49,7 +49,7 @@ class HAPPOConfig:
     # the action box [-1, 1] that the env clips to. With an unbounded mean, the mean drifted
     # far outside the box (median |yaw-rate mean| 4.9 after stage 0, roll and pitch saturated
     # half of the time), where the env no longer feels it and nothing pulls it back; the
-    # drone then flew bang-bang on its body rates and flipped (session 2 notes).
+    # drone then flew bang-bang on its body rates and flipped.
     bounded_mean: bool = True
     # An option, off by default: clamp the log-std to at most this (None: unbounded). With
     # actions clipped to [-1, 1], a wider Gaussian only saturates the actions more, and the
@@ -57,7 +57,7 @@ class HAPPOConfig:
     # committed 20 M-step run the wind's std rose from 0.6 to about 5 and the arm's from 0.5
     # to 0.8 in stage 3, and the arm's noise cost 8 points of stage-3 success. A cap of -0.5
     # (the initial value) also makes the wind a sharper adversary; its effect on a whole run
-    # is in the README ("Results"), and whether to make it the default is open.
+    # is in RESULTS.md, and whether to make it the default is open.
     max_log_std: float = None
     value_loss_coef: float = 1.0  # clipped value loss (MAPPO style), on normalised returns
 
@@ -243,11 +243,15 @@ class Team:
         return out
 
     def load_state_dict(self, state):
+        """Load the networks, and the optimisers' states where ``state`` holds them (a
+        finished run's policy-only checkpoint does not: ``runs.policy_only``)."""
         for k, m in self.modules().items():
             m.load_state_dict(state[k])
         for a, o in self.actor_opts.items():
-            o.load_state_dict(state[f"opt_{a}"])
-        self.critic_opt.load_state_dict(state["opt_critic"])
+            if f"opt_{a}" in state:
+                o.load_state_dict(state[f"opt_{a}"])
+        if "opt_critic" in state:
+            self.critic_opt.load_state_dict(state["opt_critic"])
 
 
 def _minibatches(n, num_minibatches, gen):

@@ -1,4 +1,4 @@
-"""Watching a trained policy: ``python harlac.py play RUN_DIR`` (issue 6).
+"""Watching a trained policy: ``python harlac.py play RUN_DIR``.
 
 Plays episodes of a run's Team A (mean actions) in the evaluation conditions of one sea
 state (``evaluation.py``: stage 3 scene, DR wind, waves where the wind blows) in a single
@@ -20,7 +20,8 @@ import numpy as np
 import pybullet as p
 
 import catch_env as ce
-from evaluation import EVAL_STAGE, SEA_STATE_SIGMA
+from constants import CONTROL_DT_S, SEA_STATE_SIGMA
+from evaluation import EVAL_STAGE
 
 FRAME_EVERY = 2
 CAMERA = (3.2, 40.0, -12.0)
@@ -73,7 +74,7 @@ def play(policy, sea_state, episodes=1, seed=0, gui=False, first_success=False):
         while len(outcomes) < episodes:
             place_goal_marker(env, marker, obs)
             if gui:
-                time.sleep(ce.CONTROL_DT_S)
+                time.sleep(CONTROL_DT_S)
             elif env.steps[0] % FRAME_EVERY == 0:
                 episode_frames.append(render_frame(env))
             obs, _, _, _, info = env.step(policy(obs))
@@ -91,7 +92,7 @@ def play(policy, sea_state, episodes=1, seed=0, gui=False, first_success=False):
     return outcomes, frames
 
 
-def write_gif(path, frames, fps=1.0 / (FRAME_EVERY * ce.CONTROL_DT_S)):
+def write_gif(path, frames, fps=1.0 / (FRAME_EVERY * CONTROL_DT_S)):
     """An animated GIF of the frames at real time (25 frames/s for FRAME_EVERY = 2)."""
     from PIL import Image
 

@@ -16,8 +16,8 @@ over seeds of the success, crash and timeout rates; per method the stage-transit
 | transition step of stage k -> k+1 | ``final_transition_steps`` |
 """
 
-import csv
 import functools
+import json
 import math
 import os
 import signal
@@ -27,8 +27,10 @@ import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 
 import numpy as np
+from tqdm import tqdm
 
-from evaluation import write_csv
+from config import TrainConfig, train_config_from_json
+from runs import config_to_json, read_config_dict, read_csv, trained_steps, write_csv
 
 METRICS = ("success", "crash", "timeout")
 SUMMARY_KEYS = ("method", "kind", "key", "metric", "n", "median", "mean", "ci_low", "ci_high", "paper")
@@ -107,21 +109,6 @@ def run_dir(out, method, seed):
     return os.path.join(out, f"{method}-seed{seed}")
 
 
-def read_csv(path):
-    with open(path) as f:
-        return list(csv.DictReader(f))
-
-
-def trained_steps(run):
-    """Env steps in a run's checkpoint.pt (0 if there is none)."""
-    path = os.path.join(run, "checkpoint.pt")
-    if not os.path.exists(path):
-        return 0
-    import torch
-
-    return int(torch.load(path, weights_only=True)["env_step"])
-
-
 def eval_covers(run, steps, sea_states, episodes):
     """Whether the run's eval.csv evaluated its checkpoint of ``steps`` env steps (its
     current one, ``trained_steps``) at every asked sea state with at least ``episodes``."""
@@ -138,12 +125,8 @@ def check_run_config(run, method, seed, num_envs, critic_sees_clock=True):
     path = os.path.join(run, "config.json")
     if not os.path.exists(path):
         return
-    import json
-
-    from harlac import TrainConfig, config_to_json, train_config_from_json
-
-    with open(path) as f:  # resolved as train --resume reads it: an older file's missing keys get
-        saved = json.loads(config_to_json(train_config_from_json(json.load(f))))  # their old meaning
+    # resolved as train --resume reads it: an older file's missing keys get their old meaning
+    saved = json.loads(config_to_json(train_config_from_json(read_config_dict(run), path)))
     want = json.loads(config_to_json(TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run,
                                                  critic_sees_clock=critic_sees_clock)))
     differ = sorted(k for k in want if k not in ("out", "total_steps") and saved.get(k) != want[k])
@@ -205,8 +188,6 @@ def timed(fn, *args):
 def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, num_envs=64, progress=True,
               critic_sees_clock=True):
     """Train and evaluate every method x seed (skipping finished work), then summarise."""
-    from tqdm import tqdm
-
     # Seed-major order: an interrupted reproduction holds every method at the same seeds.
     jobs = [(m, s, job_commands(out, m, s, total_steps, episodes, sea_states, num_envs, critic_sees_clock))
             for s in range(seeds) for m in methods]

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from constants import GRAVITY_MPS2
+
 ASSET_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "assets")
 UR10_URDF = os.path.join(ASSET_DIR, "ur10.urdf")
 QUADROTOR_URDF = os.path.join(ASSET_DIR, "quadrotor.urdf")
@@ -78,7 +80,7 @@ class Quadrotor:
 
     @property
     def max_thrust_n(self):
-        return self.thrust_to_weight * self.mass_kg * 9.81
+        return self.thrust_to_weight * self.mass_kg * GRAVITY_MPS2
 
 
 QUADROTOR = Quadrotor()

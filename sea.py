@@ -12,7 +12,7 @@ Everything is batched over N environments.
 | tau_sea, alpha_sea  | ``TAU_SEA_S``, ``a``                | s, -                  |
 | S(omega)            | ``pierson_moskowitz``               | m^2 s                 |
 | alpha_PM, beta_PM   | ``ALPHA_PM``, ``BETA_PM``           | -                     |
-| g                   | ``G_MPS2``                          | m/s^2                 |
+| g                   | ``constants.GRAVITY_MPS2``                | m/s^2                 |
 | omega_i, Delta omega| ``FREQUENCIES``, ``D_OMEGA``        | rad/s                 |
 | A_i                 | ``wave_amplitudes``                 | m                     |
 | k_i                 | ``WAVE_NUMBERS``                    | rad/m                 |
@@ -23,16 +23,15 @@ Everything is batched over N environments.
 
 import numpy as np
 
+from constants import CONTROL_DT_S, GRAVITY_MPS2
 from curriculum import get_stage
 
-G_MPS2 = 9.81  # Sec. 3.2: g in the Pierson-Moskowitz spectrum
 ALPHA_PM = 0.0081  # Sec. 3.2: alpha_PM
 BETA_PM = 0.74  # Sec. 3.2: beta_PM
 TAU_SEA_S = 0.5  # Sec. 3.2: tau_sea of the sea-state filter
-CONTROL_DT_S = 0.02  # Appendix B / DESIGN 2: 50 Hz control step
 FREQUENCIES = np.linspace(0.4, 3.0, 8)  # Sec. 3.2: 8 components on [0.4, 3.0] rad/s
 D_OMEGA = FREQUENCIES[1] - FREQUENCIES[0]  # Sec. 3.2: Delta omega = 2.6 / 7 rad/s
-WAVE_NUMBERS = FREQUENCIES ** 2 / G_MPS2  # Sec. 3.2: k_i = omega_i^2 / g (deep water)
+WAVE_NUMBERS = FREQUENCIES ** 2 / GRAVITY_MPS2  # Sec. 3.2: k_i = omega_i^2 / g (deep water)
 TRANSLATION_GAINS = (0.2, 0.1, 1.0)  # Sec. 3.2: c for (surge, sway, heave)
 ROTATION_GAINS = (0.5, 1.0)  # Sec. 3.2: c_rot for (roll, pitch)
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch")
@@ -66,7 +65,7 @@ def pierson_moskowitz(omega, u):
     u_safe = np.where(calm, 1.0, u)  # Implementation detail: keeps g / (U omega) finite; masked below
     # A tiny U makes (g / (U omega))^4 overflow to inf, and exp(-inf) = 0 is the right limit.
     with np.errstate(over="ignore", divide="ignore"):
-        s = ALPHA_PM * G_MPS2 ** 2 / omega ** 5 * np.exp(-BETA_PM * (G_MPS2 / (u_safe * omega)) ** 4)
+        s = ALPHA_PM * GRAVITY_MPS2 ** 2 / omega ** 5 * np.exp(-BETA_PM * (GRAVITY_MPS2 / (u_safe * omega)) ** 4)
     return np.where(calm, 0.0, s)
 
 

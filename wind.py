@@ -3,7 +3,7 @@
 Implements Sec. 3.2 "Adversarial model" (action -> target wind, Step 1 smoothed mean wind,
 Step 2 Dryden turbulence, magnitude clamp), Appendix A (the order of one wind step, and no
 wind in stages S <= 1) and the stochastic wind of the DR baseline, Sec. 4.1 (two Dryden
-processes with L_slow = 2 L and L_fast = 0.2 L). DESIGN.md section 5 fixes what the paper
+processes with L_slow = 2 L and L_fast = 0.2 L). DESIGN 5 fixes what the paper
 leaves open. Every array is batched over environments: leading axis N, vectors (N, 3) in
 the world frame (X, Y, Z). Randomness comes in as a numpy.random.Generator or a noise array.
 
@@ -31,23 +31,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-AIR_DENSITY_KGPM3 = 1.225  # rho: DESIGN.md section 5 (sea-level standard atmosphere).
+from constants import CONTROL_DT_S
+
+AIR_DENSITY_KGPM3 = 1.225  # rho: DESIGN 5 (sea-level standard atmosphere).
 
 
 @dataclass(frozen=True)
 class WindConstants:
     """Constants of the wind model. The paper gives the equations; the values of L, V, a_max
-    and V_max are DESIGN.md section 5's documented choices (tau = L / V a few seconds)."""
+    and V_max are DESIGN 5's documented choices (tau = L / V a few seconds)."""
 
-    length_scale_m: float = 20.0  # L, Sec. 3.2; DESIGN.md section 5: documented choice
-    airspeed_mps: float = 5.0  # V, Sec. 3.2; DESIGN.md section 5: documented choice (tau = 4 s)
-    a_max_mps2: float = 4.0  # a_max, Appendix A; DESIGN.md section 5: documented choice
-    # V_max per stage 0..3, Sec. 3.2; DESIGN.md section 5: documented choice (about 10 m/s in
+    length_scale_m: float = 20.0  # L, Sec. 3.2; DESIGN 5: documented choice
+    airspeed_mps: float = 5.0  # V, Sec. 3.2; DESIGN 5: documented choice (tau = 4 s)
+    a_max_mps2: float = 4.0  # a_max, Appendix A; DESIGN 5: documented choice
+    # V_max per stage 0..3, Sec. 3.2; DESIGN 5: documented choice (about 10 m/s in
     # stage 2, 12-14 m/s in stage 3; 0 in stages 0-1, which have no wind, Appendix A).
     v_max_mps: tuple = (0.0, 0.0, 10.0, 13.0)
     slow_scale: float = 2.0  # L_slow = 2.0 L, Sec. 4.1
     fast_scale: float = 0.2  # L_fast = 0.2 L, Sec. 4.1
-    dt_s: float = 0.02  # Delta t: 5 s episode (Sec. 4.2) / 250 steps (Appendix B); DESIGN.md sec. 2
+    dt_s: float = CONTROL_DT_S  # Delta t (constants.py)
 
     def __post_init__(self):
         if len(self.v_max_mps) != 4 or min(self.v_max_mps) < 0.0:
@@ -61,7 +63,7 @@ class WindConstants:
             if not alpha < 1.0:
                 raise ValueError(
                     f"{name} = {alpha:.4g}: a Dryden process needs alpha = V dt / L < 1 to keep a "
-                    f"memory of its state (DESIGN.md section 5); make its length scale longer "
+                    f"memory of its state (DESIGN 5); make its length scale longer "
                     f"than V dt = {self.airspeed_mps * self.dt_s:.4g} m.")
 
     @property
@@ -143,7 +145,7 @@ def dryden_step(x, noise, sigma, alpha):
 def dryden_stationary_variance(sigma, alpha):
     """Sec. 3.2, Step 2: stationary per-axis variance of the Dryden recursion, sigma^2/(1-alpha/2).
 
-    From Var = (1 - alpha)^2 Var + 2 alpha sigma^2 (DESIGN.md section 5): the discrete process
+    From Var = (1 - alpha)^2 Var + 2 alpha sigma^2 (DESIGN 5): the discrete process
     slightly exceeds sigma^2; its lag-k autocorrelation is (1 - alpha)^k.
     """
     return sigma**2 / (1.0 - alpha / 2.0)
@@ -153,7 +155,7 @@ def dr_component_sigma(sigma):
     """Sec. 4.1: intensity of each of the two DR processes, sigma / sqrt(2).
 
     "Total aerodynamic variance distributed to maintain a balanced RMS energy": the two
-    halves of the variance sum to about sigma^2 (DESIGN.md section 5).
+    halves of the variance sum to about sigma^2 (DESIGN 5).
     """
     return sigma / np.sqrt(2.0)
 
@@ -185,7 +187,7 @@ def clamp_magnitude(v, v_max):
 
 
 def drag_force(v_wind, v_body, cda, rho=AIR_DENSITY_KGPM3):
-    """DESIGN.md section 5 (wind -> force, Sec. 3.2): quadratic drag F = 0.5 rho CdA |v_r| v_r.
+    """DESIGN 5 (wind -> force, Sec. 3.2): quadratic drag F = 0.5 rho CdA |v_r| v_r.
 
     v_r = v_wind - v_body is the air's velocity relative to the body. v_wind, v_body (N, 3)
     in m/s, cda in m^2, rho in kg/m^3 -> F (N, 3) in N.

@@ -35,7 +35,6 @@ import pybullet as p
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import catch_env as ce  # noqa: E402
 
-
 WARMUP_STEPS = 150  # 3 s: longer than an arm's 2 s to fall asleep
 
 

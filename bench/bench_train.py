@@ -18,7 +18,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import catch_env as ce  # noqa: E402
-import harlac  # noqa: E402
+import config  # noqa: E402
+import train  # noqa: E402
 from happo import HAPPOConfig  # noqa: E402
 
 
@@ -31,8 +32,8 @@ def main():
                         help="minibatches per PPO epoch (default: the default HAPPOConfig's)")
     args = parser.parse_args()
     happo = HAPPOConfig() if args.minibatches is None else HAPPOConfig(num_minibatches=args.minibatches)
-    cfg = harlac.TrainConfig(method=args.method, out=tempfile.mkdtemp(), happo=happo)
-    trainer = harlac.Trainer(cfg)
+    cfg = config.TrainConfig(method=args.method, out=tempfile.mkdtemp(), happo=happo)
+    trainer = train.Trainer(cfg)
     trainer.stage = args.stage
     obs = trainer.env.set_stage(args.stage)
     t_roll, t_upd = [], []

@@ -34,8 +34,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-import exposure as ex  # noqa: E402
 import curriculum  # noqa: E402
+import exposure as ex  # noqa: E402
 import sea  # noqa: E402
 import wind  # noqa: E402
 from catch_env import METHODS  # noqa: E402

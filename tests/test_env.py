@@ -5,9 +5,11 @@ import pybullet as p
 import pytest
 
 import catch_env as ce
+import control
 import robots
-from wind import drag_force
+import scripted
 from robots import ARM_DEFAULT_Q, QUADROTOR
+from wind import drag_force
 
 
 def random_actions(rng, n, scale=1.0):
@@ -97,9 +99,9 @@ def test_quaternion_round_trip():
     q = rng.standard_normal((50, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     q *= np.sign(q[:, 3:4])
-    np.testing.assert_allclose(ce.matrix_to_quat(ce.quat_to_matrix(q)), q, atol=1e-9)
+    np.testing.assert_allclose(control.matrix_to_quat(control.quat_to_matrix(q)), q, atol=1e-9)
     R_pb = np.array([p.getMatrixFromQuaternion(x) for x in q]).reshape(-1, 3, 3)
-    np.testing.assert_allclose(ce.quat_to_matrix(q), R_pb, atol=1e-9)
+    np.testing.assert_allclose(control.quat_to_matrix(q), R_pb, atol=1e-9)
 
 
 # ---------------------------------------------------------------- layouts and state
@@ -123,14 +125,14 @@ def test_rate_controller_tracks_body_rates():
     is proportional to the rate error."""
     rng = np.random.default_rng(0)
     q = rng.normal(size=(16, 4))
-    R = ce.quat_to_matrix(q / np.linalg.norm(q, axis=1, keepdims=True))
+    R = control.quat_to_matrix(q / np.linalg.norm(q, axis=1, keepdims=True))
     w_body = rng.normal(size=(16, 3))
-    w_world = ce.matvec(R, w_body)
+    w_world = control.matvec(R, w_body)
     inertia = np.asarray(QUADROTOR.inertia_kgm2)
-    gyro = ce.matvec(R, np.cross(w_body, inertia * w_body))
-    np.testing.assert_allclose(ce.rate_controller(R, w_world, w_body), gyro, atol=1e-12)
+    gyro = control.matvec(R, np.cross(w_body, inertia * w_body))
+    np.testing.assert_allclose(control.rate_controller(R, w_world, w_body), gyro, atol=1e-12)
     target = w_body + rng.normal(size=(16, 3))
-    tau_body = ce.matvec(R.transpose(0, 2, 1), ce.rate_controller(R, w_world, target) - gyro)
+    tau_body = control.matvec(R.transpose(0, 2, 1), control.rate_controller(R, w_world, target) - gyro)
     np.testing.assert_allclose(tau_body, inertia * QUADROTOR.rate_gain_per_s * (target - w_body), atol=1e-12)
 
 
@@ -138,8 +140,8 @@ def test_thrust_from_action_hovers_at_zero_and_saturates():
     """Implementation detail: T = m g (1 + a) clipped to [0, T_max]; a = 0 holds the weight."""
     a = np.array([-2.0, -1.0, 0.0, 0.5, 1.0, 3.0])
     weight = QUADROTOR.mass_kg * ce.GRAVITY_MPS2
-    np.testing.assert_allclose(ce.thrust_from_action(a), np.clip(weight * (1 + a), 0, QUADROTOR.max_thrust_n))
-    assert ce.thrust_from_action(np.array([0.0]))[0] == pytest.approx(weight)
+    np.testing.assert_allclose(control.thrust_from_action(a), np.clip(weight * (1 + a), 0, QUADROTOR.max_thrust_n))
+    assert control.thrust_from_action(np.array([0.0]))[0] == pytest.approx(weight)
 
 
 def test_arm_servo_is_a_speed_limited_first_order_lag():
@@ -147,8 +149,8 @@ def test_arm_servo_is_a_speed_limited_first_order_lag():
     its UR10 speed limit x dt; the returned velocity is the step over dt."""
     q = np.tile(ARM_DEFAULT_Q, (3, 1))
     targets = q + np.array([[0.01] * 6, [0.5] * 6, [-3.0] * 6])
-    q_new, qd = ce.arm_servo_step(q, targets)
-    gain = 1 - np.exp(-ce.CONTROL_DT_S / ce.ARM_SERVO_TAU_S)
+    q_new, qd = control.arm_servo_step(q, targets)
+    gain = 1 - np.exp(-ce.CONTROL_DT_S / control.ARM_SERVO_TAU_S)
     limit = np.asarray(robots.UR10_MAX_SPEED_RADPS) * ce.CONTROL_DT_S
     np.testing.assert_allclose(q_new - q, np.clip(gain * (targets - q), -limit, limit))
     np.testing.assert_allclose(q_new[0] - q[0], gain * 0.01)  # small step: the pure lag
@@ -177,7 +179,7 @@ def test_every_obs_field_is_the_simulator_state_it_names(env_factory, stage):
     for _ in range(30):
         v_before, q_before = env.drone_vel.copy(), env.q.copy()
         ee_before = obs["arm"][:, ce.ARM_OBS["ee_pos"]].copy()
-        R_before = ce.quat_to_matrix(obs["arm"][:, ce.ARM_OBS["ee_quat"]])
+        R_before = control.quat_to_matrix(obs["arm"][:, ce.ARM_OBS["ee_quat"]])
         act = random_actions(rng, n, 0.3)
         obs, rew, term, trunc, info = env.step(act)
         if (term | trunc).any():
@@ -351,7 +353,7 @@ def run_scripted(env, episodes):
     obs = env.reset()
     counts = {"success": 0, "crash": 0, "timeout": 0}
     while sum(counts.values()) < episodes:
-        obs, _, term, trunc, info = env.step(ce.scripted_policy(obs))
+        obs, _, term, trunc, info = env.step(scripted.scripted_policy(obs))
         ended = term | trunc
         flags = np.stack([info["success"], info["crash"], info["timeout"]])
         assert np.array_equal(flags.sum(0), ended.astype(int)), "each ended episode has one outcome"

@@ -5,8 +5,12 @@ import csv
 import numpy as np
 import pytest
 
+import constants
 import evaluation
 import harlac
+import runs
+import scripted
+import train
 
 
 @pytest.fixture(scope="module")
@@ -14,7 +18,7 @@ def tiny_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
     cfg, _, _, _ = harlac.parse_train_args(["--num-envs", "4", "--rollout-steps", "16", "--total-steps", "64",
                                          "--out", str(out)])
-    harlac.train(cfg, progress=False)
+    train.train(cfg, progress=False)
     return out
 
 
@@ -24,7 +28,7 @@ def run_eval(run_dir, *extra):
 
 
 def test_sea_state_sigmas_are_design_section_8():
-    assert evaluation.SEA_STATE_SIGMA == {0: 0.0, 4: 4.0, 5: 7.0, 7: 16.0, 8: 25.0, 10: 40.0}
+    assert constants.SEA_STATE_SIGMA == {0: 0.0, 4: 4.0, 5: 7.0, 7: 16.0, 8: 25.0, 10: 40.0}
 
 
 def test_eval_rates_sum_to_one_and_repeat_with_the_seed(tiny_run):
@@ -47,7 +51,7 @@ def test_load_policy_gives_means_or_training_draws(tiny_run):
     env = ce.CatchEnv(4, stage=1, method="dr", seed=0)
     obs = env.reset()
     env.close()
-    mean, draws = evaluation.load_policy(tiny_run), evaluation.load_policy(tiny_run, deterministic=False)
+    mean, draws = runs.load_policy(tiny_run), runs.load_policy(tiny_run, deterministic=False)
     np.testing.assert_array_equal(mean(obs)["drone"], mean(obs)["drone"])
     torch.manual_seed(0)
     first = draws(obs)
@@ -111,7 +115,7 @@ def test_play_counted_splits_the_crashes_by_cause_and_counts_the_quota():
 
     env = ce.CatchEnv(8, stage=3, method="dr", seed=2, sigma=7.0)
     try:
-        r = evaluation.play_counted(ce.scripted_policy, env, 20)
+        r = evaluation.play_counted(scripted.scripted_policy, env, 20)
     finally:
         env.close()
     assert r["episodes"] == 24

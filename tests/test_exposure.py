@@ -5,6 +5,7 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 import catch_env as ce
+import control
 import exposure as ex
 
 SEEDS = st.integers(0, 2**32 - 1)
@@ -75,7 +76,7 @@ def test_exposure_of_real_env_steps(tmp_path):
             actions = {k: rng.uniform(-1, 1, (n, d)) for k, d in ce.ACT_DIMS.items()}
             _, _, _, _, info = env.step(actions)
             exp.record("stage 2", info)
-            R = ce.quat_to_matrix(info["final_obs"]["drone"][:, ce.DRONE_OBS["quat"]])  # before any reset
+            R = control.quat_to_matrix(info["final_obs"]["drone"][:, ce.DRONE_OBS["quat"]])  # before any reset
             np.testing.assert_allclose(info["tilt_rad"], np.arccos(np.clip(R[:, 2, 2], -1, 1)), atol=1e-6)
             winds.append(info["wind"])
             for i in range(n):

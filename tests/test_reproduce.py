@@ -5,8 +5,10 @@ import math
 
 import pytest
 
+import config
 import harlac
 import reproduce
+import runs
 
 
 @pytest.mark.parametrize("df, want", [(1, 12.7062), (2, 4.3027), (4, 2.7764), (9, 2.2622), (30, 2.0423),
@@ -115,7 +117,7 @@ def test_reproduce_refuses_a_run_folder_of_another_config(tmp_path, capsys):
     import json
 
     with open(run / "config.json", "w") as f:
-        f.write(harlac.config_to_json(harlac.TrainConfig(method="dr", seed=0, rollout_steps=16, out=str(run))))
+        f.write(runs.config_to_json(config.TrainConfig(method="dr", seed=0, rollout_steps=16, out=str(run))))
     code = harlac.reproduce_command(["--methods", "dr", "--seeds", "1", "--out", str(tmp_path), "--no-progress"])
     err = capsys.readouterr().err
     assert code == 1 and "another config" in err and "rollout_steps" in err
@@ -129,7 +131,7 @@ def test_a_default_run_written_before_max_log_std_existed_is_accepted(tmp_path):
 
     run = tmp_path / "harl-ac-seed0"
     run.mkdir()
-    saved = json.loads(harlac.config_to_json(harlac.TrainConfig(method="harl-ac", seed=0, out=str(run))))
+    saved = json.loads(runs.config_to_json(config.TrainConfig(method="harl-ac", seed=0, out=str(run))))
     del saved["happo"]["max_log_std"]
     (run / "config.json").write_text(json.dumps(saved))
     reproduce.check_run_config(str(run), "harl-ac", 0, 64)  # no error
@@ -147,7 +149,7 @@ def test_runs_trained_before_the_clock_are_the_paper_critics_config(tmp_path):
 
     run = tmp_path / "dr-seed0"
     run.mkdir()
-    saved = json.loads(harlac.config_to_json(harlac.TrainConfig(method="dr", seed=0, out=str(run))))
+    saved = json.loads(runs.config_to_json(config.TrainConfig(method="dr", seed=0, out=str(run))))
     del saved["critic_sees_clock"]
     (run / "config.json").write_text(json.dumps(saved))
     reproduce.check_run_config(str(run), "dr", 0, 64, critic_sees_clock=False)  # no error

@@ -8,7 +8,11 @@ import numpy as np
 import pytest
 import torch
 
+import catch_env as ce
+import config
 import harlac
+import runs
+import train
 
 TINY = ["--num-envs", "4", "--rollout-steps", "16", "--checkpoint-every", "1"]
 
@@ -20,17 +24,17 @@ def read_csv(path):
 
 def run(out, *extra):
     cfg, resume, progress, overwrite = harlac.parse_train_args(TINY + ["--out", str(out), *extra])
-    return harlac.train(cfg, resume=resume, progress=False, overwrite=overwrite)
+    return train.train(cfg, resume=resume, progress=False, overwrite=overwrite)
 
 
 def without_timing(rows):
-    return [{k: v for k, v in r.items() if k not in harlac.TIMING_KEYS} for r in rows]
+    return [{k: v for k, v in r.items() if k not in train.TIMING_KEYS} for r in rows]
 
 
 def test_critic_obs_is_drone_then_arm_for_team_a_and_wind_for_team_b():
     """Sec. 3.1: Team A's critic sees the 60-D drone ++ arm obs, Team B's the 19-D wind obs."""
     obs = {"drone": np.full((2, 23), 1.0), "arm": np.full((2, 37), 2.0), "wind": np.full((2, 19), 3.0)}
-    c = harlac.critic_obs(obs)
+    c = config.critic_obs(obs)
     assert c["A"].shape == (2, 60) and c["B"].shape == (2, 19)
     assert (c["A"][:, :23] == 1).all() and (c["A"][:, 23:] == 2).all() and (c["B"] == 3).all()
 
@@ -38,8 +42,8 @@ def test_critic_obs_is_drone_then_arm_for_team_a_and_wind_for_team_b():
 def test_trainer_update_trains_the_drone_alone_in_stage_0(tmp_path):
     """Sec. 3.4: in stage 0 the arm is frozen and only the drone (and Team A's critic) learn;
     the wind agent learns only where its wind blows (stages 2-3). From stage 2 all do."""
-    cfg = harlac.TrainConfig(num_envs=4, rollout_steps=16, total_steps=64, out=str(tmp_path))
-    trainer = harlac.Trainer(cfg)
+    cfg = config.TrainConfig(num_envs=4, rollout_steps=16, total_steps=64, out=str(tmp_path))
+    trainer = train.Trainer(cfg)
     try:
         for stage, learners in ((0, {"drone"}), (2, {"drone", "arm", "wind"})):
             trainer.stage = stage
@@ -65,7 +69,7 @@ def test_train_writes_the_run_folder(tmp_path):
     rows = read_csv(tmp_path / "progress.csv")
     assert [int(r["iteration"]) for r in rows] == [1, 2, 3]
     assert [int(r["env_step"]) for r in rows] == [64, 128, 192]
-    assert set(harlac.PROGRESS_KEYS) == set(rows[0])
+    assert set(train.PROGRESS_KEYS) == set(rows[0])
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert state["iteration"] == 3 and state["env_step"] == 192
 
@@ -186,7 +190,7 @@ def test_crash_causes_add_up_to_the_crash_rate(tmp_path):
     checked = 0
     for r in read_csv(tmp_path / "progress.csv"):
         if r["crash"] not in ("", "nan"):
-            causes = sum(float(r[k]) for k in harlac.CRASH_KEYS)
+            causes = sum(float(r[k]) for k in train.CRASH_KEYS)
             assert causes == pytest.approx(float(r["crash"]))
             assert float(r["success"]) + float(r["crash"]) + float(r["timeout"]) == pytest.approx(1.0)
             checked += float(r["crash"]) > 0
@@ -208,12 +212,12 @@ def test_actor_inputs_default_is_design_layout_and_option_appends_the_ee_velocit
     the last three the arm's observed end-effector linear velocity."""
     rng = np.random.default_rng(0)
     obs = {"drone": rng.normal(size=(3, 23)), "arm": rng.normal(size=(3, 37)), "wind": rng.normal(size=(3, 19))}
-    assert harlac.actor_inputs(obs) is obs
-    wide = harlac.actor_inputs(obs, True)
+    assert config.actor_inputs(obs) is obs
+    wide = config.actor_inputs(obs, True)
     assert wide["drone"].shape == (3, 26) and wide["arm"] is obs["arm"] and wide["wind"] is obs["wind"]
     np.testing.assert_array_equal(wide["drone"][:, :23], obs["drone"])
-    np.testing.assert_array_equal(wide["drone"][:, 23:], obs["arm"][:, harlac.ce.ARM_OBS["ee_lin_vel"]])
-    assert harlac.team_a_agents(True)["drone"] == (26, 4) and harlac.team_a_agents()["drone"] == (23, 4)
+    np.testing.assert_array_equal(wide["drone"][:, 23:], obs["arm"][:, ce.ARM_OBS["ee_lin_vel"]])
+    assert config.team_a_agents(True)["drone"] == (26, 4) and config.team_a_agents()["drone"] == (23, 4)
 
 
 def test_drone_sees_ee_velocity_trains_resumes_and_evaluates(tmp_path):
@@ -225,8 +229,8 @@ def test_drone_sees_ee_velocity_trains_resumes_and_evaluates(tmp_path):
         assert json.load(f)["drone_sees_ee_velocity"] is True
     cfg, resume, _, _ = harlac.parse_train_args(["--resume", str(tmp_path), "--total-steps", "192"])
     assert resume and cfg.drone_sees_ee_velocity
-    harlac.train(cfg, resume=True, progress=False)
-    policy = evaluation.load_policy(str(tmp_path))
+    train.train(cfg, resume=True, progress=False)
+    policy = runs.load_policy(str(tmp_path))
     r = evaluation.evaluate_sea_state(policy, 4, episodes=4, num_envs=4, seed=0)
     assert abs(r["success"] + r["crash"] + r["timeout"] - 1.0) < 1e-9
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
@@ -239,16 +243,16 @@ def test_critic_sees_clock_trains_resumes_and_evaluates(tmp_path):
     import evaluation
 
     obs = {"drone": np.zeros((2, 23)), "arm": np.zeros((2, 37)), "wind": np.zeros((2, 19))}
-    c = harlac.critic_obs(obs, np.full((2, 2), 0.5))
+    c = config.critic_obs(obs, np.full((2, 2), 0.5))
     assert c["A"].shape == (2, 62) and c["B"].shape == (2, 21) and (c["A"][:, 60:] == 0.5).all()
-    assert harlac.critic_dims(True) == {"A": 62, "B": 21} and harlac.critic_dims() == {"A": 60, "B": 19}
+    assert config.critic_dims(True) == {"A": 62, "B": 21} and config.critic_dims() == {"A": 60, "B": 19}
 
     run(tmp_path, "--total-steps", "128", "--critic-sees-clock")
     with open(tmp_path / "config.json") as f:
         assert json.load(f)["critic_sees_clock"] is True
     cfg, resume, _, _ = harlac.parse_train_args(["--resume", str(tmp_path), "--total-steps", "192"])
     assert resume and cfg.critic_sees_clock
-    trainer = harlac.Trainer(cfg)
+    trainer = train.Trainer(cfg)
     batch, _, _ = trainer.rollout(trainer.env.reset())
     trainer.env.close()
     for k in ("A", "B"):
@@ -257,8 +261,8 @@ def test_critic_sees_clock_trains_resumes_and_evaluates(tmp_path):
         expected = np.where(batch["done"][:-1] > 0, 0.0, clock[:-1, :, 0] + 1 / 250)
         np.testing.assert_allclose(clock[1:, :, 0], expected, atol=1e-12)
         assert ((clock[:, :, 1] >= 0) & (clock[:, :, 1] <= 1)).all()
-    harlac.train(cfg, resume=True, progress=False)
-    policy = evaluation.load_policy(str(tmp_path))
+    train.train(cfg, resume=True, progress=False)
+    policy = runs.load_policy(str(tmp_path))
     r = evaluation.evaluate_sea_state(policy, 4, episodes=4, num_envs=4, seed=0)
     assert abs(r["success"] + r["crash"] + r["timeout"] - 1.0) < 1e-9
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
@@ -268,20 +272,19 @@ def test_critic_sees_clock_trains_resumes_and_evaluates(tmp_path):
 def test_the_paper_critics_by_flag_and_for_runs_older_than_the_clock(tmp_path):
     """--no-critic-sees-clock trains the paper's 60-D / 19-D critics; a config.json written
     before the switch existed (no key) means those critics, for --resume and eval alike."""
-    import evaluation
 
     run(tmp_path, "--total-steps", "64", "--no-critic-sees-clock")
     path = tmp_path / "config.json"
     with open(path) as f:
         saved = json.load(f)
-    assert saved["critic_sees_clock"] is False and harlac.TrainConfig().critic_sees_clock is True
+    assert saved["critic_sees_clock"] is False and config.TrainConfig().critic_sees_clock is True
     del saved["critic_sees_clock"]  # as the runs before it have it
     with open(path, "w") as f:
         json.dump(saved, f)
     cfg, resume, _, _ = harlac.parse_train_args(["--resume", str(tmp_path), "--total-steps", "128"])
     assert resume and cfg.critic_sees_clock is False
-    harlac.train(cfg, resume=True, progress=False)
+    train.train(cfg, resume=True, progress=False)
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert state["teams"]["A"]["critic"]["net.0.weight"].shape[1] == 60
     assert state["teams"]["B"]["critic"]["net.0.weight"].shape[1] == 19
-    evaluation.load_policy(str(tmp_path))  # builds the 60-D critic it loads
+    runs.load_policy(str(tmp_path))  # builds the 60-D critic it loads

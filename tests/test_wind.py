@@ -14,9 +14,20 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from wind import (
-    AIR_DENSITY_KGPM3, WIND, AdversarialWind, StochasticWind, WindConstants, clamp_magnitude,
-    dr_component_sigma, dr_stationary_variance, drag_force, dryden_alpha, dryden_stationary_variance, dryden_step,
-    mean_wind_step, target_wind,
+    AIR_DENSITY_KGPM3,
+    WIND,
+    AdversarialWind,
+    StochasticWind,
+    WindConstants,
+    clamp_magnitude,
+    dr_component_sigma,
+    dr_stationary_variance,
+    drag_force,
+    dryden_alpha,
+    dryden_stationary_variance,
+    dryden_step,
+    mean_wind_step,
+    target_wind,
 )
 
 EPS = np.finfo(float).eps
@@ -51,7 +62,7 @@ def test_constants_derived_values():
 
 
 def test_fast_process_keeps_alpha_below_one():
-    """DESIGN.md section 5: the DR wind's fast process (L_fast = 0.2 L) keeps alpha_d < 1."""
+    """DESIGN 5: the DR wind's fast process (L_fast = 0.2 L) keeps alpha_d < 1."""
     assert 0.0 < WIND.alpha_fast < 1.0
 
 
@@ -168,7 +179,7 @@ def ar1_autocorrelation_se(n, rho, k):
 
 @pytest.mark.parametrize("alpha", [WIND.alpha_fast, 0.1, 0.5])
 def test_dryden_stationary_variance_and_autocorrelation(alpha):
-    """DESIGN.md section 5 on the Sec. 3.2 recursion: per-axis stationary variance
+    """DESIGN 5 on the Sec. 3.2 recursion: per-axis stationary variance
     sigma^2 / (1 - alpha/2) and lag-k autocorrelation (1 - alpha)^k, each within 5 standard
     errors of a seeded 64 env x 20k step run (n_eff >= 32k; the correlation time 1/alpha is
     at most 40 steps, 500 times shorter than the run)."""
@@ -263,7 +274,7 @@ def test_dr_component_sigma_balances_the_energy(sigma):
 @given(batch(st.floats(-30.0, 30.0)), st.floats(1e-3, 0.5))
 @example(np.array([[3.0, 4.0, 0.0]]), 0.02)
 def test_drag_along_relative_velocity_and_quadratic(v_rel, cda):
-    """DESIGN.md section 5: F = 0.5 rho CdA |v_r| v_r points along the relative air
+    """DESIGN 5: F = 0.5 rho CdA |v_r| v_r points along the relative air
     velocity, has magnitude 0.5 rho CdA |v_r|^2, and doubling v_r quadruples it."""
     zero = np.zeros_like(v_rel)
     force = drag_force(v_rel, zero, cda)
@@ -282,7 +293,7 @@ whole_speeds = st.integers(-40, 40).map(float)
 
 @given(batch(whole_speeds), batch(whole_speeds), batch(whole_speeds), st.floats(1e-3, 0.5))
 def test_drag_depends_only_on_relative_velocity(v_wind, v_body, c, cda):
-    """DESIGN.md section 5: the force depends on v_wind - v_body only; zero when they match."""
+    """DESIGN 5: the force depends on v_wind - v_body only; zero when they match."""
     v_body, c = np.resize(v_body, v_wind.shape), np.resize(c, v_wind.shape)
     force = drag_force(v_wind, v_body, cda)
     np.testing.assert_array_equal(drag_force(v_wind + c, v_body + c, cda), force)

@@ -1,9 +1,9 @@
 """Stage-3 training of the critic-clock runs beside the same seeds without the clock.
 
-Run from the repo root: ``python results/experiments/critic-clock/compare.py``. For each run
+Run from the repo root: ``python -m experiments.critic_clock``. For each run
 folder: its stage transitions, and over each 5 M-step span of stage 3 the mean success of
 the 512-episode windows, the median sigma and the share of iterations at sigma's cap (7);
-then the last window's success / crash / timeout. With ``--markdown`` it prints the README's
+then the last window's success / crash / timeout. With ``--markdown`` it prints RESULTS.md's
 table instead: each clock run's eval success per sea state and last training window,
 beside the same seed's run with the paper's critics.
 """
@@ -13,9 +13,8 @@ import sys
 
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
-sys.path.insert(0, ROOT)
-from reproduce import read_csv  # noqa: E402
+from experiments import ROOT
+from runs import read_csv
 
 CLOCK, PAPER = "results/experiments/critic-clock", "results"  # the runs with and without the clock
 PAIRS = tuple((f"{label} seed {seed}", f"{name}-seed{seed}")  # the same seed in both folders
@@ -24,7 +23,7 @@ PAIRS = tuple((f"{label} seed {seed}", f"{name}-seed{seed}")  # the same seed in
 RUNS = {  # label -> run folder, for the stage-3 spans: seed 0's variants, then every pair
     "HARL-AC seed 0, 26-D, no clock (goal-velocity)": "results/experiments/goal-velocity/harl-ac-seed0",
     "HARL-AC seed 0, 26-D, clock": f"{CLOCK}/harl-ac-seed0-ee-velocity",
-    "HARL-AC seed 0, clock, sleeping arms (session 6)": "results/experiments/sleeping-arms/harl-ac-seed0",
+    "HARL-AC seed 0, clock, sleeping arms": "results/experiments/sleeping-arms/harl-ac-seed0",
     **{k: v for label, name in PAIRS
        for k, v in ((f"{label}, no clock ({PAPER}/{name})", f"{PAPER}/{name}"), (f"{label}, clock", f"{CLOCK}/{name}"))},
 }

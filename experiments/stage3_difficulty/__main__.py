@@ -1,23 +1,23 @@
 """Why stage 3 at sigma 7 (sea state 5) is so much harder here than in the paper.
 
-Run from the repo root: ``python results/experiments/stage3-difficulty/diagnose.py``.
+Run from the repo root: ``python -m experiments.stage3_difficulty``.
 Plays the scripted controller and the committed seed-0 HARL-AC and DR policies (mean actions,
 the DR wind, no adversary: the evaluation conditions) with and without the deck motion, at
 sigma 4 and 7, and writes each condition's outcome rates, crash causes and the deck's heave
-(std of its vertical offset over every played step) to ``diagnose.csv`` beside this file.
+(std of its vertical offset over every played step) to ``results/experiments/stage3-difficulty/diagnose.csv``.
 Stage 2 is stage 3 without the ocean (same spawn and bounds), so the two rows of one sigma
 differ only by the waves.
 """
 
 import os
-import sys
 
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
-sys.path.insert(0, ROOT)
-import catch_env as ce  # noqa: E402
-from evaluation import format_row, load_policy, play_counted, write_csv  # noqa: E402
+import catch_env as ce
+from evaluation import format_row, play_counted
+from experiments import ROOT, data_dir
+from runs import load_policy, write_csv
+from scripted import scripted_policy
 
 EPISODES, NUM_ENVS, SEED = 512, 64, 0
 KEYS = ("policy", "stage", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s",
@@ -25,7 +25,7 @@ KEYS = ("policy", "stage", "sigma", "episodes", "success", "crash", "timeout", "
 
 
 def main():
-    policies = {"scripted": ce.scripted_policy}
+    policies = {"scripted": scripted_policy}
     for run in ("harl-ac-seed0", "dr-seed0"):
         policies[run] = load_policy(os.path.join(ROOT, "results", run))
     rows = []
@@ -44,7 +44,7 @@ def main():
                 rows.append({"policy": name, "stage": stage, "sigma": sigma, **r,
                              "heave_std_m": float(np.std(heave))})
                 print(format_row(rows[-1], KEYS), flush=True)
-    write_csv(os.path.join(os.path.dirname(os.path.abspath(__file__)), "diagnose.csv"), KEYS, rows)
+    write_csv(os.path.join(data_dir("stage3-difficulty"), "diagnose.csv"), KEYS, rows)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """What a timed-out episode looks like: late arrival, or arrival and a broken hold?
 
-Run from the repo root: ``python results/experiments/timeouts/anatomy.py [--runs ...]``.
+Run from the repo root: ``python -m experiments.timeouts [--runs ...]``.
 Plays committed policies in stage 3 (DR wind at the given sigmas, waves on) with their actions
 at their means (evaluation) and drawn as in training, and sorts every
 timed-out episode by what happened in it (DESIGN 4: a catch needs 150 consecutive steps
@@ -11,20 +11,19 @@ inside the 0.5 m sphere below 3 m/s, so an episode must be inside by step 100 to
 - ``broken``: inside by step 100, but the hold was broken and never completed.
 
 For the broken ones it also counts what broke the hold (left the sphere, or too fast) and
-the longest hold. Writes ``anatomy.csv`` beside this file.
+the longest hold. Writes ``results/experiments/timeouts/anatomy.csv``.
 """
 
 import argparse
 import os
-import sys
 
 import numpy as np
 import torch
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
-sys.path.insert(0, ROOT)
-import catch_env as ce  # noqa: E402
-from evaluation import format_row, load_policy, write_csv  # noqa: E402
+import catch_env as ce
+from evaluation import format_row
+from experiments import ROOT, data_dir
+from runs import load_policy, write_csv
 
 LAST_START = ce.EPISODE_STEPS - ce.CAPTURE_HOLD_STEPS  # 100: the last step a hold can start
 KEYS = ("policy", "sigma", "actions", "episodes", "success", "crash", "timeout", "never", "late",
@@ -99,7 +98,7 @@ def main():
                      **anatomy(policy, sigma, args.episodes)}
                 rows.append(r)
                 print(format_row(r, KEYS), flush=True)
-    write_csv(os.path.join(os.path.dirname(os.path.abspath(__file__)), "anatomy.csv"), KEYS, rows)
+    write_csv(os.path.join(data_dir("timeouts"), "anatomy.csv"), KEYS, rows)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Can any Team A we have beat HARL-AC's stage-3 adversary at sigma's cap of 7?
 
-Run from the repo root: ``python results/experiments/adversary-strength/against.py``.
-Issue 4's target (>= 80 % success over the last 512 episodes in stage 3) needs Team A to
+Run from the repo root: ``python -m experiments.adversary_strength``; writes
+``results/experiments/adversary-strength/against.csv``. A stage-3 target (>= 80 % success over the last 512 episodes in stage 3) needs Team A to
 win more than 80 % at sigma 7 against the learned wind, or the bidirectional rule
 (Sec. 3.5) lowers sigma until it wins 60-80 %. The evaluation's DR wind is not that
 adversary: the learned wind sets the mean wind (up to V_max = 13 m/s), and through the sea
@@ -20,22 +20,20 @@ Team A: the scripted controller with its D term relative to the goal (the best w
 """
 
 import os
-import sys
 
 import numpy as np
 import torch
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
-sys.path.insert(0, ROOT)
-import catch_env as ce  # noqa: E402
-from evaluation import format_row, load_policy, load_team, play_counted, write_csv  # noqa: E402
+import catch_env as ce
+from evaluation import format_row, play_counted
+from experiments import ROOT, data_dir
+from runs import load_policy, load_team, write_csv
+from scripted import scripted_goal_velocity_policy
 
 EPISODES, NUM_ENVS, SEED, SIGMA = 512, 64, 0, 7.0
 RUN = os.path.join(ROOT, "results", "harl-ac-seed0")
 KEYS = ("team_a", "wind", "episodes", "success", "crash", "timeout",
         *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), "heave_std_m", "wind_speed_mean_mps")
-sys.path.insert(0, os.path.join(ROOT, "results", "experiments", "goal-velocity"))
-from scripted import scripted_relative  # noqa: E402
 
 
 def learned_wind(deterministic):
@@ -57,7 +55,7 @@ def steady_x(obs):
 def main():
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    team_as = {"scripted+goal-velocity": scripted_relative, "harl-ac-seed0": load_policy(RUN)}
+    team_as = {"scripted+goal-velocity": scripted_goal_velocity_policy, "harl-ac-seed0": load_policy(RUN)}
     winds = {"dr": None, "learned, sampled": learned_wind(False), "learned, mean": learned_wind(True),
              "steady +x": steady_x}
     rows = []
@@ -81,7 +79,7 @@ def main():
             rows.append({"team_a": a_name, "wind": w_name, **{k: r[k] for k in KEYS if k in r}, "heave_std_m": float(np.std(heave)),
                          "wind_speed_mean_mps": float(np.mean(speed))})
             print(format_row(rows[-1], KEYS), flush=True)
-    write_csv(os.path.join(os.path.dirname(os.path.abspath(__file__)), "against.csv"), KEYS, rows)
+    write_csv(os.path.join(data_dir("adversary-strength"), "against.csv"), KEYS, rows)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Do sleeping arms change the catch task? The same episodes with the arms allowed to sleep
-(the env's default since session 6) and with every arm kept awake (as before).
+(the env's default) and with every arm kept awake.
 
-Run: ``python results/experiments/sleeping-arms/equivalence.py [--steps 1000] [--num-envs 64]``.
+Run from the repo root: ``python -m experiments.sleeping_arms [--steps 1000] [--num-envs 64]``.
 
 In each stage, two envs of the same seed take the same actions: the scripted controller with
 noise on the drone's action, random arm actions (so the arms move and are hit) and random wind
@@ -9,20 +9,19 @@ actions. Per env it finds the first step at which any observation differs betwee
 and whether that env's drone was touching its arm or deck at that step (a contact is where a
 sleeping arm can answer differently: it is woken by the touch). It prints, per stage, the
 envs that ever differ, how many of those first differed at a contact, the largest difference
-and the outcome counts of each run, and writes them to equivalence.csv beside this file.
+and the outcome counts of each run, and writes them to results/experiments/sleeping-arms/equivalence.csv.
 """
 
 import argparse
 import csv
 import os
-import sys
 
 import numpy as np
 import pybullet as p
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(HERE))))
-import catch_env as ce  # noqa: E402
+import catch_env as ce
+from experiments import data_dir
+from scripted import scripted_policy
 
 
 def drones_in_contact(env):
@@ -45,7 +44,7 @@ def run(stage, steps, num_envs, awake, seed=3):
     rng = np.random.default_rng(seed + 1)
     observed, contacts, outcomes = [], [], {"success": 0, "crash": 0, "timeout": 0}
     for _ in range(steps):
-        a = ce.scripted_policy(obs)
+        a = scripted_policy(obs)
         a["drone"] = np.clip(a["drone"] + rng.normal(0.0, 0.3, a["drone"].shape), -1, 1)
         a["arm"] = rng.uniform(-0.6, 0.6, a["arm"].shape)
         a["wind"] = rng.uniform(-1, 1, a["wind"].shape)
@@ -81,7 +80,7 @@ def main():
         print(f"stage {stage}: {r['envs_differing']} of {args.num_envs} envs differ "
               f"({at_contact} first at a contact), max |diff| {r['max_abs_difference']:.3g}; "
               f"success/crash/timeout asleep {tuple(out_asleep.values())}, awake {tuple(out_awake.values())}")
-    with open(os.path.join(HERE, "equivalence.csv"), "w", newline="") as f:
+    with open(os.path.join(data_dir("sleeping-arms"), "equivalence.csv"), "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)

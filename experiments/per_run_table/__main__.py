@@ -1,17 +1,16 @@
-"""The README's per-run table of the reproduction: one row per run folder under results/.
+"""RESULTS.md's per-run table of the reproduction: one row per run folder under results/.
 
-Run from the repo root: ``python results/per_run_table.py [RESULTS]``. For each
+Run from the repo root: ``python -m experiments.per_run_table [RESULTS]``. For each
 <method>-seed<k> folder with an eval.csv: eval success per sea state, where training ended
 (stage, sigma, success / crash / timeout of its last 512 episodes) and its wall time by the
-run's own clock. Runs resumed before ``wall_s`` carried on across a resume (session 4) have a
-clock that restarts at each resume; their segments are added up here.
+run's own clock. Runs whose ``wall_s`` restarts at a resume (those resumed by a version of
+``train`` that did not carry the clock on) have their segments added up here.
 """
 
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from reproduce import read_csv as read  # noqa: E402
+from runs import read_csv as read
 
 METHODS, SEEDS = ("harl-ac", "dr", "baseline-ss4"), range(5)
 

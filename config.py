@@ -1,0 +1,163 @@
+"""What defines a training run: ``TrainConfig`` (saved as the run's config.json), and what each
+network reads (Sec. 3.1): the actors' inputs and the team critics' inputs.
+
+| paper (Sec. 3.1)                     | code name                      | size |
+|--------------------------------------|--------------------------------|------|
+| drone actor, arm actor (Team A)      | ``team_a_agents``              | 23 (26), 37 -> 4, 6 |
+| wind actor (Team B)                  | ``TEAM_B_AGENTS``              | 19 -> 3 |
+| Team A critic: drone ++ arm obs      | ``critic_obs``, ``critic_dims``| 60 (62 with the clock) |
+| Team B critic: wind obs              | ``critic_obs``, ``critic_dims``| 19 (21 with the clock) |
+"""
+
+import dataclasses
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import catch_env as ce
+from constants import BASELINE_SEA_STATE, SEA_STATE_SIGMA
+from happo import HAPPOConfig, config_from_json
+
+COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "checkpoint_every")
+
+
+@dataclass
+class TrainConfig:
+    """Everything that defines a training run; saved as the run's config.json."""
+
+    method: str = "harl-ac"  # harl-ac | dr | baseline-ss4
+    seed: int = 0  # seeds the envs, torch and the update order
+    total_steps: int = 20_000_000  # env steps (all envs together) to train for
+    num_envs: int = 64  # scenes stepped together in one PyBullet client
+    rollout_steps: int = 128  # control steps per env per iteration (T)
+    out: str = ""  # run folder; default runs/<method>-seed<seed>
+    torch_threads: int = 1  # one core steps PyBullet; torch is small at this batch
+    checkpoint_every: int = 25  # iterations between rolling checkpoints
+    # Implementation detail, off by default (DESIGN 3 keeps the paper's 23-D drone obs): the
+    # drone's actor also reads the end effector's linear velocity from the arm's obs, so it
+    # can follow a goal the waves move (see ``actor_inputs``).
+    drone_sees_ee_velocity: bool = False
+    # Implementation detail, on by default (Sec. 3.1 gives the critics the 60-D and 19-D
+    # obs; ``--no-critic-sees-clock`` restores them): both critics also read the episode
+    # clock (elapsed time and the capture hold counter, ``CatchEnv.episode_clock``), on which
+    # the return depends but no obs holds. Without it, stage 3 trained at sigma about 4.5 and
+    # ended under 80 % success; with it, at sigma's cap of 7 (see ``critic_obs``, RESULTS.md).
+    # The actors, and so the policies as deployed, are the paper's either way.
+    critic_sees_clock: bool = True
+    happo: HAPPOConfig = field(default_factory=HAPPOConfig)
+
+    def __post_init__(self):
+        if self.method not in ce.METHODS:
+            raise ValueError(f"--method must be one of {', '.join(ce.METHODS)}; got {self.method!r}.")
+        for name in COUNT_FIELDS:
+            if getattr(self, name) < 1:
+                raise ValueError(f"--{name.replace('_', '-')} must be a positive integer; got {getattr(self, name)}.")
+        if self.seed < 0:
+            raise ValueError(f"--seed must be a non-negative integer; got {self.seed}.")
+        if isinstance(self.happo, dict):
+            self.happo = config_from_json(self.happo)
+        if not self.out:
+            self.out = os.path.join("runs", f"{self.method}-seed{self.seed}")
+
+    @property
+    def steps_per_iter(self):
+        return self.num_envs * self.rollout_steps
+
+
+def train_config_from_json(d, path="config.json"):
+    """A run's config.json (as a dict) as a TrainConfig, as ``--resume``, ``eval`` and
+    ``reproduce`` read it; a missing, unknown or ill-typed key is a ValueError naming ``path``.
+
+    A key that an older run's file lacks takes the meaning it had when that run was trained,
+    which is not always today's default: runs without ``critic_sees_clock`` had the paper's
+    critics.
+    """
+    d = {"critic_sees_clock": False, **d}
+    defaults = TrainConfig()
+    known = {f.name for f in dataclasses.fields(TrainConfig)}
+    unknown = sorted(set(d) - known)
+    missing = sorted(known - set(d) - {"drone_sees_ee_velocity"})  # that key is optional: off
+    if unknown or missing:
+        what = "; ".join(x for x in (unknown and f"unknown key(s) {', '.join(unknown)}",
+                                     missing and f"missing key(s) {', '.join(missing)}") if x)
+        raise ValueError(f"{path}: {what}: is it the config.json of a `harlac.py train` run?")
+    for name in known - {"happo"}:
+        want = type(getattr(defaults, name))
+        value = d.get(name, getattr(defaults, name))
+        if type(value) is not want:
+            raise ValueError(f"{path}: {name} must be a {want.__name__}; got {value!r}.")
+    if not isinstance(d["happo"], dict):
+        raise ValueError(f"{path}: happo must be an object of HAPPO settings; got {d['happo']!r}.")
+    try:
+        return TrainConfig(**d)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{path}: {str(e).removeprefix('--')}") from None
+
+
+HELP = {
+    "method": "harl-ac (learned wind adversary + bidirectional sigma), dr (stochastic wind, "
+              "sigma fixed per stage) or baseline-ss4 (no curriculum, sea state 4)",
+    "seed": "random seed of the envs, torch and the HAPPO agent order",
+    "total_steps": "env steps to train for, all envs together",
+    "num_envs": "number of scenes simulated together",
+    "rollout_steps": "control steps per env per iteration; a batch is num_envs x rollout_steps",
+    "out": "run folder (default runs/<method>-seed<seed>)",
+    "torch_threads": "torch CPU threads",
+    "checkpoint_every": "iterations between rolling checkpoints",
+    "drone_sees_ee_velocity": "an experiment, not the paper's layout: the drone's actor also reads "
+                              "the end effector's linear velocity (26-D input instead of 23-D)",
+    "critic_sees_clock": "both team critics also read the episode's elapsed time and capture hold "
+                         "counter (62-D and 21-D inputs); --no-critic-sees-clock gives the paper's "
+                         "60-D and 19-D critics",
+}
+
+EE_VEL_DIM = ce.ARM_OBS["ee_lin_vel"].stop - ce.ARM_OBS["ee_lin_vel"].start
+TEAM_B_AGENTS = {"wind": (ce.WIND_OBS_DIM, ce.WIND_ACT_DIM)}
+BASELINE_STAGE, BASELINE_SIGMA = 3, SEA_STATE_SIGMA[BASELINE_SEA_STATE]  # DESIGN 7: DR wind with waves
+CLOCK_DIM = 2  # CatchEnv.episode_clock: elapsed steps / 250, hold counter / 150
+
+
+def team_a_agents(drone_sees_ee_velocity=False):
+    """Team A's actors as name -> (input size, action size)."""
+    drone_in = ce.DRONE_OBS_DIM + (EE_VEL_DIM if drone_sees_ee_velocity else 0)
+    return {"drone": (drone_in, ce.DRONE_ACT_DIM), "arm": (ce.ARM_OBS_DIM, ce.ARM_ACT_DIM)}
+
+
+def actor_inputs(obs, drone_sees_ee_velocity=False):
+    """What each actor reads: its own obs (DESIGN 3), or, with ``drone_sees_ee_velocity``,
+    the drone's 23-D obs followed by the arm's observed end-effector velocity (3).
+
+    Why the option exists: in stage 3 the waves move the goal (heave std 0.37 m at sigma 7),
+    and a memoryless actor that sees only the goal's position cannot lead it. The scripted
+    controller goes from 36 % to 84 % success at sigma 7 with waves when it tracks the goal's
+    velocity (``python -m experiments.goal_velocity``). The critics are unchanged: Team A's
+    already sees the arm's obs.
+    """
+    if not drone_sees_ee_velocity:
+        return obs
+    drone = np.concatenate([obs["drone"], obs["arm"][:, ce.ARM_OBS["ee_lin_vel"]]], axis=1)
+    return {**obs, "drone": drone}
+
+
+def critic_dims(critic_sees_clock=False):
+    """Input sizes of the team critics: 60 and 19 (Sec. 3.1), each + 2 with the clock."""
+    extra = CLOCK_DIM if critic_sees_clock else 0
+    return {"A": ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM + extra, "B": ce.WIND_OBS_DIM + extra}
+
+
+def critic_obs(obs, clock=None):
+    """Sec. 3.1: Team A's critic sees drone ++ arm (60-D); Team B's the wind obs (19-D).
+
+    With ``clock`` ((N, 2), ``CatchEnv.episode_clock``) both also see the episode clock.
+    Why the option exists: a catch pays the magnet bonus after 150 consecutive steps in the
+    sphere, so the value of a state inside it depends on how long the hold has lasted (0.99^150
+    = 0.22 of the bonus at its start, 0.99 at its end) and on the time left, and neither is in
+    any obs. Without them the critic averages over holds, and a step that breaks a long hold
+    looks little worse than one that breaks a short one. In the seed-0 runs every timed-out
+    episode had been inside the sphere and broken its hold (``python -m experiments.timeouts``).
+    """
+    out = {"A": np.concatenate([obs["drone"], obs["arm"]], axis=1), "B": obs["wind"]}
+    if clock is None:
+        return out
+    return {k: np.concatenate([v, clock], axis=1) for k, v in out.items()}

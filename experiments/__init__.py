@@ -1,0 +1,14 @@
+"""The kit's experiments: each ``experiments/<name>/__main__.py`` answers one question, in its
+first docstring line, and runs from the repository root as ``python -m experiments.<name>``;
+what it measures is written under ``results/experiments/<data folder>/``."""
+
+import os
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the repository
+
+
+def data_dir(name):
+    """The folder of an experiment's data: results/experiments/<name>/ (made if missing)."""
+    path = os.path.join(ROOT, "results", "experiments", name)
+    os.makedirs(path, exist_ok=True)
+    return path

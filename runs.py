@@ -1,0 +1,203 @@
+"""A run folder on disk, read and written in one place.
+
+``python harlac.py train`` writes a run folder; ``eval``, ``reproduce``, ``play`` and the
+figures read it. What it holds:
+
+| file                         | written by            | holds |
+|------------------------------|-----------------------|-------|
+| ``config.json``              | ``train``             | the run's ``config.TrainConfig`` |
+| ``progress.csv``             | ``train``             | one row per iteration (README glossary); floats to 6 significant digits |
+| ``transitions.csv``          | ``train``             | every stage change (batch, env_step, from_stage, to_stage, r_bar) |
+| ``exposure.csv``             | ``train``             | Sec. 5.1 exposure histograms per stage |
+| ``checkpoint.pt``            | ``train``             | while unfinished: everything ``--resume`` needs; once finished: the policy only |
+| ``checkpoint_stage<k>_step<n>.pt`` | ``train``       | the policy as it entered stage k (policy only) |
+| ``eval.csv``, ``eval_exposure.csv`` | ``eval``       | Sec. 4.3 rates per sea state |
+
+A finished run keeps a policy-only checkpoint (``policy_only``): the actors, critics and
+their normalisers, the curriculum and the counters, without the optimisers' state, which
+is most of a full checkpoint's size and is needed only to continue training.
+"""
+
+import csv
+import dataclasses
+import json
+import os
+import pickle
+import zipfile
+
+import numpy as np
+import torch
+
+from config import (
+    TEAM_B_AGENTS,
+    actor_inputs,
+    critic_dims,
+    team_a_agents,
+    train_config_from_json,
+)
+from happo import Team, load_fitting
+
+CSV_DIGITS = 6  # significant digits of the floats in progress.csv and transitions.csv
+RUN_FILES = ("config.json", "progress.csv", "transitions.csv", "exposure.csv", "checkpoint.pt")
+POLICY_ONLY = "policy_only"  # key of a policy-only checkpoint
+
+
+# ----------------------------------------------------------------- CSV files
+def format_value(v):
+    """A CSV cell: floats to ``CSV_DIGITS`` significant digits, everything else as it is."""
+    return f"{v:.{CSV_DIGITS}g}" if isinstance(v, (float, np.floating)) else v
+
+
+def append_csv(path, keys, row):
+    """Append one row (a dict; missing keys are empty) to a CSV, with a header if it is new."""
+    new = not os.path.exists(path)
+    with open(path, "a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=keys)
+        if new:
+            writer.writeheader()
+        writer.writerow({k: format_value(row.get(k, "")) for k in keys})
+
+
+def truncate_csv(path, keep):
+    """Keep only the rows for which ``keep(row)`` holds (a resumed run repeats none of the
+    rows after its last checkpoint); returns the rows kept."""
+    if not os.path.exists(path):
+        return []
+    rows = read_csv(path)
+    kept = [r for r in rows if keep(r)]
+    fields = rows[0].keys() if rows else None
+    with open(path, "w", newline="") as f:
+        if fields:
+            writer = csv.DictWriter(f, fieldnames=list(fields))
+            writer.writeheader()
+            writer.writerows(kept)
+    return kept
+
+
+def read_csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def write_csv(path, keys, rows):
+    """Write rows (dicts) as CSV with the columns ``keys``: eval.csv, summary.csv."""
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=keys)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+# ----------------------------------------------------------------- config.json
+def config_to_json(cfg):
+    return json.dumps(dataclasses.asdict(cfg), indent=2, sort_keys=True)
+
+
+def write_config(cfg):
+    with open(os.path.join(cfg.out, "config.json"), "w") as f:
+        f.write(config_to_json(cfg))
+
+
+def read_config_dict(run_dir):
+    """A run folder's config.json as a dict; a missing or unreadable file is a clear error."""
+    path = os.path.join(run_dir, "config.json")
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{path} is missing: is {run_dir} a run folder of `harlac.py train`?")
+    try:
+        with open(path) as f:
+            d = json.load(f)
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path} is not valid JSON ({e}).") from None
+    if not isinstance(d, dict):
+        raise ValueError(f"{path} must hold a JSON object of the run's settings.")
+    return d
+
+
+def read_config(run_dir):
+    """A run folder's config.json as a ``TrainConfig``, its old keys read as they were meant."""
+    return train_config_from_json(read_config_dict(run_dir), os.path.join(run_dir, "config.json"))
+
+
+# ----------------------------------------------------------------- checkpoints
+def save_checkpoint(state, path):
+    """Write a checkpoint atomically: a temporary file, then a rename."""
+    torch.save(state, path + ".tmp")
+    os.replace(path + ".tmp", path)
+    return path
+
+
+def load_checkpoint(path):
+    """The dict in a checkpoint; a missing, truncated or corrupt file is a one-line error."""
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{path} is missing: is its folder a run folder of `harlac.py train`?")
+    try:
+        state = torch.load(path, weights_only=True)
+    except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, ValueError) as e:
+        first = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise ValueError(f"{path} is not a readable checkpoint (truncated or corrupt? {first}).") from None
+    if not isinstance(state, dict) or "env_step" not in state:
+        raise ValueError(f"{path} is not a checkpoint of `harlac.py train` (no env_step in it).")
+    return state
+
+
+def policy_only(state):
+    """A checkpoint's state without the optimisers' state: what a finished run keeps."""
+    teams = {k: {name: v for name, v in team.items() if not name.startswith("opt_")}
+             for k, team in state["teams"].items()}
+    return {**state, "teams": teams, POLICY_ONLY: True}
+
+
+def trained_steps(run):
+    """Env steps in a run's checkpoint.pt (0 if there is none)."""
+    path = os.path.join(run, "checkpoint.pt")
+    return int(load_checkpoint(path)["env_step"]) if os.path.exists(path) else 0
+
+
+def prepare_run_folder(out, overwrite):
+    """Make the run folder of a fresh run. One that already holds a run is an error (so that
+    a finished run is never appended to or overwritten by accident) unless ``overwrite``,
+    which deletes that run's files first."""
+    os.makedirs(out, exist_ok=True)
+    old = [f for f in os.listdir(out) if f in RUN_FILES or (f.startswith("checkpoint_stage") and f.endswith(".pt"))]
+    if old and not overwrite:
+        raise ValueError(f"{out} already holds a run ({', '.join(sorted(old))}): continue it with "
+                         f"--resume {out}, or start it again with --overwrite.")
+    for f in old:
+        os.remove(os.path.join(out, f))
+
+
+# ----------------------------------------------------------------- trained policies
+def load_team(run_dir, name, checkpoint=None):
+    """Team ``name`` ("A" or "B") of a run folder's checkpoint (default: its checkpoint.pt),
+    built as its config.json says (actor inputs, critic sizes); returns (team, config, state)."""
+    ckpt = checkpoint or os.path.join(run_dir, "checkpoint.pt")
+    state = load_checkpoint(ckpt)
+    cfg = read_config(run_dir)
+    if name not in state.get("teams", {}):
+        raise ValueError(f"{ckpt} has no team {name} (a {cfg.method} run has teams {', '.join(state.get('teams', {})) or 'none'}).")
+    agents = team_a_agents(cfg.drone_sees_ee_velocity) if name == "A" else TEAM_B_AGENTS
+    team = Team(name, agents, critic_dims(cfg.critic_sees_clock)[name], cfg.happo)
+    load_fitting(lambda: team.load_state_dict(state["teams"][name]), ckpt)
+    return team, cfg, state
+
+
+def load_policy(run_dir, deterministic=True, checkpoint=None):
+    """Team A's actors from a run folder's checkpoint: a function obs -> actions.
+
+    The actions are the actors' means (evaluation), or with ``deterministic=False`` draws
+    from their Gaussians, as in training. The wind action is zero.
+    """
+    team, cfg, state = load_team(run_dir, "A", checkpoint)
+    ee_velocity = cfg.drone_sees_ee_velocity
+    wind_dim = TEAM_B_AGENTS["wind"][1]
+
+    @torch.no_grad()
+    def policy(obs):
+        n = len(obs["drone"])
+        actions = {"wind": np.zeros((n, wind_dim))}
+        inputs = actor_inputs(obs, ee_velocity)
+        for name, actor in team.actors.items():
+            actions[name] = actor.act(torch.as_tensor(inputs[name], dtype=torch.float32), deterministic)[0].numpy()
+        return actions
+
+    policy.env_step = int(state["env_step"])  # the checkpoint's training step, for eval.csv
+    return policy

@@ -1,0 +1,356 @@
+"""Training (Sec. 3.4-3.5, 4.1-4.2, Appendix B): the loop that ``python harlac.py train`` runs.
+
+``harl-ac`` trains Team A (drone + arm) with HAPPO against the learned wind (Team B) under
+the 4-stage curriculum and the bidirectional sigma curriculum; ``dr`` replaces the wind agent
+by the stochastic two-process Dryden wind with sigma fixed per stage (Sec. 4.1);
+``baseline-ss4`` trains with no curriculum in the sea-state-4 conditions (DESIGN 7).
+
+One iteration: ``rollout_steps`` control steps of all ``num_envs`` envs (sampled actions),
+GAE per team, one HAPPO update per team (stage 0: the drone alone), the feature normalisers
+see the batch, then the finished episodes go to the stage curriculum (batches of 512).
+
+| paper                                | code name                  |
+|--------------------------------------|----------------------------|
+| rollout of T steps x N envs          | ``Trainer.rollout``        |
+| GAE, HAPPO update per team (App. B)  | ``Trainer.update``         |
+| stage EMA, bidirectional sigma (3.4-3.5) | ``Trainer.advance_curriculum`` |
+| one run to its budget                | ``train``                  |
+"""
+
+import json
+import os
+import signal
+import sys
+import time
+from collections import deque
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+import catch_env as ce
+import runs
+from config import (
+    BASELINE_SIGMA,
+    BASELINE_STAGE,
+    TEAM_B_AGENTS,
+    actor_inputs,
+    critic_dims,
+    critic_obs,
+    team_a_agents,
+)
+from curriculum import StageCurriculum, get_stage, sigma_update
+from exposure import Exposure
+from happo import Team, gae, happo_update, load_fitting
+
+WINDOW_EPISODES = 512  # outcome rates in the log: the last 512 finished episodes
+
+
+class Trainer:
+    """Holds the envs, the teams, the curricula and the run folder of one training run."""
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+        torch.manual_seed(cfg.seed)
+        torch.set_num_threads(cfg.torch_threads)
+        self.gen = torch.Generator().manual_seed(cfg.seed)
+        self.adversarial = cfg.method == "harl-ac"
+        team_a = team_a_agents(cfg.drone_sees_ee_velocity)
+        dims = critic_dims(cfg.critic_sees_clock)
+        self.teams = {"A": Team("A", team_a, dims["A"], cfg.happo)}
+        if self.adversarial:
+            self.teams["B"] = Team("B", TEAM_B_AGENTS, dims["B"], cfg.happo)
+        self.curriculum = None if cfg.method == "baseline-ss4" else StageCurriculum()
+        self.stage = BASELINE_STAGE if self.curriculum is None else self.curriculum.stage
+        self.sigma = BASELINE_SIGMA if self.curriculum is None else get_stage(self.stage).sigma
+        self.env = ce.CatchEnv(cfg.num_envs, stage=self.stage, method=cfg.method, seed=cfg.seed,
+                               sigma=self.sigma)
+        self.iteration, self.env_step = 0, 0
+        self.window = deque(maxlen=WINDOW_EPISODES)
+        self.exposure = Exposure(ce.CONTROL_DT_S)  # Sec. 5.1: what Team A was exposed to, per stage
+        self.stopped = False  # set by train(): True if a Ctrl-C ended the run before its budget
+
+    # ------------------------------------------------------------- acting
+    @torch.no_grad()
+    def act(self, obs, deterministic=False):
+        """Every agent's action for a dict of (N, obs) arrays: sampled, or the mean."""
+        actions = {}
+        for team in self.teams.values():
+            for name, actor in team.actors.items():
+                actions[name] = actor.act(torch.as_tensor(obs[name], dtype=torch.float32), deterministic)[0].numpy()
+        return actions
+
+    @torch.no_grad()
+    def evaluate(self, batch):
+        """Log-probs of the taken actions and team values, batched over the whole rollout.
+
+        The policy and critic do not change during a rollout, so computing them here in one
+        pass over (T * N) samples gives the same numbers as step by step, for a fraction of
+        the cost.
+        """
+        flat = lambda x: torch.as_tensor(x.reshape(-1, x.shape[-1]), dtype=torch.float32)  # noqa: E731
+        shape = batch["done"].shape  # (T, N)
+        for team in self.teams.values():
+            for name, actor in team.actors.items():
+                logp = actor.log_prob(flat(batch["obs"][name]), flat(batch["act"][name]))
+                batch["logp"][name] = logp.numpy().reshape(shape)
+        for k, team in self.teams.items():
+            batch["value"][k] = team.critic.value(flat(batch["critic_obs"][k])).numpy().reshape(shape)
+            last = team.critic.value(flat(batch["last_critic_obs"][k])).numpy()
+            boot = np.zeros(shape, dtype=np.float32)
+            t_idx, n_idx = np.nonzero(batch["truncated"])
+            if len(t_idx):  # bootstrap at a time-out from the episode's last observation (DESIGN 4)
+                boot[t_idx, n_idx] = team.critic.value(flat(batch["final_critic_obs"][k])).numpy()
+            following = np.concatenate([batch["value"][k][1:], last[None]], axis=0)  # V(s_{t+1})
+            batch["next_value"][k] = np.where(batch["done"] > 0, boot, following)
+
+    # ------------------------------------------------------------- one iteration
+    def rollout(self, obs):
+        """T control steps of every env; returns the batch (numpy, (T, N, ...)), outcomes, obs."""
+        T = self.cfg.rollout_steps
+        agents = [a for t in self.teams.values() for a in t.actors]
+        obs_buf, act_buf = {a: [] for a in agents}, {a: [] for a in agents}
+        cobs_buf, rew_buf = {k: [] for k in self.teams}, {k: [] for k in self.teams}
+        final_cobs = {k: [] for k in self.teams}
+        done_buf, trunc_buf, terms, outcomes = [], [], {}, []
+        clock = self.env.episode_clock if self.cfg.critic_sees_clock else lambda: None
+        for _ in range(T):
+            inputs = actor_inputs(obs, self.cfg.drone_sees_ee_velocity)
+            c = critic_obs(obs, clock())  # the clock of obs: read before the step
+            actions = self.act(inputs)
+            next_obs, rewards, terminated, truncated, info = self.env.step(actions)
+            self.exposure.record(f"stage {self.stage}", info)
+            for a in agents:
+                obs_buf[a].append(inputs[a])
+                act_buf[a].append(actions[a])
+            if truncated.any():
+                final = critic_obs(info["final_obs"], info["final_clock"] if self.cfg.critic_sees_clock else None)
+            for k in self.teams:
+                cobs_buf[k].append(c[k])
+                rew_buf[k].append(rewards[k])
+                if truncated.any():
+                    final_cobs[k].append(final[k][truncated])
+            done_buf.append(terminated | truncated)
+            trunc_buf.append(truncated)
+            for name, v in info["reward_terms"].items():
+                terms[name] = terms.get(name, 0.0) + float(v.mean())
+            ended = np.flatnonzero(info["success"] | info["crash"] | info["timeout"])
+            outcomes += [(int(info["success"][i]), int(info["crash"][i]), int(info["timeout"][i]),
+                          int(info["crash_cause"][i])) for i in ended]
+            obs = next_obs
+        last = critic_obs(obs, clock())
+        batch = {"obs": {a: np.array(v) for a, v in obs_buf.items()},
+                 "act": {a: np.array(v) for a, v in act_buf.items()},
+                 "critic_obs": {k: np.array(v) for k, v in cobs_buf.items()},
+                 "reward": {k: np.array(v) for k, v in rew_buf.items()},
+                 "last_critic_obs": last,
+                 "final_critic_obs": {k: np.concatenate(v) if v else np.zeros((0, last[k].shape[1]))
+                                      for k, v in final_cobs.items()},
+                 "done": np.array(done_buf, dtype=np.float32), "truncated": np.array(trunc_buf),
+                 "logp": {}, "value": {}, "next_value": {}, "terms": {k: v / T for k, v in terms.items()}}
+        self.evaluate(batch)
+        return batch, outcomes, obs
+
+    def update(self, batch):
+        """GAE per team, then a HAPPO update per team; returns the loss logs."""
+        cfg, logs = self.cfg.happo, {}
+        flat = lambda x: torch.as_tensor(x.reshape(-1, *x.shape[2:]), dtype=torch.float32)  # noqa: E731
+        stage = get_stage(self.stage)
+        # Stage 0 trains the drone alone (Sec. 3.4). Implementation detail: the wind agent
+        # learns only where its wind blows (stages 2-3, Table 1); before that its actions
+        # have no effect and an update would only spend CPU.
+        trainable = {"drone"} if stage.arm_frozen else None
+        for k, team in self.teams.items():
+            if k == "B" and not stage.adversary:
+                continue
+            adv, ret = gae(batch["reward"][k], batch["value"][k], batch["next_value"][k], batch["done"],
+                           cfg.gamma, cfg.lam)
+            team_batch = {"obs": {a: flat(batch["obs"][a]) for a in team.actors},
+                          "act": {a: flat(batch["act"][a]) for a in team.actors},
+                          "logp": {a: flat(batch["logp"][a]) for a in team.actors},
+                          "critic_obs": flat(batch["critic_obs"][k]), "adv": flat(adv),
+                          "ret": flat(ret), "v_old": flat(batch["value"][k])}
+            for name, v in happo_update(team, team_batch, self.gen, trainable).items():
+                logs[f"{name}_{k}" if name == "value_loss" else name] = v
+            for a, actor in team.actors.items():  # normalisers see the batch after the update
+                actor.obs_norm.update(team_batch["obs"][a])
+            team.critic.obs_norm.update(team_batch["critic_obs"])
+        return logs
+
+    def advance_curriculum(self, outcomes):
+        """Feed finished episodes to the stage curriculum; adapt sigma (harl-ac); switch stage.
+
+        Returns the stage changes and, after a change (which resets every env), the new obs.
+        """
+        if self.curriculum is None:
+            return [], None
+        before = len(self.curriculum.history)
+        changes = self.curriculum.record(np.array([o[0] for o in outcomes], dtype=bool), self.env_step)
+        stage_cfg = get_stage(self.stage)
+        if self.adversarial and stage_cfg.adversary:
+            for batch in self.curriculum.history[before:]:
+                if batch["stage"] == self.stage:
+                    self.sigma = sigma_update(self.sigma, 1.0 - batch["success_rate"],
+                                              stage_cfg.sigma_min, stage_cfg.sigma_max)
+        self.env.sigma = self.sigma
+        if self.curriculum.stage != self.stage:
+            self.stage = self.curriculum.stage
+            self.sigma = get_stage(self.stage).sigma
+            self.exposure.new_episodes()
+            return changes, self.env.set_stage(self.stage, self.sigma)
+        return changes, None
+
+    # ------------------------------------------------------------- checkpoints
+    def state_dict(self):
+        return {"teams": {k: t.state_dict() for k, t in self.teams.items()},
+                "curriculum": None if self.curriculum is None else self.curriculum.state_dict(),
+                "stage": self.stage, "sigma": self.sigma, "iteration": self.iteration,
+                "env_step": self.env_step, "window": [list(o) for o in self.window],
+                "torch_rng": torch.get_rng_state(), "gen": self.gen.get_state(),
+                "env_rng": json.dumps(self.env.rng.bit_generator.state), "exposure": self.exposure.state_dict()}
+
+    def load_state_dict(self, state):
+        for k, team in self.teams.items():
+            team.load_state_dict(state["teams"][k])
+        if self.curriculum is not None:
+            self.curriculum.load_state_dict(state["curriculum"])
+        self.stage, self.sigma = state["stage"], state["sigma"]
+        self.iteration, self.env_step = state["iteration"], state["env_step"]
+        self.window = deque((tuple(o) for o in state["window"]), maxlen=WINDOW_EPISODES)  # (s, c, t, cause)
+        torch.set_rng_state(state["torch_rng"])
+        self.gen.set_state(state["gen"])
+        self.env.rng.bit_generator.state = json.loads(state["env_rng"])
+        self.exposure.load_state_dict(state["exposure"])
+
+    def save(self, name, policy_only=False):
+        """Write a checkpoint (atomically) and exposure.csv; ``policy_only``: without the
+        optimisers' state (``runs.policy_only``), for a finished run or a stage's entry."""
+        state = self.state_dict()
+        path = runs.save_checkpoint(runs.policy_only(state) if policy_only else state,
+                                    os.path.join(self.cfg.out, name))
+        self.exposure.write_csv(os.path.join(self.cfg.out, "exposure.csv"))
+        return path
+
+    def resume_from(self, path):
+        """Restore from a run's checkpoint; one that does not fit is a one-line error."""
+        state = runs.load_checkpoint(path)
+        if "exposure" not in state:  # written before the exposure histograms existed
+            print(f"{path} has no exposure histograms (an older checkpoint): they restart empty", file=sys.stderr)
+            state["exposure"] = Exposure(ce.CONTROL_DT_S).state_dict()
+        load_fitting(lambda: self.load_state_dict(state), path)
+        if state.get(runs.POLICY_ONLY):
+            # Implementation detail: a finished run keeps no optimiser state (runs.py), so a run
+            # trained further than its first budget starts Adam's moments afresh.
+            print(f"{path} is a finished run's policy-only checkpoint: training goes on from its "
+                  "networks, with the optimisers' state restarted", file=sys.stderr)
+
+
+LOSS_KEYS = ("drone_policy_loss", "arm_policy_loss", "wind_policy_loss", "value_loss_A", "value_loss_B",
+             "drone_entropy", "arm_entropy", "wind_entropy", "drone_approx_kl", "arm_approx_kl", "wind_approx_kl")
+TIMING_KEYS = ("wall_s", "steps_per_s")  # the only columns that differ between same-seed runs
+CRASH_KEYS = tuple(f"crash_{cause}" for cause in ce.CRASH_CAUSES[1:])  # bounds, deck, arm, flip
+PROGRESS_KEYS = (("iteration", "env_step", "stage", "sigma", "r_bar", "success", "crash", "timeout")
+                 + CRASH_KEYS + ("episodes",) + tuple(f"r_{t}" for t in ce.rewards.TEAM_A_TERMS + ce.rewards.TEAM_B_TERMS)
+                 + LOSS_KEYS + TIMING_KEYS)
+TRANSITION_KEYS = ("batch", "env_step", "from_stage", "to_stage", "r_bar")
+
+
+class StopRequest:
+    """SIGINT handler: the first Ctrl-C asks to stop after the current iteration (which is then
+    saved); a second one stops at once, keeping the last checkpoint as it is."""
+
+    def __init__(self):
+        self.requested = False
+
+    def __call__(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+
+def train(cfg, resume=False, progress=True, overwrite=False):
+    """Train one run to ``cfg.total_steps``; returns the Trainer. Ctrl-C saves and stops
+    (``trainer.stopped`` is then True), keeping what ``--resume`` needs; a run that reaches
+    its budget keeps a policy-only checkpoint.pt."""
+
+    if not resume:
+        runs.prepare_run_folder(cfg.out, overwrite)
+    trainer = Trainer(cfg)
+    ckpt = os.path.join(cfg.out, "checkpoint.pt")
+    wall_before = 0.0  # the run's own clock: a resumed run carries on from its kept rows' time
+    if resume:
+        trainer.resume_from(ckpt)
+        last = trainer.iteration
+        kept = runs.truncate_csv(os.path.join(cfg.out, "progress.csv"), lambda r: int(r["iteration"]) <= last)
+        wall_before = float(kept[-1]["wall_s"]) if kept else 0.0
+        runs.truncate_csv(os.path.join(cfg.out, "transitions.csv"),
+                          lambda r: int(r["env_step"]) <= trainer.env_step)
+    runs.write_config(cfg)
+    if not os.path.exists(os.path.join(cfg.out, "transitions.csv")):  # a header, even if no stage changes
+        with open(os.path.join(cfg.out, "transitions.csv"), "w") as f:
+            f.write(",".join(TRANSITION_KEYS) + "\n")
+    obs = trainer.env.set_stage(trainer.stage, trainer.sigma)
+    bar = tqdm(total=cfg.total_steps, initial=min(trainer.env_step, cfg.total_steps), unit="step",
+               unit_scale=True, disable=not progress, dynamic_ncols=True)
+    header = (f"{'iter':>6} {'env_step':>11} {'stage':>5} {'sigma':>6} {'r_bar':>5} {'succ':>5} "
+              f"{'crash':>5} {'tmout':>5} {'r_A':>7} {'steps/s':>8}")
+    bar.write(header)
+    start = time.perf_counter()
+    steps_at_start = trainer.env_step
+    stop = StopRequest()
+    previous_handler = signal.signal(signal.SIGINT, stop)
+    try:
+        while trainer.env_step < cfg.total_steps and not stop.requested:
+            t0 = time.perf_counter()
+            batch, outcomes, next_obs = trainer.rollout(obs)
+            logs = trainer.update(batch)
+            trainer.iteration += 1
+            trainer.env_step += cfg.steps_per_iter
+            trainer.window.extend(outcomes)
+            changes, reset_obs = trainer.advance_curriculum(outcomes)
+            obs = next_obs if reset_obs is None else reset_obs
+            row = progress_row(trainer, batch, logs, outcomes, time.perf_counter() - t0,
+                               wall_before + time.perf_counter() - start)
+            runs.append_csv(os.path.join(cfg.out, "progress.csv"), PROGRESS_KEYS, row)
+            for change in changes:
+                runs.append_csv(os.path.join(cfg.out, "transitions.csv"), TRANSITION_KEYS, change)
+                trainer.save(f"checkpoint_stage{change['to_stage']}_step{change['env_step']}.pt", policy_only=True)
+            if changes or trainer.iteration % cfg.checkpoint_every == 0:
+                trainer.save("checkpoint.pt")
+            bar.update(cfg.steps_per_iter)
+            bar.set_postfix_str(f"stage {row['stage']} S/C/T {row['success']:.2f}/{row['crash']:.2f}/"
+                                f"{row['timeout']:.2f} sigma {row['sigma']:.2f}")
+            bar.write(f"{row['iteration']:>6} {row['env_step']:>11,} {row['stage']:>5} {row['sigma']:>6.2f} "
+                      f"{row['r_bar']:>5.2f} {row['success']:>5.2f} {row['crash']:>5.2f} "
+                      f"{row['timeout']:>5.2f} {row['r_A']:>7.3f} {row['steps_per_s']:>8,.0f}")
+        trainer.stopped = stop.requested
+        trainer.save("checkpoint.pt", policy_only=not trainer.stopped)  # a finished run: the policy only
+        if stop.requested:
+            bar.write(f"interrupted: saved the last complete iteration ({trainer.iteration}) to {ckpt}; "
+                      f"continue with --resume {cfg.out}")
+    except KeyboardInterrupt:
+        bar.write(f"stopped at once: {ckpt} keeps its last save; --resume continues from there")
+        raise
+    finally:
+        signal.signal(signal.SIGINT, previous_handler)
+        bar.close()
+        trainer.env.close()
+    elapsed = time.perf_counter() - start
+    print(f"run folder {cfg.out}: {trainer.env_step:,} env steps, stage {trainer.stage}, "
+          f"{(trainer.env_step - steps_at_start) / max(elapsed, 1e-9):,.0f} steps/s over {elapsed / 60:.1f} min")
+    return trainer
+
+
+def progress_row(trainer, batch, logs, outcomes, iter_s, wall_s):
+    window = np.array(trainer.window, dtype=float).reshape(-1, 4)  # success, crash, timeout, cause
+    rates = window[:, :3].mean(0) if len(window) else np.full(3, np.nan)
+    causes = {key: float(np.mean(window[:, 3] == k)) if len(window) else np.nan
+              for k, key in enumerate(CRASH_KEYS, start=1)}
+    row = {"iteration": trainer.iteration, "env_step": trainer.env_step, "stage": trainer.stage,
+           "sigma": trainer.sigma, "r_bar": trainer.curriculum.r_bar if trainer.curriculum else np.nan,
+           "success": rates[0], "crash": rates[1], "timeout": rates[2], **causes, "episodes": len(outcomes),
+           "steps_per_s": trainer.cfg.steps_per_iter / iter_s, "wall_s": wall_s}
+    row.update({f"r_{k}": v for k, v in batch["terms"].items()})
+    row["r_A"] = float(batch["reward"]["A"].mean())
+    row.update(logs)
+    return row
