@@ -86,7 +86,7 @@ def train_config_from_json(d, path="config.json"):
         want = type(getattr(defaults, name))
         value = d.get(name, getattr(defaults, name))
         if type(value) is not want:
-            raise ValueError(f"{path}: {name} must be a {want.__name__}; got {value!r}.")
+            raise ValueError(f"{path}: {name} must be of type {want.__name__}; got {value!r}.")
     if not isinstance(d["happo"], dict):
         raise ValueError(f"{path}: happo must be an object of HAPPO settings; got {d['happo']!r}.")
     try:

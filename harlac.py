@@ -40,6 +40,13 @@ def non_negative(text):
     return value
 
 
+def fail(prog, message):
+    """End a command on an error that is not a misused flag (a missing, corrupt or ill-formed
+    file): one line on stderr naming it, exit status 1."""
+    print(f"harlac.py {prog}: {message}", file=sys.stderr)
+    raise SystemExit(1)
+
+
 def int_value(text):
     try:
         return int(text)
@@ -81,7 +88,7 @@ def parse_train_args(argv):
         try:
             saved = runs.read_config_dict(args.resume)
         except ValueError as e:
-            parser.error(f"--resume: {e}")
+            fail("train", f"--resume: {e}")
         clash = {k: (saved[k], v) for k, v in given.items()
                  if k not in ("total_steps", "out") and saved.get(k) != v}
         if clash:
@@ -92,7 +99,7 @@ def parse_train_args(argv):
         try:
             return train_config_from_json(saved, path), True, not args.no_progress, False
         except ValueError as e:
-            parser.error(f"--resume: {e}")
+            fail("train", f"--resume: {e}")
     try:
         return TrainConfig(**given), False, not args.no_progress, args.overwrite
     except ValueError as e:
@@ -141,7 +148,7 @@ def eval_command(argv):
         try:
             policy = runs.load_policy(args.run_dir)
         except (FileNotFoundError, ValueError) as e:
-            parser.error(str(e))
+            fail("eval", str(e))
         out = args.out or args.run_dir
     exposure = Exposure(CONTROL_DT_S)
     rows = evaluation.evaluate(policy, args.sea_states, args.episodes, args.num_envs, args.seed,
@@ -237,7 +244,7 @@ def play_command(argv):
     try:
         policy = runs.load_policy(args.run_dir)
     except (FileNotFoundError, ValueError) as e:
-        parser.error(str(e))
+        fail("play", str(e))
     outcomes, frames = replay.play(policy, args.sea_state, args.episodes, args.seed, args.gui, args.first_success)
     for k, (outcome, length) in enumerate(outcomes):
         print(f"episode {k}: {outcome} after {length} steps ({length * CONTROL_DT_S:.2f} s)")

@@ -20,7 +20,7 @@ step, so ``sim + api + numpy`` is the ratio.
 The arms may sleep (``catch_env``'s docstring): they fall asleep after about 2 s at rest, so
 the timed steps follow a warm-up of 150 steps, as in training, where the envs run on. With
 ``--compare-awake`` it times ``CatchEnv.step`` again, in the same run, with sleeping
-switched off for every arm (as the env was before session 6), and prints the ratio of the
+switched off for every arm (``CatchEnv.keep_arms_awake``), and prints the ratio of the
 two step times.
 """
 

@@ -2,8 +2,8 @@
 
 Run by hand: ``python bench/bench_scene_layout.py [--sizes 16 64 128] [--groups 4 16 64]
 [--clients 2 4 8] [--steps 100]``.
-Session 2's plan for issue 3 was to make the N arms one multibody, so that one
-``resetJointStatesMultiDof`` call per step replaces N. This measures both scenes in the same
+Could the N arms be one multibody, so that one ``resetJointStatesMultiDof`` call per step
+replaces N? This measures both scenes in the same
 process: N drones hovering over either N separate UR10 bodies (as ``CatchEnv`` builds them)
 or bodies of G arms each, whose fixed roots hold the arms at the same grid origins; each
 step re-poses every arm joint in one call per body and then calls ``stepSimulation``. It

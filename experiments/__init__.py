@@ -2,6 +2,7 @@
 first docstring line, and runs from the repository root as ``python -m experiments.<name>``;
 what it measures is written under ``results/experiments/<data folder>/``."""
 
+import argparse
 import os
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the repository
@@ -12,3 +13,12 @@ def data_dir(name):
     path = os.path.join(ROOT, "results", "experiments", name)
     os.makedirs(path, exist_ok=True)
     return path
+
+
+def parser(module, doc):
+    """The argument parser of ``python -m <module>``: its ``--help`` prints the experiment's
+    question (the first line of ``doc``) and the rest of its docstring."""
+    name = module.removesuffix(".__main__")
+    first, _, rest = doc.strip().partition("\n")
+    return argparse.ArgumentParser(prog=f"python -m {name}", description=first, epilog=rest.strip(),
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -80,7 +80,7 @@ def test_unknown_sea_state_and_missing_checkpoint_are_one_line_errors(tmp_path, 
 
 
 def test_play_writes_a_gif_with_a_frame_every_two_steps(tiny_run, capsys):
-    """Issue 6: one episode of the tiny run's policy, rendered headless; the GIF holds one
+    """`harlac.py play`: one episode of the tiny run's policy, rendered headless; the GIF holds one
     frame per FRAME_EVERY control steps of the episode, at the scene's image size."""
     import math
 

@@ -1,4 +1,4 @@
-"""Issue 6: `harlac.py figures` rebuilds every PNG from a results folder."""
+"""`harlac.py figures` rebuilds every PNG from a results folder."""
 
 import csv
 import os

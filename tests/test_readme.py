@@ -1,4 +1,4 @@
-"""The README's equation index (issue 6): every name exists and its test refers to it."""
+"""The README's equation index: every name exists and its test refers to it."""
 
 import importlib
 import os

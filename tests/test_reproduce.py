@@ -29,7 +29,7 @@ def test_mean_ci_hand_computed_example():
 
 def test_final_transition_steps_ignore_stages_that_were_not_kept():
     """Sec. 4.3: a stage counts from the last entry after which the run never went below it;
-    the committed DR seed-0 run of session 1 entered stage 3 and fell back to stage 1."""
+    here a run that entered stage 3 and fell back to stage 1 keeps stage 1 only."""
     moves = [(0, 1, 4.67), (1, 2, 6.18), (2, 3, 11.28), (3, 2, 12.59), (2, 1, 13.18), (1, 2, 17.68), (2, 1, 18.85)]
     rows = [{"from_stage": a, "to_stage": b, "env_step": s * 1e6} for a, b, s in moves]
     steps = reproduce.final_transition_steps(rows)
@@ -125,7 +125,7 @@ def test_reproduce_refuses_a_run_folder_of_another_config(tmp_path, capsys):
 
 
 def test_a_default_run_written_before_max_log_std_existed_is_accepted(tmp_path):
-    """config.json of session 2's committed runs has no max_log_std key: read as None, it is
+    """config.json of runs trained before the max_log_std option existed has no max_log_std key: read as None, it is
     the default config, so reproduce must take the run folder rather than refuse it."""
     import json
 

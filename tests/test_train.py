@@ -150,6 +150,7 @@ def test_ctrl_c_saves_the_last_complete_iteration(tmp_path):
     rows = read_csv(tmp_path / "progress.csv")
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert state["iteration"] == trainer.iteration == int(rows[-1]["iteration"]) == len(rows)
+    assert not state.get(runs.POLICY_ONLY) and "opt_drone" in state["teams"]["A"]  # what --resume needs
     assert signal.getsignal(signal.SIGINT) is before  # handler restored
     assert trainer.stopped  # so that `harlac.py train` exits with 130, not 0
 

@@ -26,7 +26,7 @@ import torch
 
 import catch_env as ce
 from evaluation import format_row, play_counted
-from experiments import ROOT, data_dir
+from experiments import ROOT, data_dir, parser
 from runs import load_policy, load_team, write_csv
 from scripted import scripted_goal_velocity_policy
 
@@ -83,4 +83,5 @@ def main():
 
 
 if __name__ == "__main__":
+    parser(__spec__.name, __doc__).parse_args()
     main()

@@ -9,11 +9,10 @@ beside the same seed's run with the paper's critics.
 """
 
 import os
-import sys
 
 import numpy as np
 
-from experiments import ROOT
+from experiments import ROOT, parser
 from runs import read_csv
 
 CLOCK, PAPER = "results/experiments/critic-clock", "results"  # the runs with and without the clock
@@ -70,4 +69,6 @@ def main():
 
 
 if __name__ == "__main__":
-    markdown() if "--markdown" in sys.argv[1:] else main()
+    cli = parser(__spec__.name, __doc__)
+    cli.add_argument("--markdown", action="store_true", help="print the Markdown table of RESULTS.md instead")
+    markdown() if cli.parse_args().markdown else main()

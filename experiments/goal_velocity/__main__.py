@@ -19,7 +19,7 @@ import os
 
 import catch_env as ce
 from evaluation import format_row, play_counted
-from experiments import data_dir
+from experiments import data_dir, parser
 from runs import write_csv
 from scripted import scripted_goal_velocity_policy, scripted_policy
 
@@ -43,4 +43,5 @@ def main():
 
 
 if __name__ == "__main__":
+    parser(__spec__.name, __doc__).parse_args()
     main()

@@ -8,8 +8,8 @@ run's own clock. Runs whose ``wall_s`` restarts at a resume (those resumed by a 
 """
 
 import os
-import sys
 
+from experiments import parser
 from runs import read_csv as read
 
 METHODS, SEEDS = ("harl-ac", "dr", "baseline-ss4"), range(5)
@@ -40,4 +40,6 @@ def main(results="results"):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    cli = parser(__spec__.name, __doc__)
+    cli.add_argument("results", nargs="?", default="results", help="folder of the run folders (default results)")
+    main(cli.parse_args().results)

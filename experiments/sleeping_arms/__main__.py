@@ -12,7 +12,6 @@ envs that ever differ, how many of those first differed at a contact, the larges
 and the outcome counts of each run, and writes them to results/experiments/sleeping-arms/equivalence.csv.
 """
 
-import argparse
 import csv
 import os
 
@@ -20,7 +19,7 @@ import numpy as np
 import pybullet as p
 
 import catch_env as ce
-from experiments import data_dir
+from experiments import data_dir, parser
 from scripted import scripted_policy
 
 
@@ -58,10 +57,10 @@ def run(stage, steps, num_envs, awake, seed=3):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=1000, help="control steps per run")
-    parser.add_argument("--num-envs", type=int, default=64, help="scenes per run")
-    args = parser.parse_args()
+    cli = parser(__spec__.name, __doc__)
+    cli.add_argument("--steps", type=int, default=1000, help="control steps per run")
+    cli.add_argument("--num-envs", type=int, default=64, help="scenes per run")
+    args = cli.parse_args()
     rows = []
     for stage in range(4):
         asleep, touch, out_asleep = run(stage, args.steps, args.num_envs, awake=False)

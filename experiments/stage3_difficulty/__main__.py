@@ -15,7 +15,7 @@ import numpy as np
 
 import catch_env as ce
 from evaluation import format_row, play_counted
-from experiments import ROOT, data_dir
+from experiments import ROOT, data_dir, parser
 from runs import load_policy, write_csv
 from scripted import scripted_policy
 
@@ -48,4 +48,5 @@ def main():
 
 
 if __name__ == "__main__":
+    parser(__spec__.name, __doc__).parse_args()
     main()

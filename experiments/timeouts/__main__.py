@@ -14,7 +14,6 @@ For the broken ones it also counts what broke the hold (left the sphere, or too 
 the longest hold. Writes ``results/experiments/timeouts/anatomy.csv``.
 """
 
-import argparse
 import os
 
 import numpy as np
@@ -22,7 +21,7 @@ import torch
 
 import catch_env as ce
 from evaluation import format_row
-from experiments import ROOT, data_dir
+from experiments import ROOT, data_dir, parser
 from runs import load_policy, write_csv
 
 LAST_START = ce.EPISODE_STEPS - ce.CAPTURE_HOLD_STEPS  # 100: the last step a hold can start
@@ -81,12 +80,12 @@ def anatomy(policy, sigma, episodes, num_envs=64, seed=0):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", nargs="+", default=["results/harl-ac-seed0", "results/dr-seed3"],
+    cli = parser(__spec__.name, __doc__)
+    cli.add_argument("--runs", nargs="+", default=["results/harl-ac-seed0", "results/dr-seed3"],
                         help="run folders whose final checkpoints to play")
-    parser.add_argument("--sigmas", type=float, nargs="+", default=[4.5, 7.0], help="DR wind sigmas (m/s)")
-    parser.add_argument("--episodes", type=int, default=512, help="episodes per condition")
-    args = parser.parse_args()
+    cli.add_argument("--sigmas", type=float, nargs="+", default=[4.5, 7.0], help="DR wind sigmas (m/s)")
+    cli.add_argument("--episodes", type=int, default=512, help="episodes per condition")
+    args = cli.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(0)  # the sampled actions' draws
     rows = []

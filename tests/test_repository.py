@@ -1,0 +1,124 @@
+"""The repository as a reader meets it: every documented command runs, the imports form no
+circle, and the tree speaks of the kit, not of how it was made."""
+
+import ast
+import os
+import re
+import shlex
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DOCS = ("README.md", "RESULTS.md")
+
+
+def tracked_files():
+    out = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    return [f for f in out.splitlines() if os.path.exists(os.path.join(ROOT, f))]
+
+
+# ----------------------------------------------------------------- documented commands
+def documented_commands(doc):
+    """Every line of a fenced code block in ``doc`` that is a ``python ...`` command."""
+    with open(os.path.join(ROOT, doc)) as f:
+        blocks = re.findall(r"^```[^\n]*\n(.*?)^```", f.read(), flags=re.M | re.S)
+    return [line.strip() for block in blocks for line in block.splitlines() if line.strip().startswith("python ")]
+
+
+def command_key(argv):
+    """What a command's --help belongs to: the script (and the harlac.py subcommand), or the module."""
+    if argv[1] == "-m":
+        return tuple(argv[1:3])
+    return tuple(argv[1:3]) if argv[1] == "harlac.py" else (argv[1],)
+
+
+def test_every_documented_command_answers_help_and_knows_its_flags():
+    """Each ``python ...`` line in the README's and RESULTS.md's code blocks runs with --help
+    (exit 0, from the repository root), and every --flag it uses is one that --help lists."""
+    commands = [shlex.split(c) for doc in DOCS for c in documented_commands(doc)]
+    assert len(commands) >= 20, "the docs should show the kit's commands"
+    keys = sorted({command_key(argv) for argv in commands})
+
+    def helptext(key):
+        done = subprocess.run([sys.executable, *key, "--help"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+        return key, done.returncode, done.stdout + done.stderr
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        helps = {key: (code, text) for key, code, text in pool.map(helptext, keys)}
+    for argv in commands:
+        code, text = helps[command_key(argv)]
+        assert code == 0, f"`{shlex.join(argv)} --help` exited with {code}: {text[-300:]}"
+        for flag in (a.split("=")[0] for a in argv[2:] if a.startswith("--")):
+            assert re.search(rf"(?<![\w-]){re.escape(flag)}(?![\w-])", text), \
+                f"`{shlex.join(argv)}`: {flag} is not a flag of {' '.join(command_key(argv))}"
+
+
+# ----------------------------------------------------------------- imports
+def local_modules():
+    """Module name -> path of every Python module of the kit (tests aside)."""
+    mods = {}
+    for f in tracked_files():
+        if not f.endswith(".py") or f.startswith(("tests/", "bench/")):
+            continue
+        name = f[:-3].replace("/", ".").removesuffix(".__init__")
+        mods[name] = os.path.join(ROOT, f)
+    return mods
+
+
+def imports_of(path, mods):
+    """The kit's modules that ``path`` imports anywhere in it (function-local imports too)."""
+    found = set()
+    for node in ast.walk(ast.parse(open(path).read())):
+        names = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        for n in names:
+            for candidate in (n, n + ".__main__"):
+                if candidate in mods:
+                    found.add(candidate)
+    return found
+
+
+def test_the_imports_form_no_circle_and_harlac_is_on_top():
+    """Dependencies point one way: no module imports, directly or through others, a module
+    that imports it back, and nothing imports the command line."""
+    mods = local_modules()
+    assert {"harlac", "train", "runs", "config", "catch_env", "happo"} <= set(mods)
+    graph = {m: imports_of(p, mods) - {m} for m, p in mods.items()}
+    assert not [m for m, deps in graph.items() if "harlac" in deps], "nothing may import harlac.py"
+    done, order = set(), []
+
+    def visit(m, path):
+        assert m not in path, "import circle: " + " -> ".join(path[path.index(m):] + [m])
+        if m in done:
+            return
+        for d in sorted(graph[m]):
+            visit(d, path + [m])
+        done.add(m)
+        order.append(m)
+
+    for m in sorted(graph):
+        visit(m, [])
+    assert order.index("constants") < order.index("catch_env") < order.index("train") < order.index("harlac")
+
+
+# ----------------------------------------------------------------- words
+DIARY = re.compile("sess" + r"ion|issue\s*#?\s*[0-9]", re.I)  # spelled apart so this file passes
+
+
+def test_the_tree_speaks_of_the_kit_not_of_how_it_was_made():
+    """No tracked file or file name speaks of the development process."""
+    files = tracked_files()
+    assert len(files) > 100
+    assert not [f for f in files if DIARY.search(f)]
+    hits = []
+    for f in files:
+        try:
+            text = open(os.path.join(ROOT, f), encoding="utf-8").read()
+        except (UnicodeDecodeError, IsADirectoryError):
+            continue  # a binary file: a PNG, a GIF, a checkpoint
+        hits += [f"{f}:{k + 1}" for k, line in enumerate(text.splitlines()) if DIARY.search(line)]
+    assert not hits, "the tree speaks of how it was made: " + ", ".join(hits[:10])
