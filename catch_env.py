@@ -4,7 +4,7 @@ One PyBullet DIRECT client (GUI optional) holds all N scenes on a grid; each sce
 origin and every position the agents see is relative to it. The API is PettingZoo's parallel
 style, batched: ``reset() -> obs`` and ``step(actions) -> obs, rewards, terminated,
 truncated, info`` with ``obs``/``actions`` dicts keyed ``drone``, ``arm``, ``wind`` of (N, dim)
-arrays (layouts: DESIGN 3, named slices below) and ``rewards`` keyed by team ``A``, ``B``.
+arrays (layouts: DESIGN 3, named slices in ``task.py``) and ``rewards`` keyed by team ``A``, ``B``.
 Each env resets on its own when its episode ends; ``info["final_obs"]`` keeps the last
 observation of an ended episode for bootstrapping at a time-out.
 
@@ -15,7 +15,7 @@ One control step (dt = 0.02 s, DESIGN 2):
    arm: joint position targets q_0 + ``ARM_ACTION_SCALE_RAD`` * a (held at q_0 in stage 0);
    deck: ``sea.py`` offsets move the arm's base (stage 3 only);
 3. one physics step; read the state once into named arrays;
-4. outcome (DESIGN 4), reward terms (``rewards.py``), auto-reset, observations.
+4. outcome (DESIGN 4, ``task.episode_outcome``), reward terms (``rewards.py``), auto-reset, observations.
 
 The drone's rate controller and thrust mapping, and the arm's joint servo, are in
 ``control.py`` (Implementation details: the paper gives no controller).
@@ -51,66 +51,20 @@ import pybullet as p
 import rewards
 import robots
 from constants import CONTROL_DT_S, EPISODE_STEPS, GRAVITY_MPS2
-from control import (
-    arm_servo_step,
-    deck_rotation,
-    matrix_to_quat,
-    matvec,
-    quat_to_matrix,
-    rate_controller,
-    thrust_from_action,
-)
+from control import (arm_servo_step, deck_rotation, matrix_to_quat, matvec, quat_to_matrix, rate_controller,
+    thrust_from_action)
 from curriculum import get_stage
 from robots import ARM_DEFAULT_Q, QUADROTOR, cross
 from sea import Sea
+from task import (ACT_DIMS, ARM_ACT, ARM_ACT_DIM, ARM_OBS, ARM_OBS_DIM, ARM_SAFE_LINKS, CAPTURE_HOLD_STEPS,
+    CAPTURE_RADIUS_M, CAPTURE_SPEED_MPS, CRASH_CAUSES, DRONE_ACT, DRONE_ACT_DIM, DRONE_OBS, DRONE_OBS_DIM,
+    GOAL_ABOVE_EE_M, METHODS, WIND_ACT, WIND_ACT_DIM, WIND_OBS, WIND_OBS_DIM, crash_cause, episode_outcome,
+    layout, sample_spawn)  # noqa: F401 (the env's API: ce.DRONE_OBS ...)
 from wind import AdversarialWind, StochasticWind, drag_force
 
 PHYSICS_SUBSTEPS = 1  # DESIGN 11: 1/50 s x 1 is stable here and the fastest
 SCENE_SPACING_M = 20.0  # grid pitch: no scene can reach another (bounds 2.5 m, reach 1.5 m)
-GOAL_ABOVE_EE_M = 0.4  # DESIGN 4: "a point just above the end effector" (world up)
-CAPTURE_RADIUS_M = 0.5  # Sec. 3.1: 0.5 m bubble
-CAPTURE_SPEED_MPS = 3.0  # Sec. 3.1: speed < 3 m/s
-CAPTURE_HOLD_STEPS = 150  # Sec. 3.1: 3 s at 50 Hz
 ARM_ACTION_SCALE_RAD = 0.5  # Implementation detail: joint target = q_0 + 0.5 rad * a
-ARM_SAFE_LINKS = (3, 4, 5, 6)  # Implementation detail: the wrist and tool may touch the drone (the catch)
-METHODS = ("harl-ac", "dr", "baseline-ss4")
-CRASH_CAUSES = ("none", "bounds", "deck", "arm", "flip")
-
-
-def layout(*fields):
-    """Named index slices of an observation or action layout: name -> slice, and the size."""
-    slices, start = {}, 0
-    for name, size in fields:
-        slices[name] = slice(start, start + size)
-        start += size
-    return slices, start
-
-
-# DESIGN 3: observation layouts (23 / 37 / 19) and action layouts (4 / 6 / 3).
-DRONE_OBS, DRONE_OBS_DIM = layout(("pos", 3), ("quat", 4), ("lin_vel", 3), ("ang_vel", 3),
-                                  ("prev_action", 4), ("ee_pos", 3), ("wind_force", 3))
-ARM_OBS, ARM_OBS_DIM = layout(("joint_pos", 6), ("joint_vel", 6), ("ee_pos", 3), ("ee_quat", 4),
-                              ("ee_lin_vel", 3), ("ee_ang_vel", 3), ("prev_action", 6),
-                              ("drone_pos", 3), ("wind", 3))
-WIND_OBS, WIND_OBS_DIM = layout(("goal_delta", 3), ("drone_lin_vel", 3), ("drone_ang_vel", 3),
-                                ("drone_quat", 4), ("ee_pos", 3), ("mean_wind", 3))
-DRONE_ACT, DRONE_ACT_DIM = layout(("thrust", 1), ("body_rates", 3))
-ARM_ACT, ARM_ACT_DIM = layout(("joint_targets", 6))
-WIND_ACT, WIND_ACT_DIM = layout(("wind", 3))
-ACT_DIMS = {"drone": DRONE_ACT_DIM, "arm": ARM_ACT_DIM, "wind": WIND_ACT_DIM}
-
-
-def sample_spawn(rng, n, radius_range_m):
-    """Table 1 spawn: offsets from the goal, distance uniform in the stage's range, direction
-    uniform on the upper half sphere (Implementation detail: never below the goal, where the
-    arm stands)."""
-    direction = rng.standard_normal((n, 3))
-    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-    direction[:, 2] = np.abs(direction[:, 2])
-    radius = rng.uniform(radius_range_m[0], radius_range_m[1], size=(n, 1))
-    return radius * direction
-
-
 def connect_world(gui=False):
     """A PyBullet client set up as the env's world: no gravity (the drone's weight is an
     external force), the control step as the physics step, deterministic contact order."""
@@ -119,35 +73,6 @@ def connect_world(gui=False):
     p.setPhysicsEngineParameter(fixedTimeStep=CONTROL_DT_S, numSubSteps=PHYSICS_SUBSTEPS,
                                 deterministicOverlappingPairs=1, physicsClientId=c)
     return c
-
-
-def crash_cause(out_of_bounds, deck, arm, flip):
-    """DESIGN 4: each env's crash cause as an index into ``CRASH_CAUSES`` (0 = none), (N,).
-
-    Where several hold at once the first of bounds, deck, arm, flip is named."""
-    cause = np.zeros(len(out_of_bounds), dtype=int)
-    for k, flag in ((4, flip), (3, arm), (2, deck), (1, out_of_bounds)):
-        cause = np.where(flag, k, cause)
-    return cause
-
-
-def episode_outcome(dist_m, speed_mps, hold, steps, cause, nonfinite):
-    """DESIGN 4, Sec. 3.1: the outcome rule of one control step, batched over N envs.
-
-    The capture point counts as inside when it is within ``CAPTURE_RADIUS_M`` of the goal at
-    a speed under ``CAPTURE_SPEED_MPS``; ``hold`` counts consecutive inside steps and drops to
-    0 outside. Success: ``CAPTURE_HOLD_STEPS`` in a row. Crash: a crash cause (> 0) without
-    success (success wins). Timeout: ``steps`` reached ``EPISODE_STEPS`` with neither. An env
-    whose physics is not finite has no outcome (the env resets it, and it counts apart).
-    dist_m, speed_mps: (N,) floats; hold, steps, cause: (N,) ints; nonfinite: (N,) bools.
-    Returns (new hold, success, crash, timeout); at most one of the three is True per env.
-    """
-    inside = (dist_m < CAPTURE_RADIUS_M) & (speed_mps < CAPTURE_SPEED_MPS)
-    hold = np.where(inside, hold + 1, 0)
-    success = (hold >= CAPTURE_HOLD_STEPS) & ~nonfinite
-    crash = (cause > 0) & ~success & ~nonfinite
-    timeout = (steps >= EPISODE_STEPS) & ~success & ~crash & ~nonfinite
-    return hold, success, crash, timeout
 
 
 def scene_origins(num_envs):

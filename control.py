@@ -58,10 +58,28 @@ def matrix_to_quat(R):
     x = np.sqrt(np.maximum(0.0, 1 + R[:, 0, 0] - R[:, 1, 1] - R[:, 2, 2])) / 2
     y = np.sqrt(np.maximum(0.0, 1 - R[:, 0, 0] + R[:, 1, 1] - R[:, 2, 2])) / 2
     z = np.sqrt(np.maximum(0.0, 1 - R[:, 0, 0] - R[:, 1, 1] + R[:, 2, 2])) / 2
-    x = np.copysign(x, R[:, 2, 1] - R[:, 1, 2])
+    x = np.copysign(x, R[:, 2, 1] - R[:, 1, 2])  # R_21 - R_12 = 4 w x, and so on
     y = np.copysign(y, R[:, 0, 2] - R[:, 2, 0])
     z = np.copysign(z, R[:, 1, 0] - R[:, 0, 1])
-    return np.stack([x, y, z, w], axis=1)
+    q = np.stack([x, y, z, w], axis=1)
+    half = w < HALF_TURN_W  # 4 w x ... vanish: the signs come from R's symmetric part instead
+    if half.any():
+        q[half] = _half_turn_quat(R[half], np.abs(q[half, :3]), w[half])
+    return q
+
+
+HALF_TURN_W = 1e-6  # below this w, the signs of 4 w x, 4 w y, 4 w z are rounding noise
+
+
+def _half_turn_quat(R, xyz, w):
+    """Quaternions of rotations near a half turn (w ~ 0), (M, 4): the largest of |x|, |y|, |z|
+    taken positive, the other two signed by R_ij + R_ji = 4 q_i q_j."""
+    sym = R + R.transpose(0, 2, 1)  # (M, 3, 3): 4 q_i q_j off the diagonal
+    k = np.argmax(xyz, axis=1)
+    rows = np.arange(len(R))
+    signs = np.where(sym[rows, k] < 0, -1.0, 1.0)  # (M, 3): sign of q_k q_j, j = 0, 1, 2
+    signs[rows, k] = 1.0
+    return np.concatenate([xyz * signs, w[:, None]], axis=1)
 
 
 def deck_rotation(roll, pitch):

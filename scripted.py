@@ -7,7 +7,7 @@ and its outcome rules can be solved before any learning is blamed (DESIGN 12).
 
 import numpy as np
 
-from catch_env import (
+from task import (
     ARM_ACT_DIM,
     ARM_OBS,
     DRONE_ACT_DIM,

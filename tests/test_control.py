@@ -135,8 +135,6 @@ def test_matrix_to_quat_inverts_quat_to_matrix_up_to_sign(q):
     np.testing.assert_allclose(p, q * np.sign(q[:, 3:4]), atol=1e-7)
 
 
-@pytest.mark.xfail(strict=True, reason="matrix_to_quat takes each sign of x, y, z from 4 w x, 4 w y, "
-                   "4 w z, which vanish at a half turn (w = 0): it returns another rotation")
 @given(arrays(float, (1, 3), elements=st.floats(-1.0, 1.0)))
 @example(np.array([[0.6, -0.48, 0.64]]))  # a half turn about an axis with mixed signs
 def test_matrix_to_quat_inverts_quat_to_matrix_at_half_turns(axis):
