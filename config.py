@@ -136,7 +136,7 @@ def actor_inputs(obs, drone_sees_ee_velocity=False):
     """
     if not drone_sees_ee_velocity:
         return obs
-    drone = np.concatenate([obs["drone"], obs["arm"][:, ce.ARM_OBS["ee_lin_vel"]]], axis=1)
+    drone = np.concatenate([obs["drone"], obs["arm"][..., ce.ARM_OBS["ee_lin_vel"]]], axis=-1)
     return {**obs, "drone": drone}
 
 
@@ -149,7 +149,8 @@ def critic_dims(critic_sees_clock=False):
 def critic_obs(obs, clock=None):
     """Sec. 3.1: Team A's critic sees drone ++ arm (60-D); Team B's the wind obs (19-D).
 
-    With ``clock`` ((N, 2), ``CatchEnv.episode_clock``) both also see the episode clock.
+    Arrays (N, obs) or stacked over a rollout (T, N, obs). With ``clock`` ((..., 2),
+    ``CatchEnv.episode_clock``) both also see the episode clock.
     Why the option exists: a catch pays the magnet bonus after 150 consecutive steps in the
     sphere, so the value of a state inside it depends on how long the hold has lasted (0.99^150
     = 0.22 of the bonus at its start, 0.99 at its end) and on the time left, and neither is in
@@ -157,7 +158,7 @@ def critic_obs(obs, clock=None):
     looks little worse than one that breaks a short one. In the seed-0 runs every timed-out
     episode had been inside the sphere and broken its hold (``python -m experiments.timeouts``).
     """
-    out = {"A": np.concatenate([obs["drone"], obs["arm"]], axis=1), "B": obs["wind"]}
+    out = {"A": np.concatenate([obs["drone"], obs["arm"]], axis=-1), "B": obs["wind"]}
     if clock is None:
         return out
-    return {k: np.concatenate([v, clock], axis=1) for k, v in out.items()}
+    return {k: np.concatenate([v, clock], axis=-1) for k, v in out.items()}

@@ -127,6 +127,14 @@ def mlp(in_dim, hidden, out_dim, out_gain):
     return nn.Sequential(*layers, head)
 
 
+def run_mlp(net, x):
+    """``net(x)`` for an ``mlp``, calling its layers' functions directly: the same arithmetic
+    without a module call per layer, which costs more than a small layer's matmul."""
+    for layer in net:
+        x = nn.functional.linear(x, layer.weight, layer.bias) if isinstance(layer, nn.Linear) else torch.relu(x)
+    return x
+
+
 class Actor(nn.Module):
     """One agent's policy (no parameter sharing): diagonal Gaussian, state-independent log-std."""
 
@@ -141,7 +149,7 @@ class Actor(nn.Module):
 
     def mean(self, obs):
         """The Gaussian's mean for raw observations (normalised here), (B, act)."""
-        m = self.mean_net(self.obs_norm.normalize(obs) if self.feature_norm else obs)
+        m = run_mlp(self.mean_net, self.obs_norm.normalize(obs) if self.feature_norm else obs)
         return torch.tanh(m) if self.bounded_mean else m
 
     def std_log(self):
@@ -149,11 +157,25 @@ class Actor(nn.Module):
         return self.log_std if self.max_log_std is None else self.log_std.clamp(max=self.max_log_std)
 
     def dist(self, obs):
-        return torch.distributions.Normal(self.mean(obs), self.std_log().exp())
+        # validate_args=False: the mean and std are finite by construction, and the checks
+        # cost a pass over the batch every minibatch (same numbers either way)
+        return torch.distributions.Normal(self.mean(obs), self.std_log().exp(), validate_args=False)
 
     def log_prob(self, obs, act):
         """Joint log-probability of the action vector (sum over its dimensions), (B,)."""
         return self.dist(obs).log_prob(act).sum(-1)
+
+    @torch.inference_mode()
+    def sample(self, obs, deterministic=False):
+        """An action for each row of ``obs``, (B, act): a draw of the policy, or its mean.
+
+        The draw is mean + std * noise with the same noise ``act`` draws, without the
+        log-probability (a rollout computes those afterwards, in one pass, ``Actor.log_prob``).
+        """
+        mean = self.mean(obs)
+        if deterministic:
+            return mean
+        return mean + self.std_log().exp() * torch.randn_like(mean)
 
     @torch.no_grad()
     def act(self, obs, deterministic=False):
@@ -183,7 +205,7 @@ class Critic(nn.Module):
     def forward(self, obs):
         """Normalised value prediction, (B,)."""
         x = self.obs_norm.normalize(obs) if self.cfg.feature_norm else obs
-        return self.net(x).squeeze(-1)
+        return run_mlp(self.net, x).squeeze(-1)
 
     @torch.no_grad()
     def value(self, obs):

@@ -46,6 +46,19 @@ from happo import Team, gae, happo_update, load_fitting
 WINDOW_EPISODES = 512  # outcome rates in the log: the last 512 finished episodes
 
 
+def mean_terms(term_buf, T):
+    """Each reward term's mean over the envs, averaged over the T steps: name -> float. The
+    per-step means are added in step order, as a running sum would (the logged values do not
+    depend on how the rollout stored them)."""
+    out = {}
+    for name, values in term_buf.items():
+        total = 0.0
+        for m in np.array(values).mean(axis=1).tolist():  # (T,) means over the N envs
+            total += m
+        out[name] = total / T
+    return out
+
+
 class Trainer:
     """Holds the envs, the teams, the curricula and the run folder of one training run."""
 
@@ -71,14 +84,10 @@ class Trainer:
         self.stopped = False  # set by train(): True if a Ctrl-C ended the run before its budget
 
     # ------------------------------------------------------------- acting
-    @torch.no_grad()
     def act(self, obs, deterministic=False):
         """Every agent's action for a dict of (N, obs) arrays: sampled, or the mean."""
-        actions = {}
-        for team in self.teams.values():
-            for name, actor in team.actors.items():
-                actions[name] = actor.act(torch.as_tensor(obs[name], dtype=torch.float32), deterministic)[0].numpy()
-        return actions
+        return {name: actor.sample(torch.as_tensor(obs[name], dtype=torch.float32), deterministic).numpy()
+                for team in self.teams.values() for name, actor in team.actors.items()}
 
     @torch.no_grad()
     def evaluate(self, batch):
@@ -106,48 +115,55 @@ class Trainer:
 
     # ------------------------------------------------------------- one iteration
     def rollout(self, obs):
-        """T control steps of every env; returns the batch (numpy, (T, N, ...)), outcomes, obs."""
-        T = self.cfg.rollout_steps
+        """T control steps of every env; returns the batch (numpy, (T, N, ...)), outcomes, obs.
+
+        Only what must be done step by step is: acting, stepping, and keeping what the step
+        returned; the actors' and critics' inputs are assembled once, from the stacked
+        observations, and ``evaluate`` then computes log-probs and values in one pass.
+        """
+        T, clocked = self.cfg.rollout_steps, self.cfg.critic_sees_clock
         agents = [a for t in self.teams.values() for a in t.actors]
-        obs_buf, act_buf = {a: [] for a in agents}, {a: [] for a in agents}
-        cobs_buf, rew_buf = {k: [] for k in self.teams}, {k: [] for k in self.teams}
-        final_cobs = {k: [] for k in self.teams}
-        done_buf, trunc_buf, terms, outcomes = [], [], {}, []
-        clock = self.env.episode_clock if self.cfg.critic_sees_clock else lambda: None
+        obs_buf, act_buf = {k: [] for k in obs}, {a: [] for a in agents}
+        rew_buf, final_cobs, clock_buf = {k: [] for k in self.teams}, {k: [] for k in self.teams}, []
+        done_buf, trunc_buf, term_buf, outcomes = [], [], {}, []
+        group = f"stage {self.stage}"
         for _ in range(T):
-            inputs = actor_inputs(obs, self.cfg.drone_sees_ee_velocity)
-            c = critic_obs(obs, clock())  # the clock of obs: read before the step
-            actions = self.act(inputs)
+            if clocked:
+                clock_buf.append(self.env.episode_clock())  # the clock of obs: read before the step
+            actions = self.act(actor_inputs(obs, self.cfg.drone_sees_ee_velocity))
             next_obs, rewards, terminated, truncated, info = self.env.step(actions)
-            self.exposure.record(f"stage {self.stage}", info)
+            self.exposure.record(group, info)
+            for k, v in obs.items():
+                obs_buf[k].append(v)
             for a in agents:
-                obs_buf[a].append(inputs[a])
                 act_buf[a].append(actions[a])
             if truncated.any():
-                final = critic_obs(info["final_obs"], info["final_clock"] if self.cfg.critic_sees_clock else None)
-            for k in self.teams:
-                cobs_buf[k].append(c[k])
-                rew_buf[k].append(rewards[k])
-                if truncated.any():
+                final = critic_obs(info["final_obs"], info["final_clock"] if clocked else None)
+                for k in self.teams:
                     final_cobs[k].append(final[k][truncated])
+            for k in self.teams:
+                rew_buf[k].append(rewards[k])
             done_buf.append(terminated | truncated)
             trunc_buf.append(truncated)
             for name, v in info["reward_terms"].items():
-                terms[name] = terms.get(name, 0.0) + float(v.mean())
+                term_buf.setdefault(name, []).append(v)
             ended = np.flatnonzero(info["success"] | info["crash"] | info["timeout"])
             outcomes += [(int(info["success"][i]), int(info["crash"][i]), int(info["timeout"][i]),
                           int(info["crash_cause"][i])) for i in ended]
             obs = next_obs
-        last = critic_obs(obs, clock())
-        batch = {"obs": {a: np.array(v) for a, v in obs_buf.items()},
+        stacked = {k: np.array(v) for k, v in obs_buf.items()}  # (T, N, obs)
+        inputs = actor_inputs(stacked, self.cfg.drone_sees_ee_velocity)
+        cobs = critic_obs(stacked, np.array(clock_buf) if clocked else None)
+        last = critic_obs(obs, self.env.episode_clock() if clocked else None)
+        batch = {"obs": {a: inputs[a] for a in agents},
                  "act": {a: np.array(v) for a, v in act_buf.items()},
-                 "critic_obs": {k: np.array(v) for k, v in cobs_buf.items()},
+                 "critic_obs": {k: cobs[k] for k in self.teams},
                  "reward": {k: np.array(v) for k, v in rew_buf.items()},
                  "last_critic_obs": last,
                  "final_critic_obs": {k: np.concatenate(v) if v else np.zeros((0, last[k].shape[1]))
                                       for k, v in final_cobs.items()},
                  "done": np.array(done_buf, dtype=np.float32), "truncated": np.array(trunc_buf),
-                 "logp": {}, "value": {}, "next_value": {}, "terms": {k: v / T for k, v in terms.items()}}
+                 "logp": {}, "value": {}, "next_value": {}, "terms": mean_terms(term_buf, T)}
         self.evaluate(batch)
         return batch, outcomes, obs
 

@@ -1,4 +1,4 @@
-"""Property tests of control.py's frame maths and low-level control and of the outcome rules in catch_env.py."""
+"""Property tests of control.py's frame maths and low-level control and of the outcome rules in task.py."""
 
 import numpy as np
 import pytest
@@ -8,7 +8,7 @@ from hypothesis.extra.numpy import arrays
 
 import control
 import robots
-from catch_env import (
+from task import (
     CAPTURE_HOLD_STEPS,
     CAPTURE_RADIUS_M,
     CAPTURE_SPEED_MPS,
@@ -125,7 +125,7 @@ def test_quat_to_matrix_batched_equals_row_by_row(q):
 @example(normalised(np.array([[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, -1.0], [0.6, -0.48, 0.64, 2e-6]])))
 def test_matrix_to_quat_inverts_quat_to_matrix_up_to_sign(q):
     """Implementation detail (control.py): matrix_to_quat(quat_to_matrix(q)) is +-q with w >= 0,
-    for rotations away from a half turn (|w| >= 1e-6; half turns: the xfail test below).
+    for rotations away from a half turn (|w| >= 1e-6; half turns and near ones: the next two tests).
 
     atol 1e-7: each component comes out of a square root, so a component near 0 carries an
     error of sqrt(eps) ~ 1.5e-8."""
@@ -142,6 +142,21 @@ def test_matrix_to_quat_inverts_quat_to_matrix_at_half_turns(axis):
     half turn, q = (axis, 0); compared through the rotation it gives back."""
     n = np.linalg.norm(axis)
     q = np.concatenate([axis / n, [[0.0]]], axis=1) if n > 1e-3 else np.array([[1.0, 0.0, 0.0, 0.0]])
+    R = control.quat_to_matrix(q)
+    np.testing.assert_allclose(control.quat_to_matrix(control.matrix_to_quat(R)), R, atol=1e-7)
+
+
+@pytest.mark.xfail(strict=True, reason="for 0 < w < control.HALF_TURN_W, matrix_to_quat's half-turn branch "
+                   "makes the largest of x, y, z positive and keeps w >= 0, so where that component is "
+                   "negative the sign of w is flipped: R(q) is off by up to 4 w (4e-6)")
+@given(arrays(float, (1, 3), elements=st.floats(-1.0, 1.0)), st.floats(1e-7, 9e-7))
+@example(np.array([[0.6, 0.48, -0.64]]), 3e-7)  # largest component negative
+def test_matrix_to_quat_inverts_quat_to_matrix_near_half_turns(axis, w):
+    """Implementation detail (control.py): matrix_to_quat(quat_to_matrix(q)) is +-q also just
+    short of a half turn, 0 < w < 1e-6; compared through the rotation it gives back."""
+    n = np.linalg.norm(axis)
+    axis = axis / n if n > 1e-3 else np.array([[1.0, 0.0, 0.0]])
+    q = np.concatenate([axis * np.sqrt(1.0 - w * w), [[w]]], axis=1)
     R = control.quat_to_matrix(q)
     np.testing.assert_allclose(control.quat_to_matrix(control.matrix_to_quat(R)), R, atol=1e-7)
 
@@ -402,7 +417,7 @@ def test_crash_cause_names_the_first_flag_in_order(flags):
     the first of bounds, deck, arm, flip that holds."""
     cause = crash_cause(*flags)
     assert CRASH_CAUSES[0] == "none"
+    np.testing.assert_array_equal(cause == 0, ~flags.any(axis=0))
     expected = [next((CRASH_CAUSES.index(name) for name, f in zip(CAUSE_ORDER, column) if f), 0)
                 for column in flags.T]
     np.testing.assert_array_equal(cause, expected)
-    assert ((cause == 0) == ~flags.any(axis=0)).all()
