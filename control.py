@@ -72,14 +72,17 @@ HALF_TURN_W = 1e-6  # below this w, the signs of 4 w x, 4 w y, 4 w z are roundin
 
 
 def _half_turn_quat(R, xyz, w):
-    """Quaternions of rotations near a half turn (w ~ 0), (M, 4): the largest of |x|, |y|, |z|
-    taken positive, the other two signed by R_ij + R_ji = 4 q_i q_j."""
+    """Quaternions of rotations near a half turn (w ~ 0), (M, 4), w >= 0: the largest of |x|,
+    |y|, |z| (index k) taken positive, the other two signed by R_kj + R_jk = 4 q_k q_j, and w by
+    the antisymmetric part 4 w q_k; then the whole quaternion flipped where w < 0."""
     sym = R + R.transpose(0, 2, 1)  # (M, 3, 3): 4 q_i q_j off the diagonal
     k = np.argmax(xyz, axis=1)
     rows = np.arange(len(R))
     signs = np.where(sym[rows, k] < 0, -1.0, 1.0)  # (M, 3): sign of q_k q_j, j = 0, 1, 2
     signs[rows, k] = 1.0
-    return np.concatenate([xyz * signs, w[:, None]], axis=1)
+    anti = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)
+    q = np.concatenate([xyz * signs, np.where(anti[rows, k] < 0, -w, w)[:, None]], axis=1)
+    return np.where(q[:, 3:] < 0, -q, q)
 
 
 def deck_rotation(roll, pitch):

@@ -243,6 +243,12 @@ def value_loss(v_new, v_old, target, clip):
     return torch.max((v_new - target) ** 2, (v_clipped - target) ** 2).mean()
 
 
+def adam(module, lr):
+    """Adam over a module's parameters (eps 1e-5), stepping all of them with torch's foreach
+    kernels: the same numbers as one tensor at a time, in fewer calls."""
+    return torch.optim.Adam(module.parameters(), lr=lr, eps=1e-5, foreach=True)
+
+
 class Team:
     """A team's agents (actors), its critic and their optimisers."""
 
@@ -251,9 +257,9 @@ class Team:
         self.name, self.cfg = name, cfg
         self.actors = {a: Actor(o, d, cfg) for a, (o, d) in agents.items()}
         self.critic = Critic(critic_dim, cfg)
-        self.actor_opts = {a: torch.optim.Adam(m.parameters(), lr=cfg.actor_lr, eps=1e-5)
+        self.actor_opts = {a: adam(m, cfg.actor_lr)
                            for a, m in self.actors.items()}
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, eps=1e-5)
+        self.critic_opt = adam(self.critic, cfg.critic_lr)
 
     def modules(self):
         return {**{f"actor_{a}": m for a, m in self.actors.items()}, "critic": self.critic}

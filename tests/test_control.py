@@ -8,6 +8,8 @@ from hypothesis.extra.numpy import arrays
 
 import control
 import robots
+from constants import CONTROL_DT_S, EPISODE_STEPS, GRAVITY_MPS2
+from robots import QUADROTOR
 from task import (
     CAPTURE_HOLD_STEPS,
     CAPTURE_RADIUS_M,
@@ -16,8 +18,6 @@ from task import (
     crash_cause,
     episode_outcome,
 )
-from constants import CONTROL_DT_S, EPISODE_STEPS, GRAVITY_MPS2
-from robots import QUADROTOR
 
 EYE = np.eye(3)
 EPS = np.finfo(float).eps
@@ -146,9 +146,6 @@ def test_matrix_to_quat_inverts_quat_to_matrix_at_half_turns(axis):
     np.testing.assert_allclose(control.quat_to_matrix(control.matrix_to_quat(R)), R, atol=1e-7)
 
 
-@pytest.mark.xfail(strict=True, reason="for 0 < w < control.HALF_TURN_W, matrix_to_quat's half-turn branch "
-                   "makes the largest of x, y, z positive and keeps w >= 0, so where that component is "
-                   "negative the sign of w is flipped: R(q) is off by up to 4 w (4e-6)")
 @given(arrays(float, (1, 3), elements=st.floats(-1.0, 1.0)), st.floats(1e-7, 9e-7))
 @example(np.array([[0.6, 0.48, -0.64]]), 3e-7)  # largest component negative
 def test_matrix_to_quat_inverts_quat_to_matrix_near_half_turns(axis, w):
@@ -395,7 +392,8 @@ def test_success_at_the_first_step_completing_150_inside(runs):
     outside_points = [(CAPTURE_RADIUS_M, 0.0), (0.0, CAPTURE_SPEED_MPS)]  # on either boundary
     for k, flag in enumerate(flags):
         dist, speed = (0.2, 1.0) if flag else outside_points[k % 2]
-        hold, success, crash, timeout = episode_outcome(np.array([dist]), np.array([speed]), hold, zero, zero, no)
+        hold, success, crash, timeout = episode_outcome(np.array([dist]), np.array([speed]), hold,
+                                                        zero, zero, no)
         run = run + 1 if flag else 0
         assert hold[0] == run
         assert not (crash[0] or timeout[0])
