@@ -94,6 +94,7 @@ class RunningNorm(nn.Module):
         self.register_buffer("var", torch.ones(dim, dtype=torch.float64))
         self.register_buffer("count", torch.tensor(eps, dtype=torch.float64))
         self.eps, self.clip = eps, clip
+        self._f32 = None  # (mean, std) as float32, made from the buffers when first needed
 
     @torch.no_grad()
     def update(self, x):
@@ -103,13 +104,28 @@ class RunningNorm(nn.Module):
         self.mean += delta * n / total
         self.var.copy_((self.var * self.count + var * n + delta**2 * self.count * n / total) / total)
         self.count.copy_(total)
+        self._f32 = None
+
+    def _load_from_state_dict(self, *args, **kwargs):
+        super()._load_from_state_dict(*args, **kwargs)
+        self._f32 = None
+
+    def stats32(self):
+        """(mean, sqrt(var + eps)) as float32: converted once per change of the statistics, not
+        at every call (a rollout normalises every step, an update every minibatch)."""
+        if self._f32 is None:
+            with torch.inference_mode(False):  # ordinary tensors, even when first asked for in a rollout
+                self._f32 = (self.mean.float(), torch.sqrt(self.var.float() + self.eps))
+        return self._f32
 
     def normalize(self, x):
-        z = (x - self.mean.float()) / torch.sqrt(self.var.float() + self.eps)
+        mean, std = self.stats32()
+        z = (x - mean) / std
         return z.clamp(-self.clip, self.clip) if self.clip else z
 
     def denormalize(self, z):
-        return z * torch.sqrt(self.var.float() + self.eps) + self.mean.float()
+        mean, std = self.stats32()
+        return z * std + mean
 
 
 def mlp(in_dim, hidden, out_dim, out_gain):
@@ -147,23 +163,27 @@ class Actor(nn.Module):
         self.log_std = nn.Parameter(torch.full((act_dim,), cfg.init_log_std))
         self.max_log_std = cfg.max_log_std
 
-    def mean(self, obs):
-        """The Gaussian's mean for raw observations (normalised here), (B, act)."""
-        m = run_mlp(self.mean_net, self.obs_norm.normalize(obs) if self.feature_norm else obs)
+    def inputs(self, obs):
+        """The network's input for raw observations: normalised (Appendix B), or as they are."""
+        return self.obs_norm.normalize(obs) if self.feature_norm else obs
+
+    def mean(self, obs, normalized=False):
+        """The Gaussian's mean, (B, act), for raw observations (or ``inputs(obs)`` already)."""
+        m = run_mlp(self.mean_net, obs if normalized else self.inputs(obs))
         return torch.tanh(m) if self.bounded_mean else m
 
     def std_log(self):
         """The log-std in force, (act,): the parameter, clamped to ``max_log_std`` if set."""
         return self.log_std if self.max_log_std is None else self.log_std.clamp(max=self.max_log_std)
 
-    def dist(self, obs):
+    def dist(self, obs, normalized=False):
         # validate_args=False: the mean and std are finite by construction, and the checks
         # cost a pass over the batch every minibatch (same numbers either way)
-        return torch.distributions.Normal(self.mean(obs), self.std_log().exp(), validate_args=False)
+        return torch.distributions.Normal(self.mean(obs, normalized), self.std_log().exp(), validate_args=False)
 
-    def log_prob(self, obs, act):
+    def log_prob(self, obs, act, normalized=False):
         """Joint log-probability of the action vector (sum over its dimensions), (B,)."""
-        return self.dist(obs).log_prob(act).sum(-1)
+        return self.dist(obs, normalized).log_prob(act).sum(-1)
 
     @torch.inference_mode()
     def sample(self, obs, deterministic=False):
@@ -202,10 +222,13 @@ class Critic(nn.Module):
         self.cfg = cfg
         self.net = mlp(obs_dim, cfg.hidden, 1, out_gain=1.0)
 
-    def forward(self, obs):
-        """Normalised value prediction, (B,)."""
-        x = self.obs_norm.normalize(obs) if self.cfg.feature_norm else obs
-        return run_mlp(self.net, x).squeeze(-1)
+    def inputs(self, obs):
+        """The network's input for raw observations: normalised (Appendix B), or as they are."""
+        return self.obs_norm.normalize(obs) if self.cfg.feature_norm else obs
+
+    def forward(self, obs, normalized=False):
+        """Normalised value prediction, (B,), for raw observations (or ``inputs(obs)``)."""
+        return run_mlp(self.net, obs if normalized else self.inputs(obs)).squeeze(-1)
 
     @torch.no_grad()
     def value(self, obs):
@@ -314,15 +337,16 @@ def happo_update(team, batch, gen, trainable=None):
     for agent in order:
         actor, opt = team.actors[agent], team.actor_opts[agent]
         obs, act, logp_old = batch["obs"][agent], batch["act"][agent], batch["logp"][agent]
+        obs = actor.inputs(obs)  # normalised once: the statistics do not change in the update
         for _ in range(cfg.epochs):
             for idx in _minibatches(n, cfg.num_minibatches, gen):
-                d = actor.dist(obs[idx])
+                d = actor.dist(obs[idx], normalized=True)
                 logp = d.log_prob(act[idx]).sum(-1)
                 surr = ppo_clip_objective(logp, logp_old[idx], adv[idx], cfg.clip, factor[idx])
                 entropy = d.entropy().sum(-1).mean()
                 _step(opt, actor.parameters(), -(surr + cfg.entropy_coef * entropy), cfg.max_grad_norm)
         with torch.no_grad():
-            logp_new = actor.log_prob(obs, act)
+            logp_new = actor.log_prob(obs, act, normalized=True)
             factor = factor * torch.exp(logp_new - logp_old)  # M <- M * pi_new / pi_old
         logs[f"{agent}_policy_loss"] = -float(surr.detach())
         logs[f"{agent}_entropy"] = float(entropy.detach())
@@ -337,9 +361,11 @@ def happo_update(team, batch, gen, trainable=None):
             target = critic.value_norm.normalize(batch["ret"].unsqueeze(-1)).squeeze(-1)
         else:
             target, v_old = batch["ret"], batch["v_old"]
+    critic_in = critic.inputs(batch["critic_obs"])
     for _ in range(cfg.epochs):
         for idx in _minibatches(n, cfg.num_minibatches, gen):
-            loss = cfg.value_loss_coef * value_loss(critic(batch["critic_obs"][idx]), v_old[idx], target[idx], cfg.clip)
+            loss = cfg.value_loss_coef * value_loss(critic(critic_in[idx], normalized=True), v_old[idx], target[idx],
+                                                    cfg.clip)
             _step(team.critic_opt, critic.parameters(), loss, cfg.max_grad_norm)
     logs["value_loss"] = float(loss.detach())
     return logs
