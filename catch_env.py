@@ -60,7 +60,7 @@ from task import (ACT_DIMS, ARM_ACT, ARM_ACT_DIM, ARM_OBS, ARM_OBS_DIM, ARM_SAFE
     CAPTURE_RADIUS_M, CAPTURE_SPEED_MPS, CRASH_CAUSES, DRONE_ACT, DRONE_ACT_DIM, DRONE_OBS, DRONE_OBS_DIM,
     GOAL_ABOVE_EE_M, METHODS, WIND_ACT, WIND_ACT_DIM, WIND_OBS, WIND_OBS_DIM, crash_cause, episode_outcome,
     layout, sample_spawn)  # noqa: F401 (the env's API: ce.DRONE_OBS ...)
-from wind import AdversarialWind, StochasticWind, drag_force
+from wind import WIND, AdversarialWind, StochasticWind, drag_force
 
 PHYSICS_SUBSTEPS = 1  # DESIGN 11: 1/50 s x 1 is stable here and the fastest
 SCENE_SPACING_M = 20.0  # grid pitch: no scene can reach another (bounds 2.5 m, reach 1.5 m)
@@ -88,7 +88,9 @@ class CatchEnv:
     """N scenes of the catch task in one PyBullet client (Sec. 3.1, Appendix D)."""
 
     def __init__(self, num_envs, stage=0, method="harl-ac", seed=0, sigma=None, gui=False,
-                 reward_weights=rewards.REWARD_WEIGHTS):
+                 reward_weights=rewards.REWARD_WEIGHTS, wind_constants=WIND):
+        """``wind_constants``: the wind model's L, V, a_max and V_max per stage (``wind.WIND``
+        by default; ``harlac.py sweep`` varies V_max)."""
         if method not in METHODS:
             raise ValueError(f"method {method!r} is not one of {METHODS}.")
         if num_envs < 1:
@@ -117,7 +119,8 @@ class CatchEnv:
             self.drone_ids.append(drone)
         self.body_env = {b: i for i, b in enumerate(self.drone_ids)}
         self.body_env.update({b: i for i, b in enumerate(self.arm_ids)})
-        self.wind = AdversarialWind(num_envs) if method == "harl-ac" else StochasticWind(num_envs)
+        wind_model = AdversarialWind if method == "harl-ac" else StochasticWind
+        self.wind = wind_model(num_envs, wind_constants)
         self.sea = Sea(num_envs)
         ee_pos, _ = robots.ur10_fk(ARM_DEFAULT_Q)
         self.nominal_goal = ee_pos[0] + [0.0, 0.0, GOAL_ABOVE_EE_M]  # base frame

@@ -11,12 +11,14 @@ import dataclasses
 import os
 import sys
 
+import attack
 import catch_env as ce
 import evaluation
 import replay
 import reproduce
 import runs
 import scripted
+import sweep
 from config import COUNT_FIELDS, HELP, TrainConfig, train_config_from_json
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
 from exposure import Exposure
@@ -258,8 +260,67 @@ def play_command(argv):
     return 0
 
 
-COMMANDS = {"train": train_command, "eval": eval_command,
-            "reproduce": reproduce_command, "figures": figures_command, "play": play_command}
+def attack_command(argv):
+    """`python harlac.py attack RUN_DIR`: how far each wind lowers a frozen Team A -> attack.csv."""
+    parser = argparse.ArgumentParser(prog="harlac.py attack", description="Play a run's Team A (mean actions) in "
+                                     "stage 3 at one sigma against the zero, DR, push-away and push-along-velocity "
+                                     "winds, the run's own learned wind and a fresh wind agent trained against it "
+                                     "(attack.py), and write attack.csv and attack_progress.csv.")
+    parser.add_argument("run_dir", help="run folder of `harlac.py train`")
+    parser.add_argument("--checkpoint", default=None, help="checkpoint to attack (default RUN_DIR/checkpoint.pt), "
+                        "e.g. a checkpoint_stage3_step<n>.pt")
+    parser.add_argument("--steps", type=count, default=2_000_000, help="env steps to train the fresh wind (default 2,000,000)")
+    parser.add_argument("--sigma", type=float, default=None, help="Dryden sigma (default: the checkpoint's)")
+    parser.add_argument("--episodes", type=count, default=512, help="episodes per wind (default 512)")
+    parser.add_argument("--seed", type=non_negative, default=0, help="seed of the envs and the fresh wind (default 0)")
+    parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
+    parser.add_argument("--winds", nargs="+", choices=attack.WINDS, default=list(attack.WINDS), metavar="W",
+                        help=f"winds to play, of {' '.join(attack.WINDS)} (default: all)")
+    parser.add_argument("--out", default=None, help="where attack.csv goes (default RUN_DIR)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+    if args.sigma is not None and args.sigma < 0:
+        parser.error(f"argument --sigma: must be >= 0, got {args.sigma}")
+    try:
+        rows, stopped = attack.attack(args.run_dir, args.checkpoint, args.steps, args.sigma, args.episodes, args.seed,
+                                      args.num_envs, tuple(args.winds), args.out, not args.no_progress)
+    except (FileNotFoundError, ValueError) as e:
+        fail("attack", str(e))
+    print(attack.format_attack(rows))
+    print(f"wrote {os.path.join(args.out or args.run_dir, 'attack.csv')}")
+    return 130 if stopped else 0
+
+
+def sweep_command(argv):
+    """`python harlac.py sweep RUN_DIR...`: success over a grid of sigma x V_max -> sweep.csv."""
+    parser = argparse.ArgumentParser(prog="harlac.py sweep", description="Evaluate each run's Team A (mean "
+                                     "actions, DR wind, stage 3, waves on) at every Dryden sigma x wind-speed cap "
+                                     "V_max of a grid (sweep.py) and write sweep.csv.")
+    parser.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run folders of `harlac.py train`")
+    parser.add_argument("--sigma", type=float, nargs="+", default=list(sweep.SWEEP_SIGMAS),
+                        help=f"sigmas in m/s (default {' '.join(map(str, sweep.SWEEP_SIGMAS))})")
+    parser.add_argument("--v-max", type=float, nargs="+", default=list(sweep.SWEEP_V_MAX),
+                        help=f"wind-speed caps in m/s (default {' '.join(map(str, sweep.SWEEP_V_MAX))})")
+    parser.add_argument("--episodes", type=count, default=256, help="episodes per grid point (default 256)")
+    parser.add_argument("--seed", type=non_negative, default=0, help="seed of the evaluation envs (default 0)")
+    parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
+    parser.add_argument("--out", default="sweep.csv", help="the CSV to write (default sweep.csv)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    if min(args.sigma) < 0 or min(args.v_max) <= 0:
+        parser.error("argument --sigma / --v-max: sigmas must be >= 0 and caps > 0")
+    try:
+        rows = sweep.sweep(args.run_dirs, args.sigma, args.v_max, args.episodes, args.num_envs, args.seed,
+                           not args.no_progress)
+    except (FileNotFoundError, ValueError) as e:
+        fail("sweep", str(e))
+    runs.write_csv(args.out, sweep.SWEEP_KEYS, rows)
+    print(f"wrote {args.out}: {len(rows)} rows")
+    return 0
+
+
+COMMANDS = {"train": train_command, "eval": eval_command, "reproduce": reproduce_command, "attack": attack_command,
+            "sweep": sweep_command, "figures": figures_command, "play": play_command}
 
 
 def main(argv=None):
@@ -269,6 +330,8 @@ def main(argv=None):
         print("\nusage: python harlac.py train [--help] [flags]   train a run (see `train --help`)")
         print("       python harlac.py eval RUN_DIR [--help]      evaluate it across sea states")
         print("       python harlac.py reproduce [--help]         every method x seed, then summary.csv")
+        print("       python harlac.py attack RUN_DIR [--help]    how far each wind lowers a frozen Team A")
+        print("       python harlac.py sweep RUN_DIR... [--help]  success over a grid of sigma x V_max")
         print("       python harlac.py figures [--help]           rebuild every figure from results/")
         print("       python harlac.py play RUN_DIR [--help]      watch a trained policy (GIF or GUI)")
         if argv and argv[0] not in ("-h", "--help"):

@@ -46,6 +46,19 @@ from happo import Team, gae, happo_update, load_fitting
 WINDOW_EPISODES = 512  # outcome rates in the log: the last 512 finished episodes
 
 
+def bootstraps_time_outs(cfg):
+    """Whether a time-out bootstraps the value of the episode's last state (DESIGN 4).
+
+    A critic that does not see time (the paper's 60-D and 19-D inputs) faces a task whose
+    time limit it cannot observe, so a time-out is a truncation: the value goes on past it
+    (Pardo et al. 2018, "Time limits in reinforcement learning"). A critic that reads the
+    episode clock (``critic_sees_clock``) learns the time-limited task itself, in which the
+    last step is terminal: there V(final obs, clock = 1) would be a state no critic ever
+    trained on, and the return after a time-out is 0.
+    """
+    return not cfg.critic_sees_clock
+
+
 def mean_terms(term_buf, T):
     """Each reward term's mean over the envs, averaged over the T steps: name -> float. The
     per-step means are added in step order, as a running sum would (the logged values do not
@@ -82,12 +95,14 @@ class Trainer:
         self.window = deque(maxlen=WINDOW_EPISODES)
         self.exposure = Exposure(ce.CONTROL_DT_S)  # Sec. 5.1: what Team A was exposed to, per stage
         self.stopped = False  # set by train(): True if a Ctrl-C ended the run before its budget
+        self.frozen = set()  # teams that act at their means and do not learn (``attack.py``)
 
     # ------------------------------------------------------------- acting
     def act(self, obs, deterministic=False):
         """Every agent's action for a dict of (N, obs) arrays: sampled, or the mean."""
-        return {name: actor.sample(torch.as_tensor(obs[name], dtype=torch.float32), deterministic).numpy()
-                for team in self.teams.values() for name, actor in team.actors.items()}
+        return {name: actor.sample(torch.as_tensor(obs[name], dtype=torch.float32),
+                                   deterministic or k in self.frozen).numpy()
+                for k, team in self.teams.items() for name, actor in team.actors.items()}
 
     @torch.no_grad()
     def evaluate(self, batch):
@@ -108,7 +123,7 @@ class Trainer:
             last = team.critic.value(flat(batch["last_critic_obs"][k])).numpy()
             boot = np.zeros(shape, dtype=np.float32)
             t_idx, n_idx = np.nonzero(batch["truncated"])
-            if len(t_idx):  # bootstrap at a time-out from the episode's last observation (DESIGN 4)
+            if len(t_idx) and bootstraps_time_outs(self.cfg):  # from the episode's last observation (DESIGN 4)
                 boot[t_idx, n_idx] = team.critic.value(flat(batch["final_critic_obs"][k])).numpy()
             following = np.concatenate([batch["value"][k][1:], last[None]], axis=0)  # V(s_{t+1})
             batch["next_value"][k] = np.where(batch["done"] > 0, boot, following)
@@ -177,7 +192,7 @@ class Trainer:
         # have no effect and an update would only spend CPU.
         trainable = {"drone"} if stage.arm_frozen else None
         for k, team in self.teams.items():
-            if k == "B" and not stage.adversary:
+            if (k == "B" and not stage.adversary) or k in self.frozen:
                 continue
             adv, ret = gae(batch["reward"][k], batch["value"][k], batch["next_value"][k], batch["done"],
                            cfg.gamma, cfg.lam)

@@ -222,7 +222,8 @@ def test_actor_inputs_default_is_design_layout_and_option_appends_the_ee_velocit
 
 
 def test_drone_sees_ee_velocity_trains_resumes_and_evaluates(tmp_path):
-    """The switch reaches config.json, a resume keeps it, and eval builds the 26-D actor."""
+    """The switch reaches config.json, a resume keeps it, the run folder loads as a 26-D drone
+    actor (the arm's stays 37-D), and eval plays it (its 4 episodes)."""
     import evaluation
 
     run(tmp_path, "--total-steps", "128", "--drone-sees-ee-velocity")
@@ -231,16 +232,20 @@ def test_drone_sees_ee_velocity_trains_resumes_and_evaluates(tmp_path):
     cfg, resume, _, _ = harlac.parse_train_args(["--resume", str(tmp_path), "--total-steps", "192"])
     assert resume and cfg.drone_sees_ee_velocity
     train.train(cfg, resume=True, progress=False)
+    team, _, _ = runs.load_team(str(tmp_path), "A")
+    inputs = {a: (actor.mean_net[0].in_features, actor.obs_norm.mean.numel()) for a, actor in team.actors.items()}
+    assert inputs == {"drone": (26, 26), "arm": (37, 37)}
     policy = runs.load_policy(str(tmp_path))
     r = evaluation.evaluate_sea_state(policy, 4, episodes=4, num_envs=4, seed=0)
-    assert abs(r["success"] + r["crash"] + r["timeout"] - 1.0) < 1e-9
+    assert r["episodes"] == 4
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert state["teams"]["A"]["actor_drone"]["mean_net.0.weight"].shape == (128, 26)
 
 
 def test_critic_sees_clock_trains_resumes_and_evaluates(tmp_path):
     """The switch widens both critics by the episode clock (62-D, 21-D), which the rollout
-    reads for each observation: 0 at an episode's start, + 1/250 a step until it ends."""
+    reads for each observation: 0 at an episode's start, + 1/250 a step until it ends; the
+    resumed run folder loads as those critics, and eval plays its policy (its 4 episodes)."""
     import evaluation
 
     obs = {"drone": np.zeros((2, 23)), "arm": np.zeros((2, 37)), "wind": np.zeros((2, 19))}
@@ -263,9 +268,12 @@ def test_critic_sees_clock_trains_resumes_and_evaluates(tmp_path):
         np.testing.assert_allclose(clock[1:, :, 0], expected, atol=1e-12)
         assert ((clock[:, :, 1] >= 0) & (clock[:, :, 1] <= 1)).all()
     train.train(cfg, resume=True, progress=False)
+    for name, dim in (("A", 62), ("B", 21)):  # the run folder loads as the widened critics
+        critic = runs.load_team(str(tmp_path), name)[0].critic
+        assert (critic.net[0].in_features, critic.obs_norm.mean.numel()) == (dim, dim), name
     policy = runs.load_policy(str(tmp_path))
     r = evaluation.evaluate_sea_state(policy, 4, episodes=4, num_envs=4, seed=0)
-    assert abs(r["success"] + r["crash"] + r["timeout"] - 1.0) < 1e-9
+    assert r["episodes"] == 4
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert state["teams"]["A"]["critic"]["net.0.weight"].shape[1] == 62
 
@@ -289,3 +297,30 @@ def test_the_paper_critics_by_flag_and_for_runs_older_than_the_clock(tmp_path):
     assert state["teams"]["A"]["critic"]["net.0.weight"].shape[1] == 60
     assert state["teams"]["B"]["critic"]["net.0.weight"].shape[1] == 19
     runs.load_policy(str(tmp_path))  # builds the 60-D critic it loads
+
+
+@pytest.mark.parametrize("clock", [True, False])
+def test_a_time_out_bootstraps_only_where_the_critic_does_not_see_time(tmp_path, clock):
+    """DESIGN 4: a critic without the clock bootstraps a time-out from V(final obs); a critic
+    that reads the clock learns the time-limited task, where the last step is terminal (0)."""
+    cfg = config.TrainConfig(num_envs=2, rollout_steps=2, total_steps=4, out=str(tmp_path), critic_sees_clock=clock)
+    trainer = train.Trainer(cfg)
+    trainer.env.close()
+    dims = config.critic_dims(clock)
+    rng = np.random.default_rng(0)
+    obs = {a: rng.normal(size=(2, 2, d[0])) for a, d in config.team_a_agents().items()}
+    obs["wind"] = rng.normal(size=(2, 2, ce.WIND_OBS_DIM))
+    batch = {"obs": obs, "act": {a: rng.normal(size=(2, 2, d)) for a, d in ce.ACT_DIMS.items()},
+             "critic_obs": {k: rng.normal(size=(2, 2, d)) for k, d in dims.items()},
+             "last_critic_obs": {k: rng.normal(size=(2, d)) for k, d in dims.items()},
+             "final_critic_obs": {k: rng.normal(size=(1, d)) for k, d in dims.items()},
+             "done": np.array([[0.0, 1.0], [1.0, 0.0]], dtype=np.float32),
+             "truncated": np.array([[False, True], [False, False]]),  # env 1 times out at step 0
+             "logp": {}, "value": {}, "next_value": {}}
+    trainer.evaluate(batch)
+    for k, team in trainer.teams.items():
+        final = team.critic.value(torch.as_tensor(batch["final_critic_obs"][k], dtype=torch.float32)).numpy()[0]
+        assert final != 0.0
+        assert batch["next_value"][k][0, 1] == (0.0 if clock else final)
+        assert batch["next_value"][k][1, 0] == 0.0  # env 0 terminated at step 1: never bootstrapped
+        assert batch["next_value"][k][0, 0] == batch["value"][k][1, 0]  # inside an episode: V(s_{t+1})

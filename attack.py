@@ -1,0 +1,188 @@
+"""How far can a wind the rules allow lower a frozen Team A's success? (Sec. 3.2, 3.5)
+
+HARL-AC's claim rests on Team B, the learned wind, finding Team A's weaknesses. ``python
+harlac.py attack RUN_DIR`` measures it: Team A plays its mean actions in stage 3 at one sigma
+(waves on), against each of these winds, on the same seeds and episode counts:
+
+| wind                  | what blows                                                        |
+|-----------------------|-------------------------------------------------------------------|
+| ``zero``              | the adversarial wind model with a zero action: Dryden turbulence only |
+| ``dr``                | the two-process DR wind of the evaluation (Sec. 4.1)             |
+| ``push-away``         | action = -3 unit(goal_delta): saturated away from the goal        |
+| ``push-along-velocity`` | action = 3 unit(drone_lin_vel): saturated along the drone's motion |
+| ``learned``           | the run's own wind actor at its mean (harl-ac runs only)          |
+| ``fresh``             | a new wind agent trained ``--steps`` against the frozen Team A with the kit's HAPPO, then played at its mean |
+
+A scripted wind is a one-line rule that knows nothing of the policy it plays against; a
+learner that does not get at least as far as the best of them has not learned to attack.
+
+| symbol                     | code name                 | units |
+|----------------------------|---------------------------|-------|
+| unit(v) = v / abs(v)       | ``unit``                  | -     |
+| wind action (before the clip to [-1, 1]) | ``push_away``, ``push_along_velocity`` | - |
+"""
+
+import math
+import os
+import signal
+import time
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+import catch_env as ce
+import runs
+from config import TrainConfig
+from evaluation import play_counted
+from train import WINDOW_EPISODES, StopRequest, Trainer
+
+ATTACK_STAGE = 3  # the full task: waves on (Table 1)
+PUSH_GAIN = 3.0  # a scripted wind's raw action: 3 x a unit vector, so its large components saturate
+WINDS = ("zero", "dr", "push-away", "push-along-velocity", "learned", "fresh")
+ATTACK_KEYS = ("wind", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s",
+               *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), "checkpoint_step")
+ATTACK_PROGRESS_KEYS = ("iteration", "env_step", "success", "crash", "timeout", "episodes", "wind_std",
+                        "wind_policy_loss", "wind_entropy", "wind_approx_kl", "value_loss_B", "steps_per_s", "wall_s")
+
+
+def unit(v):
+    """Rows of v scaled to length 1, (N, 3); a zero row stays zero."""
+    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.divide(v, norm, out=np.zeros_like(v, dtype=float), where=norm > 0)
+
+
+def push_away(obs):
+    """The scripted wind that blows the drone away from the goal: -3 unit(goal_delta), (N, 3)."""
+    return -PUSH_GAIN * unit(obs["wind"][:, ce.WIND_OBS["goal_delta"]])
+
+
+def push_along_velocity(obs):
+    """The scripted wind that blows along the drone's motion: 3 unit(drone_lin_vel), (N, 3)."""
+    return PUSH_GAIN * unit(obs["wind"][:, ce.WIND_OBS["drone_lin_vel"]])
+
+
+def zero_wind(obs):
+    return np.zeros((len(obs["wind"]), ce.WIND_ACT_DIM))
+
+
+def actor_wind(actor):
+    """A wind actor played at its mean: obs -> wind action (N, 3)."""
+    def wind(obs):
+        return actor.sample(torch.as_tensor(obs["wind"], dtype=torch.float32), deterministic=True).numpy()
+    return wind
+
+
+def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None):
+    """Team A's rates at ``sigma`` in stage 3 against one wind: a function obs -> wind action,
+    or ``"dr"`` for the DR wind. Returns play_counted's row."""
+    method = "dr" if wind == "dr" else "harl-ac"
+    env = ce.CatchEnv(num_envs, stage=ATTACK_STAGE, method=method, seed=seed, sigma=sigma)
+
+    def policy(obs):
+        actions = team_a(obs)
+        if method == "harl-ac":
+            actions["wind"] = wind(obs)
+        return actions
+
+    try:
+        return play_counted(policy, env, episodes, on_step)
+    finally:
+        env.close()
+
+
+def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress_csv=None, progress=True, stop=None):
+    # A Trainer for the wind alone: its own Team A is replaced by the run's, which only acts.
+    """A new wind agent trained with HAPPO (Team B's PPO and critic, the run's HAPPOConfig and
+    critic inputs) against the run's Team A, frozen at its mean actions, in stage 3 at a fixed
+    sigma (no curriculum). Returns (the wind actor, the rows of its learning curve); each row
+    also goes to ``progress_csv`` as it is made."""
+    run_cfg = runs.read_config(run_dir)
+    cfg = TrainConfig(method="harl-ac", seed=seed, num_envs=num_envs, total_steps=steps, rollout_steps=run_cfg.rollout_steps,
+                      out=os.path.dirname(progress_csv or run_dir) or ".",
+                      drone_sees_ee_velocity=run_cfg.drone_sees_ee_velocity,
+                      critic_sees_clock=run_cfg.critic_sees_clock, happo=run_cfg.happo)
+    trainer = Trainer(cfg)
+    trainer.teams["A"] = runs.load_team(run_dir, "A", checkpoint)[0]
+    trainer.frozen, trainer.curriculum = {"A"}, None
+    trainer.stage, trainer.sigma = ATTACK_STAGE, sigma
+    obs = trainer.env.set_stage(ATTACK_STAGE, sigma)
+    if progress_csv and os.path.exists(progress_csv):
+        os.remove(progress_csv)
+    rows, window = [], []
+    bar = tqdm(total=steps, unit="step", unit_scale=True, disable=not progress, desc="fresh wind")
+    start = time.perf_counter()
+    try:
+        while trainer.env_step < steps and not (stop and stop.requested):
+            t0 = time.perf_counter()
+            batch, outcomes, obs = trainer.rollout(obs)
+            logs = trainer.update(batch)
+            trainer.iteration += 1
+            trainer.env_step += cfg.steps_per_iter
+            window = (window + outcomes)[-WINDOW_EPISODES:]
+            rates = np.array([o[:3] for o in window], dtype=float).mean(0) if window else np.full(3, math.nan)
+            wind_actor = trainer.teams["B"].actors["wind"]
+            row = {"iteration": trainer.iteration, "env_step": trainer.env_step, "success": rates[0],
+                   "crash": rates[1], "timeout": rates[2], "episodes": len(outcomes),
+                   "wind_std": float(wind_actor.std_log().detach().exp().mean()), **logs,
+                   "steps_per_s": cfg.steps_per_iter / (time.perf_counter() - t0), "wall_s": time.perf_counter() - start}
+            rows.append(row)
+            if progress_csv:
+                runs.append_csv(progress_csv, ATTACK_PROGRESS_KEYS, row)
+            bar.update(cfg.steps_per_iter)
+            bar.set_postfix_str(f"Team A success {row['success']:.2f}, wind std {row['wind_std']:.2f}")
+    finally:
+        bar.close()
+        trainer.env.close()
+    return trainer.teams["B"].actors["wind"], rows
+
+
+def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, seed=0, num_envs=64, winds=WINDS,
+           out=None, progress=True):
+    """Play every wind of ``winds`` against the run's frozen Team A; write ``attack.csv`` (and the
+    fresh agent's ``attack_progress.csv``) in ``out`` (default: the run folder). Returns the rows.
+    A Ctrl-C stops after the current part, keeping the rows already played."""
+    checkpoint = checkpoint or os.path.join(run_dir, "checkpoint.pt")
+    team_a_policy = runs.load_policy(run_dir, checkpoint=checkpoint)
+    state = runs.load_checkpoint(checkpoint)
+    sigma = float(state["sigma"]) if sigma is None else float(sigma)
+    if "learned" in winds and "B" not in state["teams"]:
+        winds = tuple(w for w in winds if w != "learned")  # dr and baseline-ss4 runs have no wind agent
+        print(f"{checkpoint} has no wind agent (a {runs.read_config(run_dir).method} run): no `learned` row")
+    out = out or run_dir
+    os.makedirs(out, exist_ok=True)
+    scripted = {"zero": zero_wind, "dr": "dr", "push-away": push_away, "push-along-velocity": push_along_velocity}
+    rows, stop = [], StopRequest()
+    previous = signal.signal(signal.SIGINT, stop)
+    try:
+        for name in winds:
+            if stop.requested:
+                break
+            if name == "learned":
+                wind = actor_wind(runs.load_team(run_dir, "B", checkpoint)[0].actors["wind"])
+            elif name == "fresh":
+                actor, _ = train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed,
+                                            os.path.join(out, "attack_progress.csv"), progress, stop)
+                if stop.requested:
+                    break
+                wind = actor_wind(actor)
+            else:
+                wind = scripted[name]
+            quota = math.ceil(episodes / num_envs) * num_envs
+            with tqdm(total=quota, unit="episode", disable=not progress, desc=name) as bar:
+                r = play_wind(team_a_policy, wind, sigma, episodes, num_envs, seed, bar.update)
+            rows.append({"wind": name, "sigma": sigma, **r, "checkpoint_step": team_a_policy.env_step})
+            runs.write_csv(os.path.join(out, "attack.csv"), ATTACK_KEYS, rows)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if stop.requested:
+        print(f"interrupted: {os.path.join(out, 'attack.csv')} keeps the {len(rows)} wind(s) played")
+    return rows, stop.requested
+
+
+def format_attack(rows):
+    lines = [f"{'wind':>20} {'sigma':>6} {'episodes':>8} {'success':>8} {'crash':>6} {'timeout':>8}"]
+    for r in rows:
+        lines.append(f"{r['wind']:>20} {r['sigma']:>6.2f} {r['episodes']:>8} {r['success']:>8.3f} "
+                     f"{r['crash']:>6.3f} {r['timeout']:>8.3f}")
+    return "\n".join(lines)

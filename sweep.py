@@ -1,0 +1,63 @@
+"""Where does each policy break? Evaluation over a grid of Dryden sigma x wind-speed cap V_max.
+
+The paper's out-of-distribution test (Sec. 4.3) raises sigma alone. With the evaluation's
+V_max of 13 m/s the wind sits at that clamp most of the time from sea state 7 on, so sea
+states 7, 8 and 10 are nearly one condition. ``python harlac.py sweep RUN_DIR...`` evaluates
+each run's Team A (mean actions) in the evaluation conditions (stage 3, the DR wind, waves on,
+the same seeds for every run) at every (sigma, V_max) of the grid, into ``sweep.csv``; ``python
+harlac.py figures`` draws ``figures/robustness.png`` from it.
+
+| symbol   | code name     | units |
+|----------|---------------|-------|
+| sigma    | ``sigma``     | m/s   |
+| V_max    | ``v_max``     | m/s (the stage-3 cap of ``wind.WindConstants.v_max_mps``) |
+"""
+
+import dataclasses
+import math
+
+from tqdm import tqdm
+
+import catch_env as ce
+import runs
+from evaluation import EVAL_STAGE, play_counted
+from wind import WIND
+
+SWEEP_SIGMAS = (4.0, 7.0, 16.0, 25.0, 40.0)  # the sigmas of sea states 4, 5, 7, 8, 10
+SWEEP_V_MAX = (8.0, 13.0, 18.0, 23.0, 28.0)  # 13 is the evaluation's cap (WindConstants.v_max_mps)
+SWEEP_KEYS = ("run", "method", "seed", "sigma", "v_max", "episodes", "success", "crash", "timeout")
+
+
+def wind_with_cap(v_max):
+    """The kit's wind constants with stage 3's V_max replaced."""
+    caps = list(WIND.v_max_mps)
+    caps[EVAL_STAGE] = float(v_max)
+    return dataclasses.replace(WIND, v_max_mps=tuple(caps))
+
+
+def sweep_run(run_dir, sigmas, v_maxes, episodes, num_envs=64, seed=0, on_step=None):
+    """One run's rows: its Team A at every (sigma, V_max), DR wind, stage 3."""
+    cfg, policy = runs.read_config(run_dir), runs.load_policy(run_dir)
+    rows = []
+    for sigma in sigmas:
+        for v_max in v_maxes:
+            env = ce.CatchEnv(num_envs, stage=EVAL_STAGE, method="dr", seed=seed, sigma=sigma,
+                              wind_constants=wind_with_cap(v_max))
+            try:
+                r = play_counted(policy, env, episodes, on_step)
+            finally:
+                env.close()
+            rows.append({"run": run_dir, "method": cfg.method, "seed": cfg.seed, "sigma": sigma, "v_max": v_max,
+                         **{k: r[k] for k in ("episodes", "success", "crash", "timeout")}})
+    return rows
+
+
+def sweep(run_dirs, sigmas=SWEEP_SIGMAS, v_maxes=SWEEP_V_MAX, episodes=256, num_envs=64, seed=0, progress=True):
+    """Every run's rows, in order (``sweep_run``), with one progress bar over all episodes."""
+    quota = math.ceil(episodes / num_envs) * num_envs
+    rows = []
+    with tqdm(total=quota * len(sigmas) * len(v_maxes) * len(run_dirs), unit="episode", disable=not progress) as bar:
+        for run in run_dirs:
+            bar.set_postfix_str(run)
+            rows += sweep_run(run, sigmas, v_maxes, episodes, num_envs, seed, bar.update)
+    return rows

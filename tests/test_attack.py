@@ -1,0 +1,123 @@
+"""`harlac.py attack` and `harlac.py sweep`: the scripted winds, and both commands end to end on
+a tiny trained run, real PyBullet."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+import attack
+import catch_env as ce
+import harlac
+import runs
+import sweep
+from wind import target_wind
+
+vectors = arrays(float, (4, 3), elements=st.floats(-50.0, 50.0).filter(lambda x: x == 0 or abs(x) > 1e-150))
+
+
+def wind_obs(goal_delta, vel):
+    obs = np.zeros((len(goal_delta), ce.WIND_OBS_DIM))
+    obs[:, ce.WIND_OBS["goal_delta"]] = goal_delta
+    obs[:, ce.WIND_OBS["drone_lin_vel"]] = vel
+    return {"wind": obs}
+
+
+@given(vectors, vectors)
+def test_scripted_winds_push_away_from_the_goal_and_along_the_velocity(goal_delta, vel):
+    """push-away is -3 unit(goal_delta), push-along-velocity 3 unit(drone_lin_vel); a zero
+    vector gives no push."""
+    obs = wind_obs(goal_delta, vel)
+    away, along = attack.push_away(obs), attack.push_along_velocity(obs)
+    for a, v, sign in ((away, goal_delta, -1.0), (along, vel, 1.0)):
+        n = np.linalg.norm(v, axis=1)
+        moving = n > 0
+        np.testing.assert_allclose(np.linalg.norm(a[moving], axis=1), 3.0, rtol=1e-9)
+        np.testing.assert_allclose(a[moving], sign * 3.0 * v[moving] / n[moving, None], rtol=1e-9, atol=1e-12)
+        assert (a[~moving] == 0).all()
+
+
+def test_a_scripted_push_saturates_its_large_components():
+    """The env clips a wind action to [-1, 1]: a push of 3 along an axis is a full action, and
+    its target wind is V_max tanh(1) on that axis, away from the goal."""
+    obs = wind_obs(np.array([[2.0, 0.0, 0.0], [0.0, 0.0, -0.5]]), np.array([[0.0, 1.0, 0.0], [1.0, 1.0, 0.0]]))
+    away = np.clip(attack.push_away(obs), -1, 1)
+    np.testing.assert_array_equal(away, [[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    along = np.clip(attack.push_along_velocity(obs), -1, 1)
+    np.testing.assert_allclose(along, [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0]])
+    np.testing.assert_allclose(target_wind(away, 13.0)[0], [-13.0 * np.tanh(1.0), 0.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    assert harlac.main(["train", "--num-envs", "4", "--rollout-steps", "16", "--total-steps", "64",
+                        "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+def test_attack_end_to_end_writes_every_wind_and_the_fresh_agents_curve(tiny_run, tmp_path):
+    out = tmp_path / "attack"
+    code = harlac.main(["attack", str(tiny_run), "--steps", "128", "--episodes", "4", "--num-envs", "4",
+                        "--sigma", "7", "--out", str(out), "--no-progress"])
+    assert code == 0
+    rows = runs.read_csv(out / "attack.csv")
+    assert [r["wind"] for r in rows] == list(attack.WINDS)
+    for r in rows:
+        assert int(r["episodes"]) == 4 and float(r["sigma"]) == 7.0
+        counts = [round(float(r[k]) * 4) for k in ("success", "crash", "timeout")]
+        assert sum(counts) == 4
+    curve = runs.read_csv(out / "attack_progress.csv")
+    assert [int(r["env_step"]) for r in curve] == [64, 128]  # 4 envs x 16 steps per iteration
+    assert all(float(r["wind_std"]) > 0 for r in curve)
+
+
+def test_attack_of_a_run_without_a_wind_agent_leaves_out_the_learned_row(tmp_path, capsys):
+    run = tmp_path / "dr"
+    assert harlac.main(["train", "--method", "dr", "--num-envs", "4", "--rollout-steps", "16", "--total-steps", "64",
+                        "--out", str(run), "--no-progress"]) == 0
+    rows, stopped = attack.attack(str(run), steps=64, episodes=4, num_envs=4, winds=("zero", "learned"),
+                                  progress=False)
+    assert not stopped and [r["wind"] for r in rows] == ["zero"]
+    assert "no wind agent" in capsys.readouterr().out
+
+
+def test_the_fresh_wind_learns_and_team_a_does_not(tiny_run):
+    """Training the fresh wind changes its actor and leaves the frozen Team A as it was."""
+    import torch
+
+    before = runs.load_team(str(tiny_run), "A")[0]
+    actor, rows = attack.train_fresh_wind(str(tiny_run), None, 7.0, 128, 4, 0, progress=False)
+    after = runs.load_team(str(tiny_run), "A")[0]  # the run's files are not written
+    fresh = type(actor)(ce.WIND_OBS_DIM, ce.WIND_ACT_DIM, before.cfg)
+    assert any(not torch.equal(p, q) for p, q in zip(actor.mean_net.parameters(), fresh.mean_net.parameters())) \
+        or not torch.equal(actor.log_std, fresh.log_std)
+    for a in before.actors:
+        for p, q in zip(before.actors[a].parameters(), after.actors[a].parameters()):
+            assert torch.equal(p, q)
+    assert len(rows) == 2
+
+
+def test_sweep_end_to_end_covers_the_grid_in_order(tiny_run, tmp_path):
+    out = tmp_path / "sweep.csv"
+    assert harlac.main(["sweep", str(tiny_run), "--sigma", "0", "16", "--v-max", "6", "20", "--episodes", "4",
+                        "--num-envs", "4", "--out", str(out), "--no-progress"]) == 0
+    rows = runs.read_csv(out)
+    assert [(float(r["sigma"]), float(r["v_max"])) for r in rows] == [(0, 6), (0, 20), (16, 6), (16, 20)]
+    assert all(r["method"] == "harl-ac" and int(r["episodes"]) == 4 for r in rows)
+
+
+def test_the_sweep_cap_replaces_stage_3s_v_max_only():
+    c = sweep.wind_with_cap(21.0)
+    assert c.v_max(3) == 21.0 and c.v_max(2) == 10.0 and c.tau_s == 4.0
+    env = ce.CatchEnv(2, stage=3, method="dr", seed=0, sigma=400.0, wind_constants=c)
+    try:
+        obs = env.reset()
+        speeds = []
+        for _ in range(20):
+            obs, *_, info = env.step({"drone": np.zeros((2, 4)), "arm": np.zeros((2, 6))})
+            speeds.append(np.linalg.norm(info["wind"], axis=1))
+        assert np.max(speeds) == pytest.approx(21.0) and np.max(speeds) > 13.0  # the clamp moved
+    finally:
+        env.close()
