@@ -218,9 +218,11 @@ def figures_command(argv):
                                      "figures/make_figures.py for the list.")
     parser.add_argument("--results", default="results", help="folder of the run folders (default results)")
     parser.add_argument("--out", default="figures", help="where the PNGs go (default figures)")
+    parser.add_argument("--sweep", default=None, help="sweep.csv of `harlac.py sweep` for robustness.png "
+                        "(default RESULTS/sweep.csv, where it exists)")
     args = parser.parse_args(argv)
     try:
-        paths = make_figures.make_all(args.results, args.out)
+        paths = make_figures.make_all(args.results, args.out, args.sweep)
     except make_figures.MissingResults as e:
         print(f"harlac.py figures: {e}", file=sys.stderr)
         return 1

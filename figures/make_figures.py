@@ -14,6 +14,7 @@
 | ``eq_stage_ema.png``         | Sec. 3.4                 | ``curriculum.StageCurriculum``          |
 | ``eq_sigma_rule.png``        | Sec. 3.5                 | ``curriculum.sigma_update``             |
 | ``exposure.png``             | Sec. 5.1 (open question) | runs' exposure.csv, eval_exposure.csv   |
+| ``robustness.png``           | Sec. 4.3, beyond sigma   | ``sweep.csv`` (``harlac.py sweep``)     |
 
 A run folder is ``<method>-seed<k>`` under ``--results``; every such folder must hold the
 CSVs its figures read, and a missing one is an error that says how it is made. Methods
@@ -27,43 +28,17 @@ import os
 import re
 import sys
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-import curriculum  # noqa: E402
 import exposure as ex  # noqa: E402
-import sea  # noqa: E402
-import wind  # noqa: E402
 from catch_env import METHODS  # noqa: E402
-from reproduce import METRICS, final_transition_steps, mean_ci, read_csv, trained_steps  # noqa: E402
-
-LABELS = {"harl-ac": "HARL-AC (adversarial)", "dr": "DR (stochastic)", "baseline-ss4": "Baseline SS4"}
-COLORS = {"harl-ac": "tab:red", "dr": "tab:blue", "baseline-ss4": "tab:gray"}
-DPI = 80
-
-
-class MissingResults(Exception):
-    """A CSV a figure needs is not there; the message says which command writes it."""
-
-
-def read_needed_csv(path, how):
-    """Rows of a CSV a figure needs; ``how`` says how the file is made, for the error."""
-    if not os.path.exists(path):
-        raise MissingResults(f"{path} is missing: {how}.")
-    return read_csv(path)
-
-
-def made_by_train(run):
-    return f"it is written by `python harlac.py train --out {run}` (is {run} a run folder?)"
-
-
-def made_by_eval(run):
-    return f"run `python harlac.py eval {run}`"
-
+from figures.common import COLORS, LABELS, MissingResults, made_by_eval, made_by_train, plt, read_needed_csv, save  # noqa: E402
+from figures.robustness import robustness  # noqa: E402
+from figures.equations import eq_deck_motion, eq_dr_wind, eq_dryden, eq_pm_spectrum, eq_sigma_rule, eq_stage_ema  # noqa: E402
+from reproduce import METRICS, final_transition_steps, mean_ci  # noqa: E402
+from runs import trained_steps  # noqa: E402
 
 def still_training(run):
     """(steps trained, budget) of a run whose checkpoint is short of its config's
@@ -92,13 +67,6 @@ def find_runs(results):
         raise MissingResults(f"no run folders <method>-seed<k> under {results}; "
                              "`python harlac.py reproduce` (or train + eval) makes them.")
     return runs
-
-
-def save(fig, out, name):
-    path = os.path.join(out, name)
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
 
 
 # ----------------------------------------------------------------- Fig. 1
@@ -243,183 +211,6 @@ def fig3_sea_states(runs, results, out):
     return save(fig, out, "fig3_sea_states.png")
 
 
-# ----------------------------------------------------------------- equations
-def eq_dryden(out, seed=0):
-    """Sec. 3.2 Step 2: Dryden sample paths, and the lag-k autocorrelation (1 - alpha)^k."""
-    c = wind.WIND
-    alpha, rng = c.alpha_dryden, np.random.default_rng(seed)
-    steps, n = 30_000, 64
-    x = np.zeros((steps, n))
-    state = np.zeros(n)
-    for t in range(steps):
-        state = wind.dryden_step(state, rng.standard_normal(n), 1.0, alpha)
-        x[t] = state
-    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4))
-    t_s = np.arange(1500) * c.dt_s
-    for sigma in (2.0, 4.0, 7.0):
-        a.plot(t_s, sigma * x[-1500:, int(sigma)], lw=1, label=f"sigma = {sigma:g} m/s")
-    a.set_xlabel("time (s)")
-    a.set_ylabel("x_turb, one axis (m/s)")
-    a.set_title(f"Dryden turbulence, alpha = V dt / L = {alpha:.4f}", fontsize=10)
-    a.legend(fontsize=8)
-    z = x[2000:] - x[2000:].mean(0)
-    lags = np.arange(0, 1001, 20)
-    acf = [float(np.mean(z[: len(z) - k] * z[k:]) / np.mean(z * z)) for k in lags]
-    b.plot(lags * c.dt_s, acf, "o", ms=3, label="sample autocorrelation (64 paths)")
-    b.plot(lags * c.dt_s, (1 - alpha) ** lags, "k-", lw=1, label="(1 - alpha)^k")
-    b.set_xlabel("lag (s)")
-    b.set_ylabel("autocorrelation")
-    b.set_title(f"stationary variance sigma^2 / (1 - alpha/2): sample {np.var(z):.3f} vs "
-                f"{1 / (1 - alpha / 2):.3f} (sigma = 1)", fontsize=9)
-    b.legend(fontsize=8)
-    for ax in (a, b):
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    return save(fig, out, "eq_dryden.png")
-
-
-def eq_dr_wind(out, seed=0):
-    """Sec. 4.1: the DR wind, slow thermals (L_slow = 2L) plus fast micro-turbulence (0.2 L)."""
-    w, rng = wind.StochasticWind(1), np.random.default_rng(seed)
-    steps = 3000
-    slow, fast, total = np.zeros(steps), np.zeros(steps), np.zeros(steps)
-    for t in range(steps):
-        v = w.step(7.0, 3, rng)
-        slow[t], fast[t], total[t] = w.x_slow[0, 0], w.x_fast[0, 0], v[0, 0]
-    t_s = np.arange(steps) * wind.WIND.dt_s
-    fig, ax = plt.subplots(figsize=(10, 3.8))
-    ax.plot(t_s, slow, lw=1.2, label=f"x_slow (L = {wind.WIND.slow_scale * wind.WIND.length_scale_m:g} m)")
-    ax.plot(t_s, fast, lw=0.7, label=f"x_fast (L = {wind.WIND.fast_scale * wind.WIND.length_scale_m:g} m)")
-    ax.plot(t_s, total, "k", lw=0.8, alpha=0.7, label="v (sum, |v| <= V_max)")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("wind, x axis (m/s)")
-    ax.set_title("DR wind at sigma = 7 (stage 3): two Dryden processes of sigma / sqrt(2) each", fontsize=10)
-    ax.legend(fontsize=8, ncol=3)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    return save(fig, out, "eq_dr_wind.png")
-
-
-def eq_pm_spectrum(out):
-    """Sec. 3.2: the Pierson-Moskowitz spectrum for several sea states U, with the 8 sampled
-    components A_i = sqrt(2 S(w_i) dw) that drive the deck."""
-    omega = np.linspace(0.2, 3.2, 600)
-    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4))
-    for u in (6.0, 8.0, 10.0, 13.0):
-        line, = a.plot(omega, sea.pierson_moskowitz(omega, u), lw=1.2, label=f"U = {u:g} m/s")
-        a.plot(sea.FREQUENCIES, sea.pierson_moskowitz(sea.FREQUENCIES, u), "o", color=line.get_color(), ms=4)
-        b.stem(sea.FREQUENCIES + 0.02 * (u - 10), sea.wave_amplitudes(np.array([u]))[0], linefmt=line.get_color(),
-               markerfmt="o", basefmt=" ", label=f"U = {u:g} m/s")
-    a.set_xlabel("omega (rad/s)")
-    a.set_ylabel("S(omega) (m^2 s)")
-    a.set_title("Pierson-Moskowitz spectrum; dots: the 8 sampled frequencies", fontsize=10)
-    b.set_xlabel("omega_i (rad/s)")
-    b.set_ylabel("A_i (m)")
-    b.set_title("component amplitudes A_i = sqrt(2 S(omega_i) d omega)", fontsize=10)
-    for ax in (a, b):
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    return save(fig, out, "eq_pm_spectrum.png")
-
-
-def eq_deck_motion(out, seed=0, wind_speed=10.0):
-    """Sec. 3.2 and Table 1: the deck's 5-DOF motion in each stage for a steady 10 m/s wind;
-    stages 0-2 are gated to exactly zero (the sea state U is filtered all the same)."""
-    steps = 1500
-    fig, axes = plt.subplots(5, 1, figsize=(10, 9), sharex=True)
-    t_s = np.arange(steps) * sea.CONTROL_DT_S
-    for stage in range(4):
-        s = sea.Sea(1)
-        s.reset([0], np.random.default_rng(seed))
-        motion = np.array([s.step(np.array([wind_speed]), t, stage)[0] for t in t_s])  # (T, 5)
-        for d, ax in enumerate(axes):
-            ax.plot(t_s, motion[:, d], lw=1.5 if stage == 3 else 1, label=f"stage {stage}")
-    units = ("m", "m", "m", "rad", "rad")
-    for ax, name, unit in zip(axes, sea.DOF_NAMES, units):
-        ax.set_ylabel(f"{name} ({unit})")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, ncol=4)
-    axes[0].set_title(f"deck motion for a steady {wind_speed:g} m/s wind: ocean only in stage 3 (Table 1)",
-                      fontsize=10)
-    axes[-1].set_xlabel("time (s)")
-    fig.tight_layout()
-    return save(fig, out, "eq_deck_motion.png")
-
-
-def eq_stage_ema(out):
-    """Sec. 3.4: the asymmetric EMA (beta 0.02 up, 0.10 down) of the batch success rate with
-    warm-up; a competent policy advances, a collapse retreats."""
-    sched = [0.9] * 60 + [0.1] * 25 + [0.85] * 60  # success rate of each 512-episode batch
-    cur = curriculum.StageCurriculum()
-    for b, r in enumerate(sched):
-        successes = np.zeros(curriculum.BATCH_EPISODES, dtype=bool)
-        successes[: round(r * curriculum.BATCH_EPISODES)] = True
-        cur.record(successes, b)
-    h = cur.history
-    fig, ax = plt.subplots(figsize=(10, 4))
-    x = [e["batch"] for e in h]
-    ax.plot(x, [e["success_rate"] for e in h], ".", color="0.5", ms=4, label="batch success rate r")
-    ax.plot(x, [e["r_bar"] for e in h], color="tab:purple", lw=1.5, label="r_bar (EMA)")
-    ax.axhline(curriculum.ADVANCE_THRESHOLD, color="tab:green", ls="--", lw=1, label="advance 0.6")
-    ax.axhline(curriculum.RETREAT_THRESHOLD, color="tab:red", ls="--", lw=1, label="retreat 0.3")
-    ax2 = ax.twinx()
-    ax2.step(x, [e["stage"] for e in h], where="post", color="k", lw=1, label="stage")
-    ax2.set_ylabel("stage")
-    ax2.set_yticks(range(4))
-    warm = [e["batch"] for e in h if e["warmup"]]
-    ax.plot(warm, [0.02] * len(warm), "|", color="tab:orange", label="warm-up batch (no update)")
-    ax.set_xlabel("batch of 512 episodes")
-    ax.set_ylabel("rate")
-    ax.set_ylim(0, 1)
-    ax.set_title("stage curriculum on a scripted success sequence: advance, collapse, retreat, "
-                 "recovery", fontsize=10)
-    ax.legend(fontsize=7, loc="center right")
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    return save(fig, out, "eq_stage_ema.png")
-
-
-def eq_sigma_rule(out, runs=None):
-    """Sec. 3.5: sigma under the bidirectional rule, for a toy adversary whose win rate
-    rises with sigma (R_adv = sigma / 10 plus noise), and in the training run(s) if given."""
-    stage = curriculum.get_stage(3)
-    rng = np.random.default_rng(0)
-    sigmas, wins, s = [], [], stage.sigma_min
-    for _ in range(200):
-        r_adv = float(np.clip(s / 10 + rng.normal(0, 0.05), 0, 1))
-        sigmas.append(s)
-        wins.append(r_adv)
-        s = curriculum.sigma_update(s, r_adv, stage.sigma_min, stage.sigma_max)
-    fig, axes = plt.subplots(1, 2 if runs else 1, figsize=(12 if runs else 7, 4), squeeze=False)
-    a = axes[0, 0]
-    a.plot(sigmas, label="sigma")
-    a.plot(np.array(wins) * 10, ".", ms=3, color="0.5", label="10 R_adv (toy: R_adv ~ sigma / 10)")
-    band = curriculum.ADV_TARGET + np.array([-1, 1]) * curriculum.ADV_BAND
-    a.axhspan(*(10 * band), color="tab:green", alpha=0.1, label="10 x [0.2, 0.4]: sigma holds")
-    a.axhline(stage.sigma_max, color="k", ls=":", lw=1, label="stage-3 bounds")
-    a.axhline(stage.sigma_min, color="k", ls=":", lw=1)
-    a.set_xlabel("batch")
-    a.set_ylabel("sigma (m/s)")
-    a.set_title("bidirectional sigma rule, toy adversary", fontsize=10)
-    a.legend(fontsize=7)
-    a.grid(alpha=0.3)
-    if runs:
-        b = axes[0, 1]
-        for r in runs:
-            rows = read_needed_csv(os.path.join(r, "progress.csv"), made_by_train(r))
-            x = [int(row["env_step"]) / 1e6 for row in rows]
-            b.plot(x, [float(row["sigma"]) for row in rows], lw=1, label=f"sigma, {os.path.basename(r)}")
-            b.plot(x, [float(row["stage"]) for row in rows], lw=0.8, ls="--", color="k")
-        b.set_xlabel("env steps (millions)")
-        b.set_ylabel("sigma (m/s); dashed: stage")
-        b.set_title("sigma in the HARL-AC training run(s)", fontsize=10)
-        b.legend(fontsize=7)
-        b.grid(alpha=0.3)
-    fig.tight_layout()
-    return save(fig, out, "eq_sigma_rule.png")
-
-
 # ----------------------------------------------------------------- exposure (Sec. 5.1)
 EXPOSURE_GROUPS = (("exposure.csv", "stage 2", "training, stage 2"),
                    ("exposure.csv", "stage 3", "training, stage 3"),
@@ -480,8 +271,9 @@ def fig_exposure(runs, out):
 
 
 # ----------------------------------------------------------------- all
-def make_all(results="results", out="figures"):
-    """Rebuild every figure; returns the PNG paths. Raises MissingResults with the fix."""
+def make_all(results="results", out="figures", sweep_csv=None):
+    """Rebuild every figure; returns the PNG paths. Raises MissingResults with the fix.
+    ``sweep_csv`` (default ``<results>/sweep.csv``, where it exists) draws robustness.png."""
     os.makedirs(out, exist_ok=True)
     runs = find_runs(results)
     missing = [m for m in METHODS if m not in runs]
@@ -490,6 +282,11 @@ def make_all(results="results", out="figures"):
     paths = [fig1_flowchart(out), fig2_training(runs, out), fig3_sea_states(runs, results, out)]
     paths += [eq_dryden(out), eq_dr_wind(out), eq_pm_spectrum(out), eq_deck_motion(out), eq_stage_ema(out),
               eq_sigma_rule(out, runs.get("harl-ac")), fig_exposure(runs, out)]
+    default_sweep = os.path.join(results, "sweep.csv")
+    if sweep_csv or os.path.exists(default_sweep):
+        paths.append(robustness(sweep_csv or default_sweep, out))
+    else:
+        print(f"no {default_sweep} (`python harlac.py sweep RUN_DIR... --out {default_sweep}`): no robustness.png")
     return paths
 
 

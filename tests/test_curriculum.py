@@ -5,7 +5,6 @@ oracle loop written from the paper's rule, on scripted and on random success-rat
 """
 
 import json
-import math
 
 import numpy as np
 import pytest
@@ -81,8 +80,8 @@ def test_stage_rejects_bounds_that_do_not_hold_the_spawn():
 def test_ema_update_is_asymmetric(r_bar, r):
     """Sec. 3.4: beta = 0.02 when r > r_bar (slow rise), 0.10 when r <= r_bar (fast fall), r == r_bar too."""
     beta = 0.02 if r > r_bar else 0.10
-    assert cur.ema_update(r_bar, r) == (1 - beta) * r_bar + beta * r
     assert min(r_bar, r) - 1e-15 <= cur.ema_update(r_bar, r) <= max(r_bar, r) + 1e-15
+    assert cur.ema_update(r_bar, r) == (1 - beta) * r_bar + beta * r
 
 
 @given(st.integers(0, 3), st.floats(0.0, 1.0))
@@ -113,17 +112,14 @@ def test_scripted_sequence_advances_retreats_and_warms_up():
     so the first batch after each warm-up retreats again: 83 (2 -> 1) and 89 (1 -> 0).
     """
     rates = [1.0] * 46 + [0.0] * 5 + [1.0] + [0.0] * 5 + [1.0] + [0.0] * 5 + [1.0] * 6 + [0.0] * 30
-    k_star = math.ceil(math.log(0.4) / math.log(0.98))
-    assert k_star == 46
     c = cur.StageCurriculum()
     stages_after = []
     for b, r in enumerate(rates):
         c.record(batch(r, seed=b), env_step=1000 * (b + 1))
         stages_after.append(c.stage)
-    rows, expected = oracle(rates)
+    expected = [(46, 0, 1), (52, 1, 2), (58, 2, 3), (77, 3, 2), (83, 2, 1), (89, 1, 0)]  # by hand, above
     assert [(t["batch"], t["from_stage"], t["to_stage"]) for t in c.transitions] == expected
-    assert expected[:3] == [(46, 0, 1), (52, 1, 2), (58, 2, 3)]
-    assert expected[3:] == [(77, 3, 2), (83, 2, 1), (89, 1, 0)]
+    rows, _ = oracle(rates)
     assert c.stage == 0 and stages_after[45] == 1 and stages_after[44] == 0 and max(stages_after) == 3
     assert [h["r_bar"] for h in c.history] == [r_bar for _, r_bar, _ in rows]
     assert [h["stage"] for h in c.history] == [s for s, _, _ in rows]
@@ -165,10 +161,10 @@ def test_random_sequences_match_the_oracle_and_stay_in_range(successes_per_batch
     for b, k in enumerate(successes_per_batch):
         c.record(batch(k / 8, n=8, seed=b), b)
         assert 0 <= c.stage <= 3
+    assert all(abs(t["to_stage"] - t["from_stage"]) == 1 for t in c.transitions)
     rows, expected = oracle([k / 8 for k in successes_per_batch], warmup_batches=warmup, stage=start)
     assert [(t["batch"], t["from_stage"], t["to_stage"]) for t in c.transitions] == expected
     assert [h["r_bar"] for h in c.history] == [r_bar for _, r_bar, _ in rows]
-    assert all(abs(t["to_stage"] - t["from_stage"]) == 1 for t in c.transitions)
 
 
 @given(st.lists(st.booleans(), max_size=60), st.lists(st.integers(0, 60), max_size=8))

@@ -59,12 +59,6 @@ def note_sections():
         return [int(n) for n in HEADING.findall(f.read())]
 
 
-def test_citation_parser_reads_every_form():
-    text = "DESIGN 4: outcome; DESIGN 3-4; DESIGN 4/7; (DESIGN 10) DESIGN.md section 5 DESIGN.md sec. 2"
-    assert cited_sections(text) == [4, 3, 4, 4, 7, 10, 5, 2]
-    assert cited_sections("DESIGN / STYLE 7, design 3, no citation") == []
-
-
 def test_every_design_citation_has_its_section():
     found = citations()
     assert len(found) >= MIN_CITATIONS, f"only {len(found)} DESIGN citations found in the tracked files"

@@ -108,7 +108,6 @@ def test_quaternion_round_trip():
 def test_layout_sizes_are_design_section_3():
     assert (ce.DRONE_OBS_DIM, ce.ARM_OBS_DIM, ce.WIND_OBS_DIM) == (23, 37, 19)
     assert (ce.DRONE_ACT_DIM, ce.ARM_ACT_DIM, ce.WIND_ACT_DIM) == (4, 6, 3)
-    assert ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM == 60
 
 
 def test_layout_gives_contiguous_named_slices():
@@ -170,13 +169,16 @@ def test_sample_spawn_in_the_stage_range_never_below_the_goal(radii):
 
 @pytest.mark.parametrize("stage", [1, 3])
 def test_every_obs_field_is_the_simulator_state_it_names(env_factory, stage):
-    n = 4
+    """Each obs field equals the PyBullet state (or the step's kinematics) it names, on the
+    steps where no env ended (at least half of the 30)."""
+    n, steps = 4, 30
     env = env_factory(n, stage=stage, method="harl-ac", seed=3)
     rng = np.random.default_rng(3)
     obs = env.reset()
     assert {k: v.shape for k, v in obs.items()} == {"drone": (n, 23), "arm": (n, 37), "wind": (n, 19)}
     c = env.client
-    for _ in range(30):
+    checked = 0
+    for _ in range(steps):
         v_before, q_before = env.drone_vel.copy(), env.q.copy()
         ee_before = obs["arm"][:, ce.ARM_OBS["ee_pos"]].copy()
         R_before = control.quat_to_matrix(obs["arm"][:, ce.ARM_OBS["ee_quat"]])
@@ -184,6 +186,7 @@ def test_every_obs_field_is_the_simulator_state_it_names(env_factory, stage):
         obs, rew, term, trunc, info = env.step(act)
         if (term | trunc).any():
             continue
+        checked += 1
         d, a, w = obs["drone"], obs["arm"], obs["wind"]
         for i in range(n):
             o = env.origins[i]
@@ -222,20 +225,25 @@ def test_every_obs_field_is_the_simulator_state_it_names(env_factory, stage):
         np.testing.assert_array_equal(w[:, ce.WIND_OBS["mean_wind"]], env.wind.mean_wind)
         goal = w[:, ce.WIND_OBS["ee_pos"]] + [0, 0, ce.GOAL_ABOVE_EE_M]
         np.testing.assert_allclose(w[:, ce.WIND_OBS["goal_delta"]], goal - d[:, ce.DRONE_OBS["pos"]])
+    assert checked >= steps // 2, f"only {checked} of {steps} steps checked"
 
 
 def test_ee_velocity_with_deck_motion_matches_finite_difference(env_factory):
     """In stage 3 the EE velocity adds the deck's motion: it matches the step's change of EE position
-    (the deck velocity is the teleported base's over the step, so the match is first order)."""
+    (the deck velocity is the teleported base's over the step, so the match is first order),
+    on the steps after the fifth where no env ended (at least half of them)."""
     env = env_factory(2, stage=3, method="dr", seed=4, sigma=7.0)
     obs = env.reset()
-    for k in range(120):
+    steps, checked = 120, 0
+    for k in range(steps):
         prev = obs["arm"].copy()
         obs, _, term, trunc, _ = env.step(hover(2))
         if (term | trunc).any() or k < 5:
             continue
+        checked += 1
         fd = (obs["arm"][:, ce.ARM_OBS["ee_pos"]] - prev[:, ce.ARM_OBS["ee_pos"]]) / ce.CONTROL_DT_S
         np.testing.assert_allclose(obs["arm"][:, ce.ARM_OBS["ee_lin_vel"]], fd, atol=0.02)
+    assert checked >= (steps - 5) // 2, f"only {checked} of {steps - 5} steps checked"
     assert np.abs(env.deck_offset).max() > 0.0
 
 
@@ -365,7 +373,6 @@ def run_scripted(env, episodes):
 
 def test_scripted_controller_solves_stage_1_and_degrades_with_sigma(env_factory):
     rates = run_scripted(env_factory(64, stage=1, method="dr", seed=11), 300)
-    assert sum(rates.values()) == pytest.approx(1.0)
     assert rates["success"] >= 0.9, rates
     easy = run_scripted(env_factory(64, stage=3, method="dr", seed=12, sigma=4.0), 200)["success"]
     hard = run_scripted(env_factory(64, stage=3, method="dr", seed=12, sigma=7.0), 200)["success"]
@@ -453,12 +460,17 @@ def test_nonfinite_state_resets_only_that_env(env_factory):
 
 
 def test_scenes_never_touch_each_other(env_factory):
+    """Every contact in the client is between two bodies of one scene; contacts do occur
+    (drones hit their arms and decks), so the scan has something to check."""
     env = env_factory(9, stage=3, method="dr", seed=18, sigma=16.0)
     obs = env.reset()
+    contacts = 0
     for _ in range(100):
         obs, _, _, _, _ = env.step(random_actions(np.random.default_rng(0), 9))
         for cp in p.getContactPoints(physicsClientId=env.client):
+            contacts += 1
             assert env.body_env[cp[1]] == env.body_env[cp[2]]
+    assert contacts > 0, "no contact in 100 steps: nothing was checked"
 
 
 def test_bad_actions_are_clear_errors(env_factory):

@@ -372,9 +372,9 @@ def test_actor_mean_is_tanh_of_the_mlp(bounded, scale, seed):
         obs = torch.randn(64, 4, generator=torch.Generator().manual_seed(seed)) * 3
         raw = actor.mean_net(actor.obs_norm.normalize(obs))
         mu, _ = actor.act(obs, deterministic=True)
-    torch.testing.assert_close(mu, torch.tanh(raw) if bounded else raw)
     if bounded:
         assert float(mu.abs().max()) <= 1.0
+    torch.testing.assert_close(mu, torch.tanh(raw) if bounded else raw)
 
 
 @given(st.integers(1, 6), st.integers(1, 4), st.floats(-2.0, 0.5), SEEDS)

@@ -2,6 +2,7 @@
 
 import csv
 import math
+import statistics
 
 import pytest
 
@@ -39,8 +40,9 @@ def test_final_transition_steps_ignore_stages_that_were_not_kept():
 
 
 def test_reproduce_runs_skips_finished_jobs_and_summarises(tmp_path, capsys):
-    """2 methods x 2 seeds on a tiny budget, end to end through real train/eval commands; a
-    second call runs nothing and rewrites the same summary."""
+    """2 methods x 2 seeds on a tiny budget, end to end through real train/eval commands: each
+    eval row of summary.csv is the mean and median over the seeds of the eval.csv values in
+    the run folders; a second call runs nothing and rewrites the same summary."""
     argv = ["--methods", "harl-ac", "dr", "--seeds", "2", "--workers", "2", "--total-steps", "1024",
             "--num-envs", "4", "--episodes", "4", "--sea-states", "0", "4", "--out", str(tmp_path), "--no-progress"]
     assert harlac.reproduce_command(argv) == 0
@@ -55,12 +57,15 @@ def test_reproduce_runs_skips_finished_jobs_and_summarises(tmp_path, capsys):
     with open(tmp_path / "summary.csv") as f:
         written = list(csv.DictReader(f))
     assert len(written) == 2 * (2 * 3 + 3 + 3)  # eval, transitions, train rows per method
-    for r in written:
-        if r["kind"] == "eval":
-            assert int(r["n"]) == 2 and 0.0 <= float(r["mean"]) <= 1.0
-    for m in ("harl-ac", "dr"):  # per seed, the three rates sum to one, so do their means
-        total = sum(float(r["mean"]) for r in written if r["method"] == m and r["kind"] == "eval" and r["key"] == "4")
-        assert total == pytest.approx(1.0)
+    evals = [r for r in written if r["kind"] == "eval"]
+    assert {(r["method"], r["key"], r["metric"]) for r in evals} == {
+        (m, k, metric) for m in ("harl-ac", "dr") for k in ("0", "4") for metric in ("success", "crash", "timeout")}
+    for r in evals:
+        csvs = [runs.read_csv(tmp_path / f"{r['method']}-seed{s}" / "eval.csv") for s in (0, 1)]
+        seeds = [float(e[r["metric"]]) for rows in csvs for e in rows if e["sea_state"] == r["key"]]
+        assert int(r["n"]) == len(seeds) == 2
+        assert float(r["mean"]) == pytest.approx(statistics.mean(seeds))
+        assert float(r["median"]) == pytest.approx(statistics.median(seeds))
     assert harlac.reproduce_command(argv) == 0
     assert "4 jobs, 4 finished already, 0 to run" in capsys.readouterr().out
     with open(tmp_path / "summary.csv") as f:

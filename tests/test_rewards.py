@@ -67,8 +67,8 @@ def test_alignment_reward_only_when_near(d, up, axis):
     """alignment_reward = z_drone . z_ee while d < 0.9 m, else 0; within [-1, 1]."""
     up, axis = unit(up), unit(axis)
     got = rw.alignment_reward(np.array([d]), up[None], axis[None])[0]
-    assert got == (pytest.approx(float(up @ axis)) if d < 0.9 else 0.0)
     assert -1.0 - 1e-12 <= got <= 1.0 + 1e-12
+    assert got == (pytest.approx(float(up @ axis)) if d < 0.9 else 0.0)
     np.testing.assert_allclose(rw.wind_misalignment(up[None], axis[None]), [1.0 - up @ axis], atol=1e-15)
 
 
@@ -77,8 +77,8 @@ def test_orientation_and_instability_are_the_up_components(v):
     """orientation (arm) = z_ee . up; wind_instability = 1 - z_drone . up, 0 when level."""
     z = unit(v)
     assert rw.orientation(z[None])[0] == z[2]
-    assert rw.wind_instability(z[None])[0] == pytest.approx(1.0 - z[2])
     assert 0.0 <= rw.wind_instability(z[None])[0] <= 2.0
+    assert rw.wind_instability(z[None])[0] == pytest.approx(1.0 - z[2])
 
 
 @given(DIST, st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6).map(np.array),
@@ -94,10 +94,10 @@ def test_arm_terms_split_far_near_and_safe_unsafe(d, dev, qd):
     go = rw.arm_go_safe(D, dev[None])[0]
     hold = rw.arm_hold_still(D, dev[None], qd[None])[0]
     jitter = rw.arm_near_jitter(D, qd[None] / 3, dev[None])[0]
+    assert max(go, hold, jitter) <= 0.0
     assert go == (pytest.approx(-np.linalg.norm(dev)) if far and not safe else 0.0)
     assert hold == (pytest.approx(-np.sum(qd**2)) if far and safe else 0.0)
     assert jitter == (pytest.approx(-np.sum((qd / 3 - dev) ** 2)) if not far else 0.0)
-    assert max(go, hold, jitter) <= 0.0
 
 
 @given(VEC)

@@ -2,7 +2,6 @@
 for a bad checkpoint, config.json or count flag; the real training loop on a tiny budget."""
 
 import json
-import os
 
 import pytest
 import torch

@@ -41,7 +41,6 @@ def test_constants_match_the_paper():
 def test_pm_peak_at_closed_form(u):
     """DESIGN 6: the PM spectrum peaks at omega_p = (4 beta / 5)^(1/4) g / U = 0.877 g / U."""
     omega_p = (4 * 0.74 / 5) ** 0.25 * 9.81 / u
-    assert omega_p == pytest.approx(0.877 * 9.81 / u, rel=1e-3)
     omega = np.linspace(0.5 * omega_p, 2.0 * omega_p, 100_001)
     peak = omega[np.argmax(sea.pierson_moskowitz(omega, u))]
     assert abs(peak - omega_p) <= omega[1] - omega[0]

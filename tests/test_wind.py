@@ -265,8 +265,8 @@ def test_dr_component_sigma_balances_the_energy(sigma):
     """Sec. 4.1: each of the two DR processes has sigma / sqrt(2), so their variances add up
     to sigma^2 (before the recursion's (1 - alpha/2) factor)."""
     s = dr_component_sigma(sigma)
-    assert s == pytest.approx(sigma / np.sqrt(2.0))
     assert 2 * s**2 == pytest.approx(sigma**2)
+    assert s == pytest.approx(sigma / np.sqrt(2.0))  # and the positive root
 
 
 # --- drag ----------------------------------------------------------------------------------
