@@ -59,6 +59,11 @@ class HAPPOConfig:
     # (the initial value) also makes the wind a sharper adversary; its effect on a whole run
     # is in RESULTS.md, and whether to make it the default is open.
     max_log_std: float = None
+    # An option, "exp" by default: how the state-independent parameter p gives the std.
+    # "exp": std = exp(p), p starting at init_log_std. "sigmoid": PKU HARL's DiagGaussian,
+    # std = SIGMOID_STD_MAX sigmoid(p), p starting at 1 (std 0.37), so the std can never pass
+    # 0.5 however the entropy bonus pushes it.
+    std_param: str = "exp"
     value_loss_coef: float = 1.0  # clipped value loss (MAPPO style), on normalised returns
 
 
@@ -68,6 +73,7 @@ def config_from_json(d):
     d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
     d.setdefault("bounded_mean", False)
     d.setdefault("max_log_std", None)  # likewise: older runs had no cap on the log-std
+    d.setdefault("std_param", "exp")  # and every older run had std = exp(p)
     return HAPPOConfig(**d)
 
 
@@ -143,6 +149,10 @@ def mlp(in_dim, hidden, out_dim, out_gain):
     return nn.Sequential(*layers, head)
 
 
+STD_PARAMS = ("exp", "sigmoid")
+SIGMOID_STD_MAX, SIGMOID_STD_P0 = 0.5, 1.0  # PKU HARL's DiagGaussian: std_y_coef 0.5, std_x_coef 1
+
+
 def run_mlp(net, x):
     """``net(x)`` for an ``mlp``, calling its layers' functions directly: the same arithmetic
     without a module call per layer, which costs more than a small layer's matmul."""
@@ -160,7 +170,11 @@ class Actor(nn.Module):
         self.feature_norm = cfg.feature_norm
         self.bounded_mean = cfg.bounded_mean
         self.mean_net = mlp(obs_dim, cfg.hidden, act_dim, out_gain=0.01)
-        self.log_std = nn.Parameter(torch.full((act_dim,), cfg.init_log_std))
+        if cfg.std_param not in STD_PARAMS:
+            raise ValueError(f"std_param must be one of {', '.join(STD_PARAMS)}; got {cfg.std_param!r}.")
+        self.std_param = cfg.std_param
+        p0 = cfg.init_log_std if cfg.std_param == "exp" else SIGMOID_STD_P0
+        self.log_std = nn.Parameter(torch.full((act_dim,), p0))  # p: the log-std for "exp"
         self.max_log_std = cfg.max_log_std
 
     def inputs(self, obs):
@@ -173,13 +187,22 @@ class Actor(nn.Module):
         return torch.tanh(m) if self.bounded_mean else m
 
     def std_log(self):
-        """The log-std in force, (act,): the parameter, clamped to ``max_log_std`` if set."""
+        """The log-std in force, (act,): for "exp" the parameter, clamped to ``max_log_std`` if
+        set; for "sigmoid" the log of ``std()``."""
+        if self.std_param == "sigmoid":
+            return torch.log(self.std())
         return self.log_std if self.max_log_std is None else self.log_std.clamp(max=self.max_log_std)
+
+    def std(self):
+        """The std in force, (act,): exp(std_log()), or SIGMOID_STD_MAX sigmoid(p)."""
+        if self.std_param == "sigmoid":
+            return SIGMOID_STD_MAX * torch.sigmoid(self.log_std)
+        return self.std_log().exp()
 
     def dist(self, obs, normalized=False):
         # validate_args=False: the mean and std are finite by construction, and the checks
         # cost a pass over the batch every minibatch (same numbers either way)
-        return torch.distributions.Normal(self.mean(obs, normalized), self.std_log().exp(), validate_args=False)
+        return torch.distributions.Normal(self.mean(obs, normalized), self.std(), validate_args=False)
 
     def log_prob(self, obs, act, normalized=False):
         """Joint log-probability of the action vector (sum over its dimensions), (B,)."""
@@ -195,7 +218,7 @@ class Actor(nn.Module):
         mean = self.mean(obs)
         if deterministic:
             return mean
-        return mean + self.std_log().exp() * torch.randn_like(mean)
+        return mean + self.std() * torch.randn_like(mean)
 
     @torch.no_grad()
     def act(self, obs, deterministic=False):
@@ -207,7 +230,7 @@ class Actor(nn.Module):
         mean = self.mean(obs)
         noise = torch.zeros_like(mean) if deterministic else torch.randn_like(mean)
         log_std = self.std_log()
-        a = mean + log_std.exp() * noise
+        a = mean + self.std() * noise
         logp = (-0.5 * noise**2 - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
         return a, logp
 

@@ -15,6 +15,7 @@ import pytest
 import torch
 from hypothesis import assume, example, given
 from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 import happo
 
@@ -524,3 +525,29 @@ def test_happo_learns_cooperative_toy_task():
         mu = team.actors[agent].act(o, deterministic=True)[0][:, 0]
         error = float(((mu - target[:, i]) ** 2).mean())
         assert error < 0.1 * float(W_TARGET[i].square().sum()), f"agent {agent}: mean-action error {error:.4f}"
+
+
+@given(arrays(np.float32, 3, elements=st.floats(-30.0, 30.0, width=32)))
+def test_the_sigmoid_std_is_bounded_and_its_log_prob_is_the_gaussians(p):
+    """std_param "sigmoid" (PKU HARL's DiagGaussian): std = 0.5 sigmoid(p) lies in (0, 0.5],
+    starts at 0.5 sigmoid(1) = 0.37, and the actor's log-probability and entropy are those of
+    torch.distributions.Normal with that std."""
+    cfg = happo.HAPPOConfig(std_param="sigmoid")
+    actor = happo.Actor(5, 3, cfg)
+    assert torch.allclose(actor.std(), torch.full((3,), 0.5 / (1 + np.exp(-1.0))))
+    with torch.no_grad():
+        actor.log_std.copy_(torch.as_tensor(p))
+    std = actor.std()
+    assert (std <= 0.5).all() and (std >= 0).all()
+    obs, act = torch.randn(7, 5), torch.randn(7, 3)
+    ref = torch.distributions.Normal(actor.mean(obs), 0.5 * torch.sigmoid(torch.as_tensor(p)))
+    if (std > 1e-6).all():  # where the std underflows, the log-density is -inf for both
+        torch.testing.assert_close(actor.log_prob(obs, act), ref.log_prob(act).sum(-1), rtol=1e-5, atol=1e-4)
+        torch.testing.assert_close(actor.std_log(), torch.log(ref.scale[0]))
+    a, logp = actor.act(obs)
+    assert a.shape == (7, 3) and logp.shape == (7,)
+
+
+def test_an_unknown_std_param_is_a_clear_error():
+    with pytest.raises(ValueError, match="std_param"):
+        happo.Actor(5, 3, happo.HAPPOConfig(std_param="softplus"))
