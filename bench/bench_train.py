@@ -1,7 +1,7 @@
 """Benchmark: a training iteration against the ceiling this machine allows it.
 
 Run by hand: ``python bench/bench_train.py [--iterations 4] [--stage 3] [--method harl-ac]
-[--torch-threads N] [--repeats 3]``.
+[--torch-threads N] [--repeats 3] [--minibatches K]``.
 
 It builds the default training run (``TrainConfig()``), puts it in the given stage and runs a
 few real iterations (rollout with sampled actions, GAE, HAPPO update), timing in the same
@@ -35,6 +35,7 @@ import catch_env as ce  # noqa: E402
 import config  # noqa: E402
 import train  # noqa: E402
 from curriculum import get_stage  # noqa: E402
+from happo import HAPPOConfig  # noqa: E402
 
 
 def reference_update(shapes, happo, samples, repeats=1):
@@ -78,7 +79,8 @@ def trained_shapes(trainer, stage):
 
 
 def one_round(args):
-    cfg = config.TrainConfig(method=args.method, out=tempfile.mkdtemp(), torch_threads=args.torch_threads)
+    happo = HAPPOConfig() if args.minibatches is None else HAPPOConfig(num_minibatches=args.minibatches)
+    cfg = config.TrainConfig(method=args.method, out=tempfile.mkdtemp(), torch_threads=args.torch_threads, happo=happo)
     trainer = train.Trainer(cfg)
     trainer.stage = args.stage
     obs = trainer.env.set_stage(args.stage)
@@ -115,6 +117,8 @@ def main():
     parser.add_argument("--method", default="harl-ac", choices=ce.METHODS, help="training method")
     parser.add_argument("--torch-threads", type=int, default=1, help="torch threads of the run (default 1)")
     parser.add_argument("--repeats", type=int, default=3, help="rounds; each figure is their median")
+    parser.add_argument("--minibatches", type=int, default=None,
+                        help="minibatches per PPO epoch (default: the default HAPPOConfig's)")
     args = parser.parse_args()
     rounds = [one_round(args) for _ in range(args.repeats)]
     cfg = rounds[0][0]
