@@ -3,8 +3,8 @@
 Run from the repo root: ``python -m experiments.same_rows [--reference CSV]``. Trains
 ``python harlac.py train --total-steps 327680`` (the default config, seed 0: 40 iterations of
 64 x 128 steps) into a temporary folder and compares its progress.csv with
-``results/experiments/same-rows/reference-progress.csv`` (the same command's rows, kept at full
-precision) in every column but the timing ones. A reference value counts as equal when,
+``results/experiments/same-rows/reference-progress.csv`` (the same command's rows) in every
+column but the timing ones. A reference value counts as equal when,
 rounded to progress.csv's 6 significant digits, it is the value written now. What the kit
 promises is the same rows for the same seed on the same machine: on another CPU the
 floating-point sums differ in their last digits and the rows drift apart (docs/design.md,
@@ -68,7 +68,8 @@ def main():
                + f" (machine: {platform.machine()}, {platform.processor() or 'cpu'}; python {platform.python_version()})")
     print(verdict)
     with open(os.path.join(folder, "comparison.txt"), "w") as f:
-        f.write(f"$ python -m experiments.same_rows\n{verdict}\n")
+        given = "" if args.reference == cli.get_default("reference") else f" --reference {args.reference}"
+        f.write(f"$ python -m experiments.same_rows{given}\n{verdict}\n")
 
 
 if __name__ == "__main__":
