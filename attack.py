@@ -182,11 +182,3 @@ def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, 
     if stop.requested:
         print(f"interrupted: {os.path.join(out, 'attack.csv')} keeps the {len(rows)} wind(s) played")
     return rows, stop.requested
-
-
-def format_attack(rows):
-    lines = [f"{'wind':>20} {'sigma':>6} {'episodes':>8} {'success':>8} {'crash':>6} {'timeout':>8}"]
-    for r in rows:
-        lines.append(f"{r['wind']:>20} {r['sigma']:>6.2f} {r['episodes']:>8} {r['success']:>8.3f} "
-                     f"{r['crash']:>6.3f} {r['timeout']:>8.3f}")
-    return "\n".join(lines)

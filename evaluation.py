@@ -99,9 +99,12 @@ def format_row(row, keys):
     return " ".join(f"{k}={row[k]:.3f}" if isinstance(row[k], float) else f"{k}={row[k]}" for k in keys)
 
 
-def format_table(rows):
-    lines = [f"{'sea state':>9} {'sigma':>6} {'episodes':>8} {'success':>8} {'crash':>6} {'timeout':>8} {'capture s':>9}"]
+def format_table(rows, label="sea_state", title="sea state"):
+    """Rate rows as an aligned table, one line per row labelled by ``row[label]``: eval's
+    sea states, attack's winds."""
+    w = max([len(title)] + [len(str(r[label])) for r in rows])
+    lines = [f"{title:>{w}} {'sigma':>6} {'episodes':>8} {'success':>8} {'crash':>6} {'timeout':>8} {'capture s':>9}"]
     for r in rows:
-        lines.append(f"{r['sea_state']:>9} {r['sigma']:>6.1f} {r['episodes']:>8} {r['success']:>8.3f} "
+        lines.append(f"{r[label]:>{w}} {r['sigma']:>6.2f} {r['episodes']:>8} {r['success']:>8.3f} "
                      f"{r['crash']:>6.3f} {r['timeout']:>8.3f} {r['capture_time_s']:>9.2f}")
     return "\n".join(lines)

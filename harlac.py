@@ -288,7 +288,7 @@ def attack_command(argv):
                                       args.num_envs, tuple(args.winds), args.out, not args.no_progress)
     except (FileNotFoundError, ValueError) as e:
         fail("attack", str(e))
-    print(attack.format_attack(rows))
+    print(evaluation.format_table(rows, "wind", "wind"))
     print(f"wrote {os.path.join(args.out or args.run_dir, 'attack.csv')}")
     return 130 if stopped else 0
 
