@@ -18,7 +18,7 @@ learner that does not get at least as far as the best of them has not learned to
 
 | symbol                     | code name                 | units |
 |----------------------------|---------------------------|-------|
-| unit(v) = v / abs(v)       | ``unit``                  | -     |
+| unit(v) = v / norm(v)      | ``unit``                  | -     |
 | wind action (before the clip to [-1, 1]) | ``push_away``, ``push_along_velocity`` | - |
 """
 
@@ -93,18 +93,19 @@ def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None):
 
 
 def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress_csv=None, progress=True, stop=None,
-                     happo_overrides=None):
+                     happo_overrides=None, terminal_time_outs=True):
     # A Trainer for the wind alone: its own Team A is replaced by the run's, which only acts.
     """A new wind agent trained with HAPPO (Team B's PPO and critic, the run's HAPPOConfig and
     critic inputs) against the run's Team A, frozen at its mean actions, in stage 3 at a fixed
     sigma (no curriculum). ``happo_overrides``: HAPPOConfig fields the fresh agent learns with
-    instead of the run's (an experiment's variants). Returns (the wind actor, the rows of its
+    instead of the run's (an experiment's variants); ``terminal_time_outs``: the time-out rule
+    of its critic (today's default, whatever the run was trained with). Returns (the wind actor, the rows of its
     learning curve); each row also goes to ``progress_csv`` as it is made."""
     run_cfg = runs.read_config(run_dir)
     cfg = TrainConfig(method="harl-ac", seed=seed, num_envs=num_envs, total_steps=steps, rollout_steps=run_cfg.rollout_steps,
-                      out=os.path.dirname(progress_csv or run_dir) or ".",
+                      out=os.path.dirname(progress_csv or "") or ".",  # nothing is saved there
                       drone_sees_ee_velocity=run_cfg.drone_sees_ee_velocity,
-                      critic_sees_clock=run_cfg.critic_sees_clock,
+                      critic_sees_clock=run_cfg.critic_sees_clock, terminal_time_outs=terminal_time_outs,
                       happo=dataclasses.replace(run_cfg.happo, **(happo_overrides or {})))
     trainer = Trainer(cfg)
     trainer.teams["A"] = runs.load_team(run_dir, "A", checkpoint)[0]

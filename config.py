@@ -45,6 +45,11 @@ class TrainConfig:
     # ended under 80 % success; with it, at sigma's cap of 7 (see ``critic_obs``, RESULTS.md).
     # The actors, and so the policies as deployed, are the paper's either way.
     critic_sees_clock: bool = True
+    # Implementation detail, on by default: with critics that read the clock, a time-out is
+    # the terminal step of the time-limited task they learn, so no value is bootstrapped there
+    # (``train.bootstraps_time_outs``). Off: it is bootstrapped, as for the paper's critics.
+    # A config.json without the key was trained with it off.
+    terminal_time_outs: bool = True
     happo: HAPPOConfig = field(default_factory=HAPPOConfig)
 
     def __post_init__(self):
@@ -73,7 +78,7 @@ def train_config_from_json(d, path="config.json"):
     which is not always today's default: runs without ``critic_sees_clock`` had the paper's
     critics.
     """
-    d = {"critic_sees_clock": False, **d}
+    d = {"critic_sees_clock": False, "terminal_time_outs": False, **d}
     defaults = TrainConfig()
     known = {f.name for f in dataclasses.fields(TrainConfig)}
     unknown = sorted(set(d) - known)
@@ -110,6 +115,8 @@ HELP = {
     "critic_sees_clock": "both team critics also read the episode's elapsed time and capture hold "
                          "counter (62-D and 21-D inputs); --no-critic-sees-clock gives the paper's "
                          "60-D and 19-D critics",
+    "terminal_time_outs": "with critics that read the clock, a time-out is terminal (no bootstrap); "
+                          "--no-terminal-time-outs bootstraps it (the paper's critics always do)",
 }
 
 EE_VEL_DIM = ce.ARM_OBS["ee_lin_vel"].stop - ce.ARM_OBS["ee_lin_vel"].start

@@ -25,6 +25,10 @@ import torch
 from torch import nn
 
 
+STD_PARAMS = ("exp", "sigmoid")
+SIGMOID_STD_MAX, SIGMOID_STD_P0 = 0.5, 1.0  # PKU HARL's DiagGaussian: std_y_coef 0.5, std_x_coef 1
+
+
 @dataclass(frozen=True)
 class HAPPOConfig:
     """Appendix B, Table 3: HAPPO hyperparameters (and the kit's implementation details)."""
@@ -65,6 +69,12 @@ class HAPPOConfig:
     # 0.5 however the entropy bonus pushes it.
     std_param: str = "exp"
     value_loss_coef: float = 1.0  # clipped value loss (MAPPO style), on normalised returns
+
+    def __post_init__(self):
+        if self.std_param not in STD_PARAMS:
+            raise ValueError(f"std_param must be one of {', '.join(STD_PARAMS)}; got {self.std_param!r}.")
+        if self.std_param == "sigmoid" and self.max_log_std is not None:
+            raise ValueError("max_log_std caps std = exp(p) only; std_param 'sigmoid' is bounded by itself.")
 
 
 def config_from_json(d):
@@ -149,10 +159,6 @@ def mlp(in_dim, hidden, out_dim, out_gain):
     return nn.Sequential(*layers, head)
 
 
-STD_PARAMS = ("exp", "sigmoid")
-SIGMOID_STD_MAX, SIGMOID_STD_P0 = 0.5, 1.0  # PKU HARL's DiagGaussian: std_y_coef 0.5, std_x_coef 1
-
-
 def run_mlp(net, x):
     """``net(x)`` for an ``mlp``, calling its layers' functions directly: the same arithmetic
     without a module call per layer, which costs more than a small layer's matmul."""
@@ -170,8 +176,6 @@ class Actor(nn.Module):
         self.feature_norm = cfg.feature_norm
         self.bounded_mean = cfg.bounded_mean
         self.mean_net = mlp(obs_dim, cfg.hidden, act_dim, out_gain=0.01)
-        if cfg.std_param not in STD_PARAMS:
-            raise ValueError(f"std_param must be one of {', '.join(STD_PARAMS)}; got {cfg.std_param!r}.")
         self.std_param = cfg.std_param
         p0 = cfg.init_log_std if cfg.std_param == "exp" else SIGMOID_STD_P0
         self.log_std = nn.Parameter(torch.full((act_dim,), p0))  # p: the log-std for "exp"

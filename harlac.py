@@ -2,8 +2,10 @@
 
 ``python harlac.py train`` trains a run (``train.py``), ``eval`` evaluates it across sea
 states (``evaluation.py``), ``reproduce`` trains and evaluates every method x seed
-(``reproduce.py``), ``figures`` rebuilds every figure (``figures/make_figures.py``) and
-``play`` renders a trained policy (``replay.py``). Every command has ``--help``.
+(``reproduce.py``), ``attack`` measures how far each wind lowers a frozen Team A
+(``attack.py``), ``sweep`` evaluates over a grid of sigma x V_max (``sweep.py``), ``figures``
+rebuilds every figure (``figures/make_figures.py``) and ``play`` renders a trained policy
+(``replay.py``). Every command has ``--help``.
 """
 
 import argparse
@@ -89,10 +91,11 @@ def parse_train_args(argv):
             parser.error(f"--resume {args.resume}: no config.json and checkpoint.pt there to resume from.")
         try:
             saved = runs.read_config_dict(args.resume)
+            resolved = dataclasses.asdict(train_config_from_json(saved, path))  # old keys as they were meant
         except ValueError as e:
             fail("train", f"--resume: {e}")
-        clash = {k: (saved[k], v) for k, v in given.items()
-                 if k not in ("total_steps", "out") and saved.get(k) != v}
+        clash = {k: (resolved[k], v) for k, v in given.items()
+                 if k not in ("total_steps", "out") and resolved.get(k) != v}
         if clash:
             parser.error("--resume: these flags differ from the run's config.json: " + ", ".join(
                 f"{k} (run: {a!r}, given: {b!r})" for k, (a, b) in clash.items()))
@@ -288,8 +291,9 @@ def attack_command(argv):
                                       args.num_envs, tuple(args.winds), args.out, not args.no_progress)
     except (FileNotFoundError, ValueError) as e:
         fail("attack", str(e))
-    print(evaluation.format_table(rows, "wind", "wind"))
-    print(f"wrote {os.path.join(args.out or args.run_dir, 'attack.csv')}")
+    if rows:
+        print(evaluation.format_table(rows, "wind", "wind"))
+        print(f"wrote {os.path.join(args.out or args.run_dir, 'attack.csv')}")
     return 130 if stopped else 0
 
 
@@ -306,17 +310,18 @@ def sweep_command(argv):
     parser.add_argument("--episodes", type=count, default=256, help="episodes per grid point (default 256)")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the evaluation envs (default 0)")
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
-    parser.add_argument("--out", default="sweep.csv", help="the CSV to write (default sweep.csv)")
+    parser.add_argument("--out", default=os.path.join("results", "sweep.csv"),
+                        help="the CSV to write, row by row (default results/sweep.csv, where `figures` looks)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     if min(args.sigma) < 0 or min(args.v_max) <= 0:
         parser.error("argument --sigma / --v-max: sigmas must be >= 0 and caps > 0")
+    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     try:
         rows = sweep.sweep(args.run_dirs, args.sigma, args.v_max, args.episodes, args.num_envs, args.seed,
-                           not args.no_progress)
+                           not args.no_progress, args.out)
     except (FileNotFoundError, ValueError) as e:
         fail("sweep", str(e))
-    runs.write_csv(args.out, sweep.SWEEP_KEYS, rows)
     print(f"wrote {args.out}: {len(rows)} rows")
     return 0
 

@@ -63,12 +63,13 @@ def truncate_csv(path, keep):
     rows after its last checkpoint); returns the rows kept."""
     if not os.path.exists(path):
         return []
-    rows = read_csv(path)
+    with open(path) as f:
+        reader = csv.DictReader(f)
+        rows, fields = list(reader), reader.fieldnames  # the header, even when no row follows it
     kept = [r for r in rows if keep(r)]
-    fields = rows[0].keys() if rows else None
     with open(path, "w", newline="") as f:
         if fields:
-            writer = csv.DictWriter(f, fieldnames=list(fields))
+            writer = csv.DictWriter(f, fieldnames=fields)
             writer.writeheader()
             writer.writerows(kept)
     return kept

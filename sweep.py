@@ -20,10 +20,11 @@ from tqdm import tqdm
 
 import catch_env as ce
 import runs
+from constants import SEA_STATE_SIGMA
 from evaluation import EVAL_STAGE, play_counted
 from wind import WIND
 
-SWEEP_SIGMAS = (4.0, 7.0, 16.0, 25.0, 40.0)  # the sigmas of sea states 4, 5, 7, 8, 10
+SWEEP_SIGMAS = tuple(SEA_STATE_SIGMA[s] for s in (4, 5, 7, 8, 10))  # 4, 7, 16, 25, 40 m/s
 SWEEP_V_MAX = (8.0, 13.0, 18.0, 23.0, 28.0)  # 13 is the evaluation's cap (WindConstants.v_max_mps)
 SWEEP_KEYS = ("run", "method", "seed", "sigma", "v_max", "episodes", "success", "crash", "timeout")
 
@@ -52,12 +53,16 @@ def sweep_run(run_dir, sigmas, v_maxes, episodes, num_envs=64, seed=0, on_step=N
     return rows
 
 
-def sweep(run_dirs, sigmas=SWEEP_SIGMAS, v_maxes=SWEEP_V_MAX, episodes=256, num_envs=64, seed=0, progress=True):
-    """Every run's rows, in order (``sweep_run``), with one progress bar over all episodes."""
+def sweep(run_dirs, sigmas=SWEEP_SIGMAS, v_maxes=SWEEP_V_MAX, episodes=256, num_envs=64, seed=0, progress=True,
+          out_csv=None):
+    """Every run's rows, in order (``sweep_run``), with one progress bar over all episodes;
+    with ``out_csv``, the rows so far are written after each run (a Ctrl-C keeps them)."""
     quota = math.ceil(episodes / num_envs) * num_envs
     rows = []
     with tqdm(total=quota * len(sigmas) * len(v_maxes) * len(run_dirs), unit="episode", disable=not progress) as bar:
         for run in run_dirs:
             bar.set_postfix_str(run)
             rows += sweep_run(run, sigmas, v_maxes, episodes, num_envs, seed, bar.update)
+            if out_csv:
+                runs.write_csv(out_csv, SWEEP_KEYS, rows)
     return rows

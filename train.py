@@ -54,9 +54,10 @@ def bootstraps_time_outs(cfg):
     (Pardo et al. 2018, "Time limits in reinforcement learning"). A critic that reads the
     episode clock (``critic_sees_clock``) learns the time-limited task itself, in which the
     last step is terminal: there V(final obs, clock = 1) would be a state no critic ever
-    trained on, and the return after a time-out is 0.
+    trained on, and the return after a time-out is 0 (``TrainConfig.terminal_time_outs``, on by
+    default; runs whose config.json lacks it were trained with time-outs bootstrapped).
     """
-    return not cfg.critic_sees_clock
+    return not (cfg.critic_sees_clock and cfg.terminal_time_outs)
 
 
 def mean_terms(term_buf, T):
@@ -136,7 +137,7 @@ class Trainer:
         returned; the actors' and critics' inputs are assembled once, from the stacked
         observations, and ``evaluate`` then computes log-probs and values in one pass.
         """
-        T, clocked = self.cfg.rollout_steps, self.cfg.critic_sees_clock
+        T, clocked, bootstrapping = self.cfg.rollout_steps, self.cfg.critic_sees_clock, bootstraps_time_outs(self.cfg)
         agents = [a for t in self.teams.values() for a in t.actors]
         obs_buf, act_buf = {k: [] for k in obs}, {a: [] for a in agents}
         rew_buf, final_cobs, clock_buf = {k: [] for k in self.teams}, {k: [] for k in self.teams}, []
@@ -152,7 +153,7 @@ class Trainer:
                 obs_buf[k].append(v)
             for a in agents:
                 act_buf[a].append(actions[a])
-            if truncated.any():
+            if truncated.any() and bootstrapping:
                 final = critic_obs(info["final_obs"], info["final_clock"] if clocked else None)
                 for k in self.teams:
                     final_cobs[k].append(final[k][truncated])

@@ -83,20 +83,33 @@ def test_attack_of_a_run_without_a_wind_agent_leaves_out_the_learned_row(tmp_pat
     assert "no wind agent" in capsys.readouterr().out
 
 
-def test_the_fresh_wind_learns_and_team_a_does_not(tiny_run):
-    """Training the fresh wind changes its actor and leaves the frozen Team A as it was."""
+def test_the_fresh_wind_learns_and_team_a_does_not(tiny_run, monkeypatch):
+    """Only Team B is updated while the fresh wind trains, and its actor moves away from
+    where it started; Team A acts at its means and keeps the run's parameters."""
     import torch
 
-    before = runs.load_team(str(tiny_run), "A")[0]
+    import train
+
+    updated, start, real_update = [], {}, train.happo_update
+
+    def recording_update(team, batch, gen, trainable=None):
+        updated.append(team.name)
+        start.setdefault(team.name, [p.detach().clone() for p in team.actors["wind"].parameters()])
+        return real_update(team, batch, gen, trainable)
+
+    monkeypatch.setattr(train, "happo_update", recording_update)
     actor, rows = attack.train_fresh_wind(str(tiny_run), None, 7.0, 128, 4, 0, progress=False)
-    after = runs.load_team(str(tiny_run), "A")[0]  # the run's files are not written
-    fresh = type(actor)(ce.WIND_OBS_DIM, ce.WIND_ACT_DIM, before.cfg)
-    assert any(not torch.equal(p, q) for p, q in zip(actor.mean_net.parameters(), fresh.mean_net.parameters())) \
-        or not torch.equal(actor.log_std, fresh.log_std)
-    for a in before.actors:
-        for p, q in zip(before.actors[a].parameters(), after.actors[a].parameters()):
-            assert torch.equal(p, q)
-    assert len(rows) == 2
+    assert updated == ["B", "B"] and len(rows) == 2
+    assert any(not torch.equal(p, q) for p, q in zip(actor.parameters(), start["B"]))
+
+
+def test_attack_of_nothing_played_writes_and_says_nothing(tmp_path, capsys):
+    run = tmp_path / "dr"
+    assert harlac.main(["train", "--method", "dr", "--num-envs", "4", "--rollout-steps", "16", "--total-steps", "64",
+                        "--out", str(run), "--no-progress"]) == 0
+    capsys.readouterr()
+    assert harlac.main(["attack", str(run), "--winds", "learned", "--out", str(tmp_path / "a"), "--no-progress"]) == 0
+    assert "wrote" not in capsys.readouterr().out
 
 
 def test_sweep_end_to_end_covers_the_grid_in_order(tiny_run, tmp_path):

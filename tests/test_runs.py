@@ -151,3 +151,32 @@ def test_every_zero_or_negative_count_is_a_one_line_error_naming_the_flag(argv, 
     assert e.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert f"argument {flag}" in err and ("must be" in err), err
+
+
+def test_truncating_a_csv_that_has_only_a_header_keeps_the_header(tmp_path):
+    path = tmp_path / "transitions.csv"
+    path.write_text("batch,env_step,from_stage,to_stage,r_bar\n")
+    assert runs.truncate_csv(path, lambda r: True) == []
+    assert path.read_text() == "batch,env_step,from_stage,to_stage,r_bar\n"
+    runs.append_csv(path, ("batch", "env_step", "from_stage", "to_stage", "r_bar"), {"batch": 3, "env_step": 9})
+    assert runs.read_csv(path) == [{"batch": "3", "env_step": "9", "from_stage": "", "to_stage": "", "r_bar": ""}]
+
+
+def test_resume_with_a_switch_an_older_config_lacks_compares_its_meaning(finished, tmp_path, capsys):
+    """A config.json without critic_sees_clock or terminal_time_outs was trained with them
+    off: giving the same setting on --resume is no clash, giving the other is a one-line one."""
+    import shutil
+
+    run = tmp_path / "old"
+    shutil.copytree(finished, run)
+    path = run / "config.json"
+    d = json.loads(path.read_text())
+    for key in ("critic_sees_clock", "terminal_time_outs"):
+        d.pop(key)
+    path.write_text(json.dumps(d))
+    cfg, resume, _, _ = harlac.parse_train_args(["--resume", str(run), "--no-critic-sees-clock",
+                                                 "--no-terminal-time-outs", "--total-steps", "192"])
+    assert resume and cfg.critic_sees_clock is False and cfg.terminal_time_outs is False
+    with pytest.raises(SystemExit):
+        harlac.parse_train_args(["--resume", str(run), "--critic-sees-clock"])
+    assert "critic_sees_clock (run: False, given: True)" in capsys.readouterr().err

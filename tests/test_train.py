@@ -299,11 +299,13 @@ def test_the_paper_critics_by_flag_and_for_runs_older_than_the_clock(tmp_path):
     runs.load_policy(str(tmp_path))  # builds the 60-D critic it loads
 
 
-@pytest.mark.parametrize("clock", [True, False])
-def test_a_time_out_bootstraps_only_where_the_critic_does_not_see_time(tmp_path, clock):
+@pytest.mark.parametrize("clock, terminal", [(True, True), (False, True), (True, False)])
+def test_a_time_out_bootstraps_only_where_the_critic_does_not_see_time(tmp_path, clock, terminal):
     """DESIGN 4: a critic without the clock bootstraps a time-out from V(final obs); a critic
-    that reads the clock learns the time-limited task, where the last step is terminal (0)."""
-    cfg = config.TrainConfig(num_envs=2, rollout_steps=2, total_steps=4, out=str(tmp_path), critic_sees_clock=clock)
+    that reads the clock learns the time-limited task, where the last step is terminal (0),
+    unless the run bootstraps its time-outs (terminal_time_outs off)."""
+    cfg = config.TrainConfig(num_envs=2, rollout_steps=2, total_steps=4, out=str(tmp_path), critic_sees_clock=clock,
+                             terminal_time_outs=terminal)
     trainer = train.Trainer(cfg)
     trainer.env.close()
     dims = config.critic_dims(clock)
@@ -321,6 +323,6 @@ def test_a_time_out_bootstraps_only_where_the_critic_does_not_see_time(tmp_path,
     for k, team in trainer.teams.items():
         final = team.critic.value(torch.as_tensor(batch["final_critic_obs"][k], dtype=torch.float32)).numpy()[0]
         assert final != 0.0
-        assert batch["next_value"][k][0, 1] == (0.0 if clock else final)
+        assert batch["next_value"][k][0, 1] == (0.0 if clock and terminal else final)
         assert batch["next_value"][k][1, 0] == 0.0  # env 0 terminated at step 1: never bootstrapped
         assert batch["next_value"][k][0, 0] == batch["value"][k][1, 0]  # inside an episode: V(s_{t+1})

@@ -8,16 +8,19 @@ against it and played at its mean, all on the same seeds and 512 episodes, and w
 ``results/experiments/adversary-learning/variants.csv`` (one row per wind) and each variant's
 learning curve ``curve-<variant>.csv`` beside it.
 
-The default checkpoint is the stage-3 entry (``checkpoint_stage3_step<n>.pt``) of the default
-run ``python harlac.py train --out results/experiments/adversary-learning/default-seed0``:
+The default checkpoint is the stage-3 entry (``checkpoint_stage3_step<n>.pt``, committed) of the
+run in ``results/experiments/adversary-learning/default-seed0`` (the default config with time-outs
+bootstrapped, ``--no-terminal-time-outs``):
 Team A is still weak there (a scripted push takes most of its successes), so a learner that
-works has something to find. The variants change only the fresh agent's HAPPO settings:
+works has something to find. Every fresh agent learns with today's default time-out rule but
+the ``bootstrap`` variant; the variants change only the fresh agent's settings:
 
 | variant        | HAPPOConfig of the fresh wind agent                         |
 |----------------|-------------------------------------------------------------|
 | ``kit``        | the run's own (std = exp(p), entropy bonus 0.006)           |
 | ``sigmoid-std``| ``std_param="sigmoid"``: PKU HARL's bounded std, at most 0.5 |
 | ``no-entropy`` | ``entropy_coef=0``: nothing grows the std                   |
+| ``bootstrap``  | the kit's, but its clock-reading critic bootstraps time-outs (``terminal_time_outs=False``) |
 """
 
 import glob
@@ -28,7 +31,7 @@ import runs
 from experiments import data_dir, parser
 
 RUN = os.path.join("results", "experiments", "adversary-learning", "default-seed0")
-VARIANTS = {"kit": {}, "sigmoid-std": {"std_param": "sigmoid"}, "no-entropy": {"entropy_coef": 0.0}}
+VARIANTS = {"kit": {}, "sigmoid-std": {"std_param": "sigmoid"}, "no-entropy": {"entropy_coef": 0.0}, "bootstrap": {}}
 KEYS = ("checkpoint", "wind", *attack.ATTACK_KEYS[1:])
 EPISODES, NUM_ENVS, SEED = 512, 64, 0
 
@@ -56,7 +59,9 @@ def main():
     out = args.out or os.path.join(folder, "variants.csv")
     team_a = runs.load_policy(args.run, checkpoint=ckpt)
     sigma = float(runs.load_checkpoint(ckpt)["sigma"])
-    rows = []
+    playing = {"zero", "push-away", "push-along-velocity"} | {f"fresh {v}" for v in args.variants}
+    kept = runs.read_csv(out) if os.path.exists(out) else []  # rows of other variants stay
+    rows = [r for r in kept if r["checkpoint"] == ckpt and r["wind"] not in playing]
 
     def play(name, wind):
         r = attack.play_wind(team_a, wind, sigma, EPISODES, NUM_ENVS, SEED)
@@ -70,7 +75,8 @@ def main():
     for variant in args.variants:
         actor, _ = attack.train_fresh_wind(args.run, ckpt, sigma, args.steps, NUM_ENVS, SEED,
                                            os.path.join(folder, f"curve-{variant}.csv"), progress=False,
-                                           happo_overrides=VARIANTS[variant])
+                                           happo_overrides=VARIANTS[variant],
+                                           terminal_time_outs=variant != "bootstrap")
         play(f"fresh {variant}", attack.actor_wind(actor))
 
 
