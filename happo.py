@@ -267,7 +267,8 @@ def gae(rewards, values, next_values, dones, gamma, lam):
     """Generalised advantage estimation over a (T, N) rollout (Appendix B: gamma, lambda).
 
     ``next_values[t]`` is the value of the state after step t: V(s_{t+1}) inside an episode,
-    V(final observation) at a time-out (truncation: bootstrap), 0 at a termination.
+    V(final observation) at a time-out that is bootstrapped (a truncation), 0 at a termination
+    (and at a time-out that is terminal: ``train.bootstraps_time_outs``).
     ``dones[t]`` cuts the recursion at any episode end. Returns (advantages, returns).
     """
     T = rewards.shape[0]
