@@ -27,6 +27,8 @@ def read_needed_csv(path, how):
 
 
 def save(fig, out, name):
+    """Write a figure as ``out/name`` (making ``out``), close it; returns the path."""
+    os.makedirs(out, exist_ok=True)
     path = os.path.join(out, name)
     fig.savefig(path, dpi=DPI)
     plt.close(fig)

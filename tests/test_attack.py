@@ -119,6 +119,16 @@ def test_sweep_end_to_end_covers_the_grid_in_order(tiny_run, tmp_path):
     rows = runs.read_csv(out)
     assert [(float(r["sigma"]), float(r["v_max"])) for r in rows] == [(0, 6), (0, 20), (16, 6), (16, 20)]
     assert all(r["method"] == "harl-ac" and int(r["episodes"]) == 4 for r in rows)
+    from PIL import Image
+
+    from figures.common import MissingResults
+    from figures.robustness import robustness
+
+    png = robustness(str(out), str(tmp_path / "figs"))
+    with Image.open(png) as im:
+        assert im.size[0] > 2 * im.size[1]  # one panel per sigma, side by side
+    with pytest.raises(MissingResults, match="harlac.py sweep"):
+        robustness(str(tmp_path / "none.csv"), str(tmp_path / "figs"))
 
 
 def test_the_sweep_cap_replaces_stage_3s_v_max_only():
