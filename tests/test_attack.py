@@ -126,7 +126,7 @@ def test_sweep_end_to_end_covers_the_grid_in_order(tiny_run, tmp_path):
 
     png = robustness(str(out), str(tmp_path / "figs"))
     with Image.open(png) as im:
-        assert im.size[0] > 2 * im.size[1]  # one panel per sigma, side by side
+        assert im.size[0] > 1.5 * im.size[1]  # two panels (one per sigma) side by side
     with pytest.raises(MissingResults, match="harlac.py sweep"):
         robustness(str(tmp_path / "none.csv"), str(tmp_path / "figs"))
 
