@@ -226,11 +226,8 @@ class Actor(nn.Module):
 
     @torch.no_grad()
     def act(self, obs, deterministic=False):
-        """A sample of the policy (or its mean, for evaluation) and its log-probability.
-
-        Written out (mean + std * noise) rather than through ``dist``: a rollout calls this
-        every control step, where building a distribution object costs more than the MLP.
-        """
+        """A sample of the policy (or its mean) and its log-probability, from the same noise:
+        mean + std * noise, log N(noise) - log std (``sample`` draws the action alone)."""
         mean = self.mean(obs)
         noise = torch.zeros_like(mean) if deterministic else torch.randn_like(mean)
         log_std = self.std_log()

@@ -197,7 +197,7 @@ def load_policy(run_dir, deterministic=True, checkpoint=None):
         actions = {"wind": np.zeros((n, wind_dim))}
         inputs = actor_inputs(obs, ee_velocity)
         for name, actor in team.actors.items():
-            actions[name] = actor.act(torch.as_tensor(inputs[name], dtype=torch.float32), deterministic)[0].numpy()
+            actions[name] = actor.sample(torch.as_tensor(inputs[name], dtype=torch.float32), deterministic).numpy()
         return actions
 
     policy.env_step = int(state["env_step"])  # the checkpoint's training step, for eval.csv
