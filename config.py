@@ -19,7 +19,8 @@ import catch_env as ce
 from constants import BASELINE_SEA_STATE, SEA_STATE_SIGMA
 from happo import HAPPOConfig, config_from_json
 
-COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "checkpoint_every")
+COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "update_threads", "checkpoint_every")
+OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads")  # a config.json without them: their defaults
 
 
 @dataclass
@@ -33,6 +34,10 @@ class TrainConfig:
     rollout_steps: int = 128  # control steps per env per iteration (T)
     out: str = ""  # run folder; default runs/<method>-seed<seed>
     torch_threads: int = 1  # one core steps PyBullet; torch is small at this batch
+    # torch threads of the HAPPO update alone (the rollout keeps torch_threads). Two speed the
+    # update on an idle 2-core machine and slow it when another job holds the second core;
+    # they also change its floating-point sums, so a run is repeatable only at one setting.
+    update_threads: int = 1
     checkpoint_every: int = 25  # iterations between rolling checkpoints
     # Implementation detail, off by default (DESIGN 3 keeps the paper's 23-D drone obs): the
     # drone's actor also reads the end effector's linear velocity from the arm's obs, so it
@@ -82,7 +87,7 @@ def train_config_from_json(d, path="config.json"):
     defaults = TrainConfig()
     known = {f.name for f in dataclasses.fields(TrainConfig)}
     unknown = sorted(set(d) - known)
-    missing = sorted(known - set(d) - {"drone_sees_ee_velocity"})  # that key is optional: off
+    missing = sorted(known - set(d) - set(OPTIONAL_KEYS))
     if unknown or missing:
         what = "; ".join(x for x in (unknown and f"unknown key(s) {', '.join(unknown)}",
                                      missing and f"missing key(s) {', '.join(missing)}") if x)
@@ -108,7 +113,8 @@ HELP = {
     "num_envs": "number of scenes simulated together",
     "rollout_steps": "control steps per env per iteration; a batch is num_envs x rollout_steps",
     "out": "run folder (default runs/<method>-seed<seed>)",
-    "torch_threads": "torch CPU threads",
+    "torch_threads": "torch CPU threads (the rollout's, and the update's unless --update-threads)",
+    "update_threads": "torch CPU threads of the HAPPO update alone; 2 help only where a core is free",
     "checkpoint_every": "iterations between rolling checkpoints",
     "drone_sees_ee_velocity": "an experiment, not the paper's layout: the drone's actor also reads "
                               "the end effector's linear velocity (26-D input instead of 23-D)",

@@ -184,7 +184,15 @@ class Trainer:
         return batch, outcomes, obs
 
     def update(self, batch):
-        """GAE per team, then a HAPPO update per team; returns the loss logs."""
+        """GAE per team, then a HAPPO update per team (on ``update_threads`` torch threads);
+        returns the loss logs."""
+        torch.set_num_threads(self.cfg.update_threads)
+        try:
+            return self._update(batch)
+        finally:
+            torch.set_num_threads(self.cfg.torch_threads)
+
+    def _update(self, batch):
         cfg, logs = self.cfg.happo, {}
         flat = lambda x: torch.as_tensor(x.reshape(-1, *x.shape[2:]), dtype=torch.float32)  # noqa: E731
         stage = get_stage(self.stage)

@@ -1,7 +1,7 @@
 """Benchmark: a training iteration against the ceiling this machine allows it.
 
 Run by hand: ``python bench/bench_train.py [--iterations 4] [--stage 3] [--method harl-ac]
-[--torch-threads N] [--repeats 3] [--minibatches K]``.
+[--torch-threads N] [--update-threads N] [--repeats 3] [--minibatches K]``.
 
 It builds the default training run (``TrainConfig()``), puts it in the given stage and runs a
 few real iterations (rollout with sampled actions, GAE, HAPPO update), timing in the same
@@ -80,7 +80,8 @@ def trained_shapes(trainer, stage):
 
 def one_round(args):
     happo = HAPPOConfig() if args.minibatches is None else HAPPOConfig(num_minibatches=args.minibatches)
-    cfg = config.TrainConfig(method=args.method, out=tempfile.mkdtemp(), torch_threads=args.torch_threads, happo=happo)
+    cfg = config.TrainConfig(method=args.method, out=tempfile.mkdtemp(), torch_threads=args.torch_threads,
+                             update_threads=args.update_threads or args.torch_threads, happo=happo)
     trainer = train.Trainer(cfg)
     trainer.stage = args.stage
     obs = trainer.env.set_stage(args.stage)
@@ -106,6 +107,7 @@ def one_round(args):
             t_upd.append(t2 - t1)
             t_envs.append(t_env[0])
     trainer.env.close()
+    torch.set_num_threads(cfg.update_threads)
     t_ref = reference_update(trained_shapes(trainer, args.stage), cfg.happo, cfg.steps_per_iter, repeats=3)
     return cfg, np.mean(t_roll), np.mean(t_upd), np.mean(t_envs), t_ref
 
@@ -116,6 +118,8 @@ def main():
     parser.add_argument("--stage", type=int, default=3, choices=range(4), help="curriculum stage to train in")
     parser.add_argument("--method", default="harl-ac", choices=ce.METHODS, help="training method")
     parser.add_argument("--torch-threads", type=int, default=1, help="torch threads of the run (default 1)")
+    parser.add_argument("--update-threads", type=int, default=None, help="torch threads of the update "
+                        "(default: --torch-threads); the reference runs on the same number")
     parser.add_argument("--repeats", type=int, default=3, help="rounds; each figure is their median")
     parser.add_argument("--minibatches", type=int, default=None,
                         help="minibatches per PPO epoch (default: the default HAPPOConfig's)")
@@ -126,7 +130,7 @@ def main():
     n = cfg.steps_per_iter
     print(f"default config: {cfg.num_envs} envs x {cfg.rollout_steps} steps = {n} samples per iteration, "
           f"{cfg.happo.epochs} epochs x {cfg.happo.num_minibatches} minibatches; method {cfg.method}, "
-          f"stage {args.stage}, torch threads {cfg.torch_threads}; median of {args.repeats} rounds of "
+          f"stage {args.stage}, torch threads {cfg.torch_threads} (update {cfg.update_threads}); median of {args.repeats} rounds of "
           f"{args.iterations} iterations")
     print(f"rollout  {roll * 1e3:7.0f} ms/iter   env steps alone {env * 1e3:6.0f} ms   "
           f"overhead {roll / env - 1:6.1%} of the env steps")

@@ -326,3 +326,21 @@ def test_a_time_out_bootstraps_only_where_the_critic_does_not_see_time(tmp_path,
         assert batch["next_value"][k][0, 1] == (0.0 if clock and terminal else final)
         assert batch["next_value"][k][1, 0] == 0.0  # env 0 terminated at step 1: never bootstrapped
         assert batch["next_value"][k][0, 0] == batch["value"][k][1, 0]  # inside an episode: V(s_{t+1})
+
+
+def test_the_update_runs_on_its_own_threads_and_the_rollout_on_one(tmp_path, monkeypatch):
+    """--update-threads sets torch's threads for the HAPPO update alone; the rollout and
+    everything after the update are back on --torch-threads."""
+    seen, real = [], train.happo_update
+
+    def recording(team, batch, gen, trainable=None):
+        seen.append(torch.get_num_threads())
+        return real(team, batch, gen, trainable)
+
+    monkeypatch.setattr(train, "happo_update", recording)
+    before = torch.get_num_threads()
+    trainer = run(tmp_path, "--total-steps", "128", "--update-threads", "2")
+    assert seen and set(seen) == {2}
+    assert torch.get_num_threads() == trainer.cfg.torch_threads == 1
+    assert json.loads((tmp_path / "config.json").read_text())["update_threads"] == 2
+    torch.set_num_threads(before)
