@@ -35,10 +35,10 @@ from tqdm import tqdm
 import catch_env as ce
 import runs
 from config import TrainConfig
-from evaluation import play_counted
+from evaluation import EVAL_STAGE, play_in_stage3
 from train import WINDOW_EPISODES, StopRequest, Trainer
 
-ATTACK_STAGE = 3  # the full task: waves on (Table 1)
+ATTACK_STAGE = EVAL_STAGE  # the full task: waves on (Table 1)
 PUSH_GAIN = 3.0  # a scripted wind's raw action: 3 x a unit vector, so its large components saturate
 WINDS = ("zero", "dr", "push-away", "push-along-velocity", "learned", "fresh")
 ATTACK_KEYS = ("wind", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s",
@@ -78,7 +78,6 @@ def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None):
     """Team A's rates at ``sigma`` in stage 3 against one wind: a function obs -> wind action,
     or ``"dr"`` for the DR wind. Returns play_counted's row."""
     method = "dr" if wind == "dr" else "harl-ac"
-    env = ce.CatchEnv(num_envs, stage=ATTACK_STAGE, method=method, seed=seed, sigma=sigma)
 
     def policy(obs):
         actions = team_a(obs)
@@ -86,10 +85,7 @@ def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None):
             actions["wind"] = wind(obs)
         return actions
 
-    try:
-        return play_counted(policy, env, episodes, on_step)
-    finally:
-        env.close()
+    return play_in_stage3(policy, sigma, episodes, num_envs, seed, method, on_step=on_step)
 
 
 def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress_csv=None, progress=True, stop=None,

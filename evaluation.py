@@ -38,13 +38,22 @@ def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None
     if sea_state not in SEA_STATE_SIGMA:
         raise ValueError(f"unknown sea state {sea_state}; known: {sorted(SEA_STATE_SIGMA)} (DESIGN 8).")
     sigma = SEA_STATE_SIGMA[sea_state]
-    env = ce.CatchEnv(num_envs, stage=EVAL_STAGE, method="dr", seed=seed, sigma=sigma)
-    try:
-        r = play_counted(policy, env, episodes, on_step, exposure, f"sea state {sea_state}")
-    finally:
-        env.close()
+    r = play_in_stage3(policy, sigma, episodes, num_envs, seed, on_step=on_step, exposure=exposure,
+                       group=f"sea state {sea_state}")
     return {"sea_state": sea_state, "sigma": sigma,
             **{k: r[k] for k in ("episodes", "success", "crash", "timeout", "capture_time_s")}}
+
+
+def play_in_stage3(policy, sigma, episodes, num_envs, seed, method="dr", wind_constants=None, **play):
+    """``play_counted`` in fresh stage-3 scenes (waves on) at ``sigma``: the DR wind, or with
+    ``method="harl-ac"`` the adversarial wind model driven by the policy's wind action; the
+    wind's constants (``wind.WIND`` by default) may be replaced. The scenes are closed after."""
+    kw = {} if wind_constants is None else {"wind_constants": wind_constants}
+    env = ce.CatchEnv(num_envs, stage=EVAL_STAGE, method=method, seed=seed, sigma=sigma, **kw)
+    try:
+        return play_counted(policy, env, episodes, **play)
+    finally:
+        env.close()
 
 
 def play_counted(policy, env, episodes, on_step=None, exposure=None, group=None):

@@ -18,10 +18,9 @@ import math
 
 from tqdm import tqdm
 
-import catch_env as ce
 import runs
 from constants import SEA_STATE_SIGMA
-from evaluation import EVAL_STAGE, play_counted
+from evaluation import EVAL_STAGE, play_in_stage3
 from wind import WIND
 
 SWEEP_SIGMAS = tuple(SEA_STATE_SIGMA[s] for s in (4, 5, 7, 8, 10))  # 4, 7, 16, 25, 40 m/s
@@ -42,12 +41,8 @@ def sweep_run(run_dir, sigmas, v_maxes, episodes, num_envs=64, seed=0, on_step=N
     rows = []
     for sigma in sigmas:
         for v_max in v_maxes:
-            env = ce.CatchEnv(num_envs, stage=EVAL_STAGE, method="dr", seed=seed, sigma=sigma,
-                              wind_constants=wind_with_cap(v_max))
-            try:
-                r = play_counted(policy, env, episodes, on_step)
-            finally:
-                env.close()
+            r = play_in_stage3(policy, sigma, episodes, num_envs, seed, wind_constants=wind_with_cap(v_max),
+                               on_step=on_step)
             rows.append({"run": run_dir, "method": cfg.method, "seed": cfg.seed, "sigma": sigma, "v_max": v_max,
                          **{k: r[k] for k in ("episodes", "success", "crash", "timeout")}})
     return rows
