@@ -2,6 +2,7 @@
 for a bad checkpoint, config.json or count flag; the real training loop on a tiny budget."""
 
 import json
+import shutil
 
 import pytest
 import torch
@@ -19,6 +20,12 @@ def finished(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
     assert harlac.main(["train", *TINY, "--total-steps", "128", "--out", str(out)]) == 0
     return out
+
+
+def copy_run(finished, run):
+    """A copy of the finished run to damage or extend; returns its folder."""
+    shutil.copytree(finished, run)
+    return run
 
 
 def one_line_error(capsys):
@@ -50,10 +57,7 @@ def test_policy_only_drops_exactly_the_optimisers():
 def test_a_finished_run_trains_further_from_its_networks(finished, tmp_path, capsys):
     """--resume of a finished run goes on from its networks (the optimisers restart, and it
     says so) without repeating or losing iterations."""
-    import shutil
-
-    run = tmp_path / "more"
-    shutil.copytree(finished, run)
+    run = copy_run(finished, tmp_path / "more")
     capsys.readouterr()
     assert harlac.main(["train", "--resume", str(run), "--total-steps", "192", "--no-progress"]) == 0
     assert "optimisers' state restarted" in capsys.readouterr().err
@@ -73,10 +77,7 @@ def test_progress_csv_floats_have_six_significant_digits(finished):
 
 @pytest.mark.parametrize("damage", ["truncated", "garbage", "empty"])
 def test_a_corrupt_checkpoint_is_a_one_line_error_for_eval_and_resume(finished, tmp_path, capsys, damage):
-    import shutil
-
-    run = tmp_path / "broken"
-    shutil.copytree(finished, run)
+    run = copy_run(finished, tmp_path / "broken")
     ckpt = run / "checkpoint.pt"
     data = ckpt.read_bytes()
     ckpt.write_bytes({"truncated": data[: len(data) // 2], "garbage": b"not a checkpoint" * 10, "empty": b""}[damage])
@@ -97,10 +98,7 @@ def test_a_corrupt_checkpoint_is_a_one_line_error_for_eval_and_resume(finished, 
     (lambda d: d.update(method="ppo"), "method must be one of"),
 ])
 def test_a_bad_config_json_is_a_one_line_error_naming_the_file_and_key(finished, tmp_path, capsys, edit, says):
-    import shutil
-
-    run = tmp_path / "badcfg"
-    shutil.copytree(finished, run)
+    run = copy_run(finished, tmp_path / "badcfg")
     path = run / "config.json"
     d = json.loads(path.read_text())
     edit(d)
@@ -116,10 +114,7 @@ def test_a_bad_config_json_is_a_one_line_error_naming_the_file_and_key(finished,
 
 
 def test_a_config_json_that_is_not_json_is_a_one_line_error(finished, tmp_path, capsys):
-    import shutil
-
-    run = tmp_path / "notjson"
-    shutil.copytree(finished, run)
+    run = copy_run(finished, tmp_path / "notjson")
     (run / "config.json").write_text("{method: harl-ac")
     with pytest.raises(SystemExit):
         harlac.eval_command([str(run), "--no-progress"])
@@ -165,10 +160,7 @@ def test_truncating_a_csv_that_has_only_a_header_keeps_the_header(tmp_path):
 def test_resume_with_a_switch_an_older_config_lacks_compares_its_meaning(finished, tmp_path, capsys):
     """A config.json without critic_sees_clock or terminal_time_outs was trained with them
     off: giving the same setting on --resume is no clash, giving the other is a one-line one."""
-    import shutil
-
-    run = tmp_path / "old"
-    shutil.copytree(finished, run)
+    run = copy_run(finished, tmp_path / "old")
     path = run / "config.json"
     d = json.loads(path.read_text())
     for key in ("critic_sees_clock", "terminal_time_outs"):
