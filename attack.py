@@ -13,6 +13,9 @@ harlac.py attack RUN_DIR`` measures it: Team A plays its mean actions in stage 3
 | ``learned``           | the run's own wind actor at its mean (harl-ac runs only)          |
 | ``fresh``             | a new wind agent trained ``--steps`` against the frozen Team A with the kit's HAPPO, then played at its mean |
 
+The scripted winds act every control step; the learned and fresh agents decide at the rate
+they learn at (``TrainConfig.wind_decision_steps``, the run's unless ``--decision-steps``).
+
 A scripted wind is a one-line rule that knows nothing of the policy it plays against; a
 learner that does not get at least as far as the best of them has not learned to attack.
 
@@ -41,7 +44,7 @@ from train import WINDOW_EPISODES, StopRequest, Trainer
 ATTACK_STAGE = EVAL_STAGE  # the full task: waves on (Table 1)
 PUSH_GAIN = 3.0  # a scripted wind's raw action: 3 x a unit vector, so its large components saturate
 WINDS = ("zero", "dr", "push-away", "push-along-velocity", "learned", "fresh")
-ATTACK_KEYS = ("wind", "sigma", "episodes", "success", "crash", "timeout", "capture_time_s",
+ATTACK_KEYS = ("wind", "sigma", "decision_steps", "episodes", "success", "crash", "timeout", "capture_time_s",
                *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), "checkpoint_step")
 ATTACK_PROGRESS_KEYS = ("iteration", "env_step", "success", "crash", "timeout", "episodes", "wind_std",
                         "wind_policy_loss", "wind_entropy", "wind_approx_kl", "value_loss_B", "steps_per_s", "wall_s")
@@ -74,9 +77,10 @@ def actor_wind(actor):
     return wind
 
 
-def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None):
+def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None, decision_steps=1):
     """Team A's rates at ``sigma`` in stage 3 against one wind: a function obs -> wind action,
-    or ``"dr"`` for the DR wind. Returns play_counted's row."""
+    or ``"dr"`` for the DR wind; the wind model holds each action ``decision_steps`` steps.
+    Returns play_counted's row."""
     method = "dr" if wind == "dr" else "harl-ac"
 
     def policy(obs):
@@ -85,23 +89,27 @@ def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None):
             actions["wind"] = wind(obs)
         return actions
 
-    return play_in_stage3(policy, sigma, episodes, num_envs, seed, method, on_step=on_step)
+    return play_in_stage3(policy, sigma, episodes, num_envs, seed, method, wind_decision_steps=decision_steps,
+                          on_step=on_step)
 
 
 def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress_csv=None, progress=True, stop=None,
-                     happo_overrides=None, terminal_time_outs=True):
+                     happo_overrides=None, terminal_time_outs=True, decision_steps=None):
     # A Trainer for the wind alone: its own Team A is replaced by the run's, which only acts.
     """A new wind agent trained with HAPPO (Team B's PPO and critic, the run's HAPPOConfig and
     critic inputs) against the run's Team A, frozen at its mean actions, in stage 3 at a fixed
     sigma (no curriculum). ``happo_overrides``: HAPPOConfig fields the fresh agent learns with
     instead of the run's (an experiment's variants); ``terminal_time_outs``: the time-out rule
-    of its critic (today's default, whatever the run was trained with). Returns (the wind actor, the rows of its
-    learning curve); each row also goes to ``progress_csv`` as it is made."""
+    of its critic (today's default, whatever the run was trained with); ``decision_steps``: its
+    decision rate (default: the run's). Returns (the wind actor, the rows of its learning curve);
+    each row also goes to ``progress_csv`` as it is made."""
     run_cfg = runs.read_config(run_dir)
+    decision_steps = run_cfg.wind_decision_steps if decision_steps is None else decision_steps
     cfg = TrainConfig(method="harl-ac", seed=seed, num_envs=num_envs, total_steps=steps, rollout_steps=run_cfg.rollout_steps,
                       out=os.path.dirname(progress_csv or "") or ".",  # nothing is saved there
                       drone_sees_ee_velocity=run_cfg.drone_sees_ee_velocity,
                       critic_sees_clock=run_cfg.critic_sees_clock, terminal_time_outs=terminal_time_outs,
+                      wind_decision_steps=decision_steps,
                       happo=dataclasses.replace(run_cfg.happo, **(happo_overrides or {})))
     trainer = Trainer(cfg)
     trainer.teams["A"] = runs.load_team(run_dir, "A", checkpoint)[0]
@@ -139,10 +147,13 @@ def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress
 
 
 def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, seed=0, num_envs=64, winds=WINDS,
-           out=None, progress=True):
+           out=None, progress=True, decision_steps=None):
     """Play every wind of ``winds`` against the run's frozen Team A; write ``attack.csv`` (and the
     fresh agent's ``attack_progress.csv``) in ``out`` (default: the run folder). Returns the rows.
-    A Ctrl-C stops after the current part, keeping the rows already played."""
+    ``decision_steps``: the fresh agent's decision rate (default: the run's). A Ctrl-C stops
+    after the current part, keeping the rows already played."""
+    run_hold = runs.read_config(run_dir).wind_decision_steps
+    fresh_hold = run_hold if decision_steps is None else decision_steps
     checkpoint = checkpoint or os.path.join(run_dir, "checkpoint.pt")
     team_a_policy = runs.load_policy(run_dir, checkpoint=checkpoint)
     state = runs.load_checkpoint(checkpoint)
@@ -159,11 +170,13 @@ def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, 
         for name in winds:
             if stop.requested:
                 break
+            hold = {"learned": run_hold, "fresh": fresh_hold}.get(name, 1)
             if name == "learned":
                 wind = actor_wind(runs.load_team(run_dir, "B", checkpoint)[0].actors["wind"])
             elif name == "fresh":
                 actor, _ = train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed,
-                                            os.path.join(out, "attack_progress.csv"), progress, stop)
+                                            os.path.join(out, "attack_progress.csv"), progress, stop,
+                                            decision_steps=fresh_hold)
                 if stop.requested:
                     break
                 wind = actor_wind(actor)
@@ -171,8 +184,9 @@ def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, 
                 wind = scripted[name]
             quota = math.ceil(episodes / num_envs) * num_envs
             with tqdm(total=quota, unit="episode", disable=not progress, desc=name) as bar:
-                r = play_wind(team_a_policy, wind, sigma, episodes, num_envs, seed, bar.update)
-            rows.append({"wind": name, "sigma": sigma, **r, "checkpoint_step": team_a_policy.env_step})
+                r = play_wind(team_a_policy, wind, sigma, episodes, num_envs, seed, bar.update, hold)
+            rows.append({"wind": name, "sigma": sigma, "decision_steps": hold, **r,
+                         "checkpoint_step": team_a_policy.env_step})
             runs.write_csv(os.path.join(out, "attack.csv"), ATTACK_KEYS, rows)
     finally:
         signal.signal(signal.SIGINT, previous)

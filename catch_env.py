@@ -88,9 +88,10 @@ class CatchEnv:
     """N scenes of the catch task in one PyBullet client (Sec. 3.1, Appendix D)."""
 
     def __init__(self, num_envs, stage=0, method="harl-ac", seed=0, sigma=None, gui=False,
-                 reward_weights=rewards.REWARD_WEIGHTS, wind_constants=WIND):
+                 reward_weights=rewards.REWARD_WEIGHTS, wind_constants=WIND, wind_decision_steps=1):
         """``wind_constants``: the wind model's L, V, a_max and V_max per stage (``wind.WIND``
-        by default; ``harlac.py sweep`` varies V_max)."""
+        by default; ``harlac.py sweep`` varies V_max); ``wind_decision_steps``: how often the
+        wind agent takes a new action (``wind.AdversarialWind``; harl-ac only)."""
         if method not in METHODS:
             raise ValueError(f"method {method!r} is not one of {METHODS}.")
         if num_envs < 1:
@@ -119,8 +120,8 @@ class CatchEnv:
             self.drone_ids.append(drone)
         self.body_env = {b: i for i, b in enumerate(self.drone_ids)}
         self.body_env.update({b: i for i, b in enumerate(self.arm_ids)})
-        wind_model = AdversarialWind if method == "harl-ac" else StochasticWind
-        self.wind = wind_model(num_envs, wind_constants)
+        self.wind = (AdversarialWind(num_envs, wind_constants, wind_decision_steps) if method == "harl-ac"
+                     else StochasticWind(num_envs, wind_constants))
         self.sea = Sea(num_envs)
         ee_pos, _ = robots.ur10_fk(ARM_DEFAULT_Q)
         self.nominal_goal = ee_pos[0] + [0.0, 0.0, GOAL_ABOVE_EE_M]  # base frame

@@ -19,7 +19,8 @@ import catch_env as ce
 from constants import BASELINE_SEA_STATE, SEA_STATE_SIGMA
 from happo import HAPPOConfig, config_from_json
 
-COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "update_threads", "checkpoint_every")
+COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "update_threads", "checkpoint_every",
+                "wind_decision_steps")
 OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads")  # a config.json without them: their defaults
 
 
@@ -55,6 +56,15 @@ class TrainConfig:
     # (``train.bootstraps_time_outs``). Off: it is bootstrapped, as for the paper's critics.
     # A config.json without the key was trained with it off.
     terminal_time_outs: bool = True
+    # Implementation detail (the paper leaves the adversary's decision rate open): the wind
+    # agent takes a new action at each episode's first step and every this many control
+    # steps after (25: 0.5 s), and the wind model holds it in between
+    # (``wind.AdversarialWind``); Team B learns at its decision steps, each reward the sum
+    # over the held steps (``decisions.py``). Deciding every step, a fresh wind agent trained
+    # 2 M steps against a final Team A left it 99.8 % success, above a scripted push away
+    # from the goal (98.2 %); holding for 5, 25 or 50 steps, 97.3-97.5 % (RESULTS.md). A
+    # config.json without the key: 1, every step, as those runs were trained.
+    wind_decision_steps: int = 25
     happo: HAPPOConfig = field(default_factory=HAPPOConfig)
 
     def __post_init__(self):
@@ -65,6 +75,10 @@ class TrainConfig:
                 raise ValueError(f"--{name.replace('_', '-')} must be a positive integer; got {getattr(self, name)}.")
         if self.seed < 0:
             raise ValueError(f"--seed must be a non-negative integer; got {self.seed}.")
+        if self.method == "harl-ac" and self.rollout_steps < self.wind_decision_steps:
+            raise ValueError(f"--rollout-steps ({self.rollout_steps}) must be at least --wind-decision-steps "
+                             f"({self.wind_decision_steps}): the wind agent learns from the decisions whose held "
+                             "steps lie within one rollout.")
         if isinstance(self.happo, dict):
             self.happo = config_from_json(self.happo)
         if not self.out:
@@ -83,7 +97,7 @@ def train_config_from_json(d, path="config.json"):
     which is not always today's default: runs without ``critic_sees_clock`` had the paper's
     critics.
     """
-    d = {"critic_sees_clock": False, "terminal_time_outs": False, **d}
+    d = {"critic_sees_clock": False, "terminal_time_outs": False, "wind_decision_steps": 1, **d}
     defaults = TrainConfig()
     known = {f.name for f in dataclasses.fields(TrainConfig)}
     unknown = sorted(set(d) - known)
@@ -123,6 +137,8 @@ HELP = {
                          "60-D and 19-D critics",
     "terminal_time_outs": "with critics that read the clock, a time-out is terminal (no bootstrap); "
                           "--no-terminal-time-outs bootstraps it (the paper's critics always do)",
+    "wind_decision_steps": "the wind agent takes a new action every this many control steps (and at "
+                           "each episode's start) and holds it in between; 1: every step",
 }
 
 EE_VEL_DIM = ce.ARM_OBS["ee_lin_vel"].stop - ce.ARM_OBS["ee_lin_vel"].start

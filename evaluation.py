@@ -44,11 +44,15 @@ def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None
             **{k: r[k] for k in ("episodes", "success", "crash", "timeout", "capture_time_s")}}
 
 
-def play_in_stage3(policy, sigma, episodes, num_envs, seed, method="dr", wind_constants=None, **play):
+def play_in_stage3(policy, sigma, episodes, num_envs, seed, method="dr", wind_constants=None, wind_decision_steps=1,
+                   **play):
     """``play_counted`` in fresh stage-3 scenes (waves on) at ``sigma``: the DR wind, or with
-    ``method="harl-ac"`` the adversarial wind model driven by the policy's wind action; the
-    wind's constants (``wind.WIND`` by default) may be replaced. The scenes are closed after."""
+    ``method="harl-ac"`` the adversarial wind model driven by the policy's wind action, held
+    ``wind_decision_steps`` steps; the wind's constants (``wind.WIND`` by default) may be
+    replaced. The scenes are closed after."""
     kw = {} if wind_constants is None else {"wind_constants": wind_constants}
+    if method == "harl-ac":
+        kw["wind_decision_steps"] = wind_decision_steps
     env = ce.CatchEnv(num_envs, stage=EVAL_STAGE, method=method, seed=seed, sigma=sigma, **kw)
     try:
         return play_counted(policy, env, episodes, **play)

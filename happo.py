@@ -260,20 +260,23 @@ class Critic(nn.Module):
         return self.value_norm.denormalize(v.unsqueeze(-1)).squeeze(-1) if self.cfg.value_norm else v
 
 
-def gae(rewards, values, next_values, dones, gamma, lam):
+def gae(rewards, values, next_values, dones, gamma, lam, steps=None):
     """Generalised advantage estimation over a (T, N) rollout (Appendix B: gamma, lambda).
 
     ``next_values[t]`` is the value of the state after step t: V(s_{t+1}) inside an episode,
     V(final observation) at a time-out that is bootstrapped (a truncation), 0 at a termination
     (and at a time-out that is terminal: ``train.bootstraps_time_outs``).
-    ``dones[t]`` cuts the recursion at any episode end. Returns (advantages, returns).
+    ``dones[t]`` cuts the recursion at any episode end. ``steps`` ((T, N) bool, optional): the
+    agent's own steps (its decisions, ``decisions.py``); the recursion passes over the others.
+    Returns (advantages, returns).
     """
     T = rewards.shape[0]
     adv = np.zeros_like(rewards)
     last = np.zeros_like(rewards[0])
     for t in reversed(range(T)):
         delta = rewards[t] + gamma * next_values[t] - values[t]
-        last = delta + gamma * lam * (1.0 - dones[t]) * last
+        new = delta + gamma * lam * (1.0 - dones[t]) * last
+        last = new if steps is None else np.where(steps[t], new, last)
         adv[t] = last
     return adv, adv + values
 

@@ -281,6 +281,8 @@ def attack_command(argv):
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
     parser.add_argument("--winds", nargs="+", choices=attack.WINDS, default=list(attack.WINDS), metavar="W",
                         help=f"winds to play, of {' '.join(attack.WINDS)} (default: all)")
+    parser.add_argument("--decision-steps", type=count, default=None,
+                        help="control steps the fresh wind holds each action (default: the run's wind_decision_steps)")
     parser.add_argument("--out", default=None, help="where attack.csv goes (default RUN_DIR)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
@@ -288,7 +290,8 @@ def attack_command(argv):
         parser.error(f"argument --sigma: must be >= 0, got {args.sigma}")
     try:
         rows, stopped = attack.attack(args.run_dir, args.checkpoint, args.steps, args.sigma, args.episodes, args.seed,
-                                      args.num_envs, tuple(args.winds), args.out, not args.no_progress)
+                                      args.num_envs, tuple(args.winds), args.out, not args.no_progress,
+                                      args.decision_steps)
     except (FileNotFoundError, ValueError) as e:
         fail("attack", str(e))
     if rows:

@@ -40,6 +40,7 @@ from config import (
     team_a_agents,
 )
 from curriculum import StageCurriculum, get_stage, sigma_update
+from decisions import held_action_steps
 from exposure import Exposure
 from happo import Team, gae, happo_update, load_fitting
 
@@ -91,7 +92,8 @@ class Trainer:
         self.stage = BASELINE_STAGE if self.curriculum is None else self.curriculum.stage
         self.sigma = BASELINE_SIGMA if self.curriculum is None else get_stage(self.stage).sigma
         self.env = ce.CatchEnv(cfg.num_envs, stage=self.stage, method=cfg.method, seed=cfg.seed,
-                               sigma=self.sigma)
+                               sigma=self.sigma, wind_decision_steps=cfg.wind_decision_steps)
+        self.holds = {"B"} if self.adversarial and cfg.wind_decision_steps > 1 else set()  # decisions.py
         self.iteration, self.env_step = 0, 0
         self.window = deque(maxlen=WINDOW_EPISODES)
         self.exposure = Exposure(ce.CONTROL_DT_S)  # Sec. 5.1: what Team A was exposed to, per stage
@@ -126,6 +128,11 @@ class Trainer:
             t_idx, n_idx = np.nonzero(batch["truncated"])
             if len(t_idx) and bootstraps_time_outs(self.cfg):  # from the episode's last observation (DESIGN 4)
                 boot[t_idx, n_idx] = team.critic.value(flat(batch["final_critic_obs"][k])).numpy()
+            if k in self.holds:  # a held wind action: one sample per decision (decisions.py)
+                (batch["team_reward"][k], batch["team_done"][k], batch["next_value"][k],
+                 batch["learn"][k]) = held_action_steps(batch["reward"][k], batch["done"], boot, batch["value"][k],
+                                                        last, batch["decides"], batch["last_decides"])
+                continue
             following = np.concatenate([batch["value"][k][1:], last[None]], axis=0)  # V(s_{t+1})
             batch["next_value"][k] = np.where(batch["done"] > 0, boot, following)
 
@@ -141,11 +148,13 @@ class Trainer:
         agents = [a for t in self.teams.values() for a in t.actors]
         obs_buf, act_buf = {k: [] for k in obs}, {a: [] for a in agents}
         rew_buf, final_cobs, clock_buf = {k: [] for k in self.teams}, {k: [] for k in self.teams}, []
-        done_buf, trunc_buf, term_buf, outcomes = [], [], {}, []
+        done_buf, trunc_buf, term_buf, outcomes, decides = [], [], {}, [], []
         group = f"stage {self.stage}"
         for _ in range(T):
             if clocked:
                 clock_buf.append(self.env.episode_clock())  # the clock of obs: read before the step
+            if self.holds:
+                decides.append(self.env.wind.decides())  # whether the wind's action this step is new
             actions = self.act(actor_inputs(obs, self.cfg.drone_sees_ee_velocity))
             next_obs, rewards, terminated, truncated, info = self.env.step(actions)
             self.exposure.record(group, info)
@@ -179,7 +188,9 @@ class Trainer:
                  "final_critic_obs": {k: np.concatenate(v) if v else np.zeros((0, last[k].shape[1]))
                                       for k, v in final_cobs.items()},
                  "done": np.array(done_buf, dtype=np.float32), "truncated": np.array(trunc_buf),
-                 "logp": {}, "value": {}, "next_value": {}, "terms": mean_terms(term_buf, T)}
+                 "decides": np.array(decides), "last_decides": self.env.wind.decides() if self.holds else None,
+                 "logp": {}, "value": {}, "next_value": {}, "team_reward": {}, "team_done": {}, "learn": {},
+                 "terms": mean_terms(term_buf, T)}
         self.evaluate(batch)
         return batch, outcomes, obs
 
@@ -203,13 +214,18 @@ class Trainer:
         for k, team in self.teams.items():
             if (k == "B" and not stage.adversary) or k in self.frozen:
                 continue
-            adv, ret = gae(batch["reward"][k], batch["value"][k], batch["next_value"][k], batch["done"],
-                           cfg.gamma, cfg.lam)
-            team_batch = {"obs": {a: flat(batch["obs"][a]) for a in team.actors},
-                          "act": {a: flat(batch["act"][a]) for a in team.actors},
-                          "logp": {a: flat(batch["logp"][a]) for a in team.actors},
-                          "critic_obs": flat(batch["critic_obs"][k]), "adv": flat(adv),
-                          "ret": flat(ret), "v_old": flat(batch["value"][k])}
+            learn = batch["learn"].get(k)  # None: every step is a sample; else the team's decisions
+            if learn is not None and learn.sum() < 2:  # no advantage to normalise (short rollouts)
+                continue
+            reward, done = (batch["reward"][k], batch["done"]) if learn is None else (batch["team_reward"][k],
+                                                                                     batch["team_done"][k])
+            adv, ret = gae(reward, batch["value"][k], batch["next_value"][k], done, cfg.gamma, cfg.lam, learn)
+            pick = flat if learn is None else lambda x: torch.as_tensor(x[learn], dtype=torch.float32)  # noqa: E731
+            team_batch = {"obs": {a: pick(batch["obs"][a]) for a in team.actors},
+                          "act": {a: pick(batch["act"][a]) for a in team.actors},
+                          "logp": {a: pick(batch["logp"][a]) for a in team.actors},
+                          "critic_obs": pick(batch["critic_obs"][k]), "adv": pick(adv),
+                          "ret": pick(ret), "v_old": pick(batch["value"][k])}
             for name, v in happo_update(team, team_batch, self.gen, trainable).items():
                 logs[f"{name}_{k}" if name == "value_loss" else name] = v
             for a, actor in team.actors.items():  # normalisers see the batch after the update

@@ -209,14 +209,27 @@ def _zero_state(num_envs):
 class AdversarialWind:
     """The wind of HARL-AC (Sec. 3.2, Appendix A): the adversary's mean wind plus turbulence.
 
-    State per environment: mean wind `mu` and Dryden turbulence `x_turb`, both (N, 3) m/s.
+    State per environment: mean wind `mu` and Dryden turbulence `x_turb`, both (N, 3) m/s, and
+    the wind agent's held action. Implementation detail (the paper leaves the adversary's
+    decision rate open): the agent decides at each episode's first step and every
+    ``decision_steps`` control steps after; between decisions the model holds its last action
+    (1: a new action every step).
     """
 
-    def __init__(self, num_envs, constants=WIND):
+    def __init__(self, num_envs, constants=WIND, decision_steps=1):
+        if not (isinstance(decision_steps, (int, np.integer)) and decision_steps >= 1):
+            raise ValueError(f"decision_steps = {decision_steps!r} must be a positive int.")
         self.constants = constants
         self.num_envs = num_envs
+        self.decision_steps = int(decision_steps)
         self.mu = _zero_state(num_envs)  # (N, 3)
         self.x_turb = _zero_state(num_envs)  # (N, 3)
+        self.held = _zero_state(num_envs)  # (N, 3) the action in force
+        self.since = np.zeros(num_envs, dtype=int)  # steps since the episode began
+
+    def decides(self):
+        """(N,) bool: whether the next step takes a new wind action (else it holds ``held``)."""
+        return self.since % self.decision_steps == 0
 
     @property
     def mean_wind(self):
@@ -227,9 +240,12 @@ class AdversarialWind:
         """Zero the state of the environments env_ids (int indices or an (N,) bool mask)."""
         self.mu[env_ids] = 0.0
         self.x_turb[env_ids] = 0.0
+        self.held[env_ids] = 0.0
+        self.since[env_ids] = 0
 
     def step(self, action, sigma, stage, rng):
-        """Appendix A: one wind step; action (N, 3), sigma in m/s -> wind velocity v (N, 3) m/s."""
+        """Appendix A: one wind step; action (N, 3), sigma in m/s -> wind velocity v (N, 3) m/s.
+        Where the agent does not decide (``decides``), the held action replaces ``action``."""
         c = self.constants
         v_max = c.v_max(stage)
         action = np.asarray(action, dtype=float)
@@ -240,6 +256,8 @@ class AdversarialWind:
         if not wind_on(stage):
             self.reset(slice(None))
             return np.zeros((self.num_envs, 3))
+        action = np.where(self.decides()[:, None], action, self.held)
+        self.held, self.since = action, self.since + 1
         target = target_wind(action, v_max)
         self.mu = mean_wind_step(self.mu, target, c.dt_s, c.tau_s, c.a_max_mps2)
         noise = rng.standard_normal((self.num_envs, 3))

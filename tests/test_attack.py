@@ -52,7 +52,8 @@ def test_a_scripted_push_saturates_its_large_components():
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
-    assert harlac.main(["train", "--num-envs", "4", "--rollout-steps", "16", "--total-steps", "64",
+    assert harlac.main(["train", "--num-envs", "4", "--rollout-steps", "16", "--wind-decision-steps", "4",
+                        "--total-steps", "64",
                         "--out", str(out), "--no-progress"]) == 0
     return out
 

@@ -19,7 +19,7 @@ import train
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
-    cfg, _, _, _ = harlac.parse_train_args(["--num-envs", "4", "--rollout-steps", "16", "--total-steps", "64",
+    cfg, _, _, _ = harlac.parse_train_args(["--num-envs", "4", "--rollout-steps", "16", "--wind-decision-steps", "4", "--total-steps", "64",
                                          "--out", str(out)])
     train.train(cfg, progress=False)
     return out

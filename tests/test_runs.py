@@ -11,7 +11,8 @@ import harlac
 import runs
 import train
 
-TINY = ["--num-envs", "4", "--rollout-steps", "16", "--checkpoint-every", "1", "--no-progress"]
+TINY = ["--num-envs", "4", "--rollout-steps", "16", "--wind-decision-steps", "4", "--checkpoint-every", "1",
+        "--no-progress"]
 
 
 @pytest.fixture(scope="module")

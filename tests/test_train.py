@@ -14,7 +14,7 @@ import harlac
 import runs
 import train
 
-TINY = ["--num-envs", "4", "--rollout-steps", "16", "--checkpoint-every", "1"]
+TINY = ["--num-envs", "4", "--rollout-steps", "16", "--wind-decision-steps", "4", "--checkpoint-every", "1"]
 
 
 def read_csv(path):
@@ -42,7 +42,7 @@ def test_critic_obs_is_drone_then_arm_for_team_a_and_wind_for_team_b():
 def test_trainer_update_trains_the_drone_alone_in_stage_0(tmp_path):
     """Sec. 3.4: in stage 0 the arm is frozen and only the drone (and Team A's critic) learn;
     the wind agent learns only where its wind blows (stages 2-3). From stage 2 all do."""
-    cfg = config.TrainConfig(num_envs=4, rollout_steps=16, total_steps=64, out=str(tmp_path))
+    cfg = config.TrainConfig(num_envs=4, rollout_steps=16, total_steps=64, out=str(tmp_path), wind_decision_steps=4)
     trainer = train.Trainer(cfg)
     try:
         for stage, learners in ((0, {"drone"}), (2, {"drone", "arm", "wind"})):
@@ -305,6 +305,7 @@ def test_a_time_out_bootstraps_only_where_the_critic_does_not_see_time(tmp_path,
     that reads the clock learns the time-limited task, where the last step is terminal (0),
     unless the run bootstraps its time-outs (terminal_time_outs off)."""
     cfg = config.TrainConfig(num_envs=2, rollout_steps=2, total_steps=4, out=str(tmp_path), critic_sees_clock=clock,
+                             wind_decision_steps=1,
                              terminal_time_outs=terminal)
     trainer = train.Trainer(cfg)
     trainer.env.close()
