@@ -39,7 +39,7 @@ import catch_env as ce
 import runs
 from config import TrainConfig
 from evaluation import EVAL_STAGE, play_in_stage3
-from train import WINDOW_EPISODES, StopRequest, Trainer
+from train import StopRequest, Trainer
 
 ATTACK_STAGE = EVAL_STAGE  # the full task: waves on (Table 1)
 PUSH_GAIN = 3.0  # a scripted wind's raw action: 3 x a unit vector, so its large components saturate
@@ -118,17 +118,14 @@ def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress
     obs = trainer.env.set_stage(ATTACK_STAGE, sigma)
     if progress_csv and os.path.exists(progress_csv):
         os.remove(progress_csv)
-    rows, window = [], []
+    rows = []
     bar = tqdm(total=steps, unit="step", unit_scale=True, disable=not progress, desc="fresh wind")
     start = time.perf_counter()
     try:
         while trainer.env_step < steps and not (stop and stop.requested):
             t0 = time.perf_counter()
-            batch, outcomes, obs = trainer.rollout(obs)
-            logs = trainer.update(batch)
-            trainer.iteration += 1
-            trainer.env_step += cfg.steps_per_iter
-            window = (window + outcomes)[-WINDOW_EPISODES:]
+            _, outcomes, logs, obs = trainer.iterate(obs)
+            window = trainer.window  # the last WINDOW_EPISODES episodes
             rates = np.array([o[:3] for o in window], dtype=float).mean(0) if window else np.full(3, math.nan)
             wind_actor = trainer.teams["B"].actors["wind"]
             row = {"iteration": trainer.iteration, "env_step": trainer.env_step, "success": rates[0],

@@ -43,9 +43,7 @@ from curriculum import StageCurriculum, get_stage, sigma_update
 from decisions import held_action_steps
 from exposure import Exposure
 from happo import Team, gae, happo_update, load_fitting
-
-WINDOW_EPISODES = 512  # outcome rates in the log: the last 512 finished episodes
-
+from progress import PROGRESS_KEYS, TRANSITION_KEYS, WINDOW_EPISODES, mean_terms, progress_row
 
 def bootstraps_time_outs(cfg):
     """Whether a time-out bootstraps the value of the episode's last state (DESIGN 4).
@@ -59,19 +57,6 @@ def bootstraps_time_outs(cfg):
     default; runs whose config.json lacks it were trained with time-outs bootstrapped).
     """
     return not (cfg.critic_sees_clock and cfg.terminal_time_outs)
-
-
-def mean_terms(term_buf, T):
-    """Each reward term's mean over the envs, averaged over the T steps: name -> float. The
-    per-step means are added in step order, as a running sum would (the logged values do not
-    depend on how the rollout stored them)."""
-    out = {}
-    for name, values in term_buf.items():
-        total = 0.0
-        for m in np.array(values).mean(axis=1).tolist():  # (T,) means over the N envs
-            total += m
-        out[name] = total / T
-    return out
 
 
 class Trainer:
@@ -233,6 +218,15 @@ class Trainer:
             team.critic.obs_norm.update(team_batch["critic_obs"])
         return logs
 
+    def iterate(self, obs):
+        """One iteration: rollout, update, counters; returns (batch, outcomes, logs, next obs)."""
+        batch, outcomes, obs = self.rollout(obs)
+        logs = self.update(batch)
+        self.iteration += 1
+        self.env_step += self.cfg.steps_per_iter
+        self.window.extend(outcomes)
+        return batch, outcomes, logs, obs
+
     def advance_curriculum(self, outcomes):
         """Feed finished episodes to the stage curriculum; adapt sigma (harl-ac); switch stage.
 
@@ -301,16 +295,6 @@ class Trainer:
                   "networks, with the optimisers' state restarted", file=sys.stderr)
 
 
-LOSS_KEYS = ("drone_policy_loss", "arm_policy_loss", "wind_policy_loss", "value_loss_A", "value_loss_B",
-             "drone_entropy", "arm_entropy", "wind_entropy", "drone_approx_kl", "arm_approx_kl", "wind_approx_kl")
-TIMING_KEYS = ("wall_s", "steps_per_s")  # the only columns that differ between same-seed runs
-CRASH_KEYS = tuple(f"crash_{cause}" for cause in ce.CRASH_CAUSES[1:])  # bounds, deck, arm, flip
-PROGRESS_KEYS = (("iteration", "env_step", "stage", "sigma", "r_bar", "success", "crash", "timeout")
-                 + CRASH_KEYS + ("episodes",) + tuple(f"r_{t}" for t in ce.rewards.TEAM_A_TERMS + ce.rewards.TEAM_B_TERMS)
-                 + LOSS_KEYS + TIMING_KEYS)
-TRANSITION_KEYS = ("batch", "env_step", "from_stage", "to_stage", "r_bar")
-
-
 class StopRequest:
     """SIGINT handler: the first Ctrl-C asks to stop after the current iteration (which is then
     saved); a second one stops at once, keeping the last checkpoint as it is."""
@@ -358,11 +342,7 @@ def train(cfg, resume=False, progress=True, overwrite=False):
     try:
         while trainer.env_step < cfg.total_steps and not stop.requested:
             t0 = time.perf_counter()
-            batch, outcomes, next_obs = trainer.rollout(obs)
-            logs = trainer.update(batch)
-            trainer.iteration += 1
-            trainer.env_step += cfg.steps_per_iter
-            trainer.window.extend(outcomes)
+            batch, outcomes, logs, next_obs = trainer.iterate(obs)
             changes, reset_obs = trainer.advance_curriculum(outcomes)
             obs = next_obs if reset_obs is None else reset_obs
             row = progress_row(trainer, batch, logs, outcomes, time.perf_counter() - t0,
@@ -395,18 +375,3 @@ def train(cfg, resume=False, progress=True, overwrite=False):
     print(f"run folder {cfg.out}: {trainer.env_step:,} env steps, stage {trainer.stage}, "
           f"{(trainer.env_step - steps_at_start) / max(elapsed, 1e-9):,.0f} steps/s over {elapsed / 60:.1f} min")
     return trainer
-
-
-def progress_row(trainer, batch, logs, outcomes, iter_s, wall_s):
-    window = np.array(trainer.window, dtype=float).reshape(-1, 4)  # success, crash, timeout, cause
-    rates = window[:, :3].mean(0) if len(window) else np.full(3, np.nan)
-    causes = {key: float(np.mean(window[:, 3] == k)) if len(window) else np.nan
-              for k, key in enumerate(CRASH_KEYS, start=1)}
-    row = {"iteration": trainer.iteration, "env_step": trainer.env_step, "stage": trainer.stage,
-           "sigma": trainer.sigma, "r_bar": trainer.curriculum.r_bar if trainer.curriculum else np.nan,
-           "success": rates[0], "crash": rates[1], "timeout": rates[2], **causes, "episodes": len(outcomes),
-           "steps_per_s": trainer.cfg.steps_per_iter / iter_s, "wall_s": wall_s}
-    row.update({f"r_{k}": v for k, v in batch["terms"].items()})
-    row["r_A"] = float(batch["reward"]["A"].mean())
-    row.update(logs)
-    return row

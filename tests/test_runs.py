@@ -8,6 +8,7 @@ import pytest
 import torch
 
 import harlac
+import progress
 import runs
 import train
 
@@ -67,7 +68,7 @@ def test_a_finished_run_trains_further_from_its_networks(finished, tmp_path, cap
 
 def test_progress_csv_floats_have_six_significant_digits(finished):
     rows = runs.read_csv(finished / "progress.csv")
-    cells = [v for r in rows for k, v in r.items() if k not in train.TIMING_KEYS and v not in ("", "nan")]
+    cells = [v for r in rows for k, v in r.items() if k not in progress.TIMING_KEYS and v not in ("", "nan")]
     floats = [v for v in cells if any(c in v for c in ".e")]
     assert floats, "a tiny run logs float rewards and losses"
     for v in floats:

@@ -11,6 +11,7 @@ import torch
 import catch_env as ce
 import config
 import harlac
+import progress
 import runs
 import train
 
@@ -28,7 +29,7 @@ def run(out, *extra):
 
 
 def without_timing(rows):
-    return [{k: v for k, v in r.items() if k not in train.TIMING_KEYS} for r in rows]
+    return [{k: v for k, v in r.items() if k not in progress.TIMING_KEYS} for r in rows]
 
 
 def test_critic_obs_is_drone_then_arm_for_team_a_and_wind_for_team_b():
@@ -69,7 +70,7 @@ def test_train_writes_the_run_folder(tmp_path):
     rows = read_csv(tmp_path / "progress.csv")
     assert [int(r["iteration"]) for r in rows] == [1, 2, 3]
     assert [int(r["env_step"]) for r in rows] == [64, 128, 192]
-    assert set(train.PROGRESS_KEYS) == set(rows[0])
+    assert set(progress.PROGRESS_KEYS) == set(rows[0])
     state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert state["iteration"] == 3 and state["env_step"] == 192
 
@@ -191,7 +192,7 @@ def test_crash_causes_add_up_to_the_crash_rate(tmp_path):
     checked = 0
     for r in read_csv(tmp_path / "progress.csv"):
         if r["crash"] not in ("", "nan"):
-            causes = sum(float(r[k]) for k in train.CRASH_KEYS)
+            causes = sum(float(r[k]) for k in progress.CRASH_KEYS)
             assert causes == pytest.approx(float(r["crash"]))
             assert float(r["success"]) + float(r["crash"]) + float(r["timeout"]) == pytest.approx(1.0)
             checked += float(r["crash"]) > 0

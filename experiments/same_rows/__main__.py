@@ -20,7 +20,8 @@ import tempfile
 from config import TrainConfig
 from experiments import data_dir, parser
 from runs import format_value, read_csv
-from train import TIMING_KEYS, train
+from progress import TIMING_KEYS
+from train import train
 
 TOTAL_STEPS = 327_680  # 40 iterations of the default 64 envs x 128 steps
 
