@@ -172,12 +172,15 @@ def reproduce_command(argv):
     """`python harlac.py reproduce`: Sec. 5 comparison, every method x seed, then summary.csv."""
     parser = argparse.ArgumentParser(prog="harlac.py reproduce", description="Train and evaluate every method x "
                                      "seed (each job an ordinary train / eval command, in worker processes), then "
-                                     "write OUT/summary.csv: median, mean and 95% CI over seeds beside the "
-                                     "paper's numbers. Finished jobs are skipped: rerun it to continue.")
+                                     "write OUT/summary.csv: median, mean and 95% CI over seeds (percentile "
+                                     "bootstrap for the rates, Student t for the stage-transition steps) beside the "
+                                     "paper's numbers. Finished jobs are skipped: rerun it to continue, or run the "
+                                     "jobs elsewhere with --list-jobs.")
     parser.add_argument("--methods", nargs="+", choices=ce.METHODS, default=list(ce.METHODS),
                         help="methods to train (default: all three)")
     parser.add_argument("--seeds", type=count, default=5, help="seeds 0..K-1 per method (default 5)")
-    parser.add_argument("--workers", type=count, default=2, help="jobs run at once; one core each (default 2)")
+    parser.add_argument("--workers", type=count, default=2,
+                        help="jobs run at once; one core each (default 2; --list-jobs leaves it to you)")
     parser.add_argument("--total-steps", type=count, default=TrainConfig.total_steps,
                         help=f"training budget per run (default {TrainConfig.total_steps:,}, as `train`)")
     add_eval_flags(parser)
@@ -190,13 +193,34 @@ def reproduce_command(argv):
                              "--no-critic-sees-clock trains (and accepts) runs with the paper's critics, "
                              "as the committed results/ were trained (default: True)")
     parser.add_argument("--summarize-only", action="store_true",
-                        help="run nothing; aggregate the run folders that exist into summary.csv")
+                        help="run nothing; aggregate the run folders that exist into summary.csv (those trained "
+                             "to --total-steps and evaluated with --episodes at --sea-states)")
     parser.add_argument("--markdown", action="store_true",
                         help="with --summarize-only: print the summary as the README's Markdown tables")
+    parser.add_argument("--list-jobs", action="store_true",
+                        help="run nothing; print each job these flags would run as one shell line (train && eval "
+                             "of one method x seed, to run from the repository root), e.g. for `parallel` or a "
+                             "SLURM array; finished jobs are not listed and a partly trained one is listed with "
+                             "what it still needs (train --resume), so list again after an interruption; "
+                             "then --summarize-only with the same flags")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     if args.markdown and not args.summarize_only:
         parser.error("--markdown goes with --summarize-only.")
+    if args.list_jobs and args.summarize_only:
+        parser.error("--list-jobs and --summarize-only both run nothing: give one of them.")
+    if args.list_jobs:
+        try:
+            lines, jobs = reproduce.list_jobs(args.methods, args.seeds, args.total_steps, args.episodes,
+                                              args.sea_states, args.out, args.num_envs, args.critic_sees_clock)
+        except ValueError as e:
+            print(f"harlac.py reproduce: {e}", file=sys.stderr)
+            return 1
+        for line in lines:
+            print(line)
+        print(f"{len(lines)} of {jobs} jobs listed ({jobs - len(lines)} finished already); when they are done: "
+              "`python harlac.py reproduce --summarize-only` with the same flags", file=sys.stderr)
+        return 0
     if args.summarize_only:
         rows = reproduce.summarize(args.out, args.methods, args.seeds, args.sea_states, args.total_steps,
                                    args.episodes)
@@ -223,9 +247,11 @@ def figures_command(argv):
     parser.add_argument("--out", default="figures", help="where the PNGs go (default figures)")
     parser.add_argument("--sweep", default=None, help="sweep.csv of `harlac.py sweep` for robustness.png "
                         "(default RESULTS/sweep.csv, where it exists)")
+    parser.add_argument("--attack", nargs="+", default=None, metavar="RUN_DIR",
+                        help="run folders whose attack.csv draws attack.png (default: those under --results)")
     args = parser.parse_args(argv)
     try:
-        paths = make_figures.make_all(args.results, args.out, args.sweep)
+        paths = make_figures.make_all(args.results, args.out, args.sweep, args.attack)
     except make_figures.MissingResults as e:
         print(f"harlac.py figures: {e}", file=sys.stderr)
         return 1

@@ -1,25 +1,29 @@
 """Sec. 5.1-5.2: the multi-seed reproduction of the paper's comparison, and its statistics.
 
 ``python harlac.py reproduce`` trains every method x seed and evaluates each run; every job
-is an ordinary ``harlac.py train`` / ``harlac.py eval`` command, run in worker processes.
+is an ordinary ``harlac.py train`` / ``harlac.py eval`` command, run in worker processes
+(``reproduce --list-jobs`` prints the same jobs as shell lines, for other machines).
 A rerun skips what is finished (a trained run's checkpoint has reached the step budget and
 its eval.csv covers the sea states and episodes asked for) and resumes what is not, so an
 interrupted reproduction continues where it stopped. Then ``summarize`` aggregates the runs
 into ``summary.csv``: per method and sea state the median, mean and 95% confidence interval
-over seeds of the success, crash and timeout rates; per method the stage-transition steps
-(Sec. 4.3: "a stage being progressed and never retreated to") and the final training rates.
+over seeds of the success, crash and timeout rates (percentile bootstrap: it stays inside
+[0, 1]); per method the stage-transition steps (Sec. 4.3: "a stage being progressed and
+never retreated to", with a Student t interval) and the final training rates.
 
-| symbol                         | code name              |
-|--------------------------------|------------------------|
-| mean +- t_{0.975, n-1} s / sqrt(n) | ``mean_ci``        |
-| t_{0.975, nu} (Student)        | ``t_quantile``         |
-| transition step of stage k -> k+1 | ``final_transition_steps`` |
+| symbol                                            | code name                          |
+|---------------------------------------------------|------------------------------------|
+| 2.5 / 97.5 percentiles of B resampled means       | ``bootstrap_ci`` (rates)           |
+| mean +- t_{0.975, n-1} s / sqrt(n)                | ``mean_ci`` (transition steps)     |
+| t_{0.975, nu} (Student)                           | ``t_quantile``                     |
+| transition step of stage k -> k+1                 | ``final_transition_steps``         |
 """
 
 import functools
 import json
 import math
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -33,8 +37,10 @@ from config import TrainConfig, train_config_from_json
 from runs import config_to_json, read_config_dict, read_csv, trained_steps, write_csv
 
 METRICS = ("success", "crash", "timeout")
-SUMMARY_KEYS = ("method", "kind", "key", "metric", "n", "median", "mean", "ci_low", "ci_high", "paper")
-HARLAC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "harlac.py")
+SUMMARY_KEYS = ("method", "kind", "key", "metric", "n", "median", "mean", "ci_low", "ci_high", "ci", "paper")
+ROOT = os.path.dirname(os.path.abspath(__file__))
+HARLAC = os.path.join(ROOT, "harlac.py")
+BOOTSTRAP_RESAMPLES = 10_000
 
 # Sec. 5.1-5.2, as the paper states them. Eval success in %: sea states 7/8/10 are medians
 # over runs; 0/4/5 are the in-distribution success rates of the text ("97.5% vs 95.4%, ...").
@@ -70,7 +76,9 @@ def t_quantile(p, df):
 
 
 def mean_ci(values, level=0.95):
-    """Mean and the two-sided t confidence interval of the mean: (mean, low, high).
+    """Mean and the two-sided Student t confidence interval of the mean: (mean, low, high),
+    mean +- t_{(1 + level) / 2, n - 1} s / sqrt(n). For quantities without bounds (the
+    transition steps); a rate's interval is ``bootstrap_ci``, which cannot leave [0, 1].
 
     With one value the interval is undefined (NaN); with none, everything is NaN.
     """
@@ -82,6 +90,41 @@ def mean_ci(values, level=0.95):
         return m, math.nan, math.nan
     half = t_quantile(0.5 + level / 2, len(x) - 1) * float(x.std(ddof=1)) / math.sqrt(len(x))
     return m, m - half, m + half
+
+
+@functools.lru_cache(maxsize=None)
+def resample_counts(n, resamples, seed):
+    """(resamples, n): how often each of n values is drawn in each bootstrap resample of n
+    draws with replacement, by a seeded numpy Generator (drawn once per n, resamples, seed)."""
+    idx = np.random.default_rng(seed).integers(0, n, size=(resamples, n))
+    counts = np.zeros((resamples, n))
+    np.add.at(counts, (np.arange(resamples)[:, None], idx), 1.0)
+    counts.flags.writeable = False
+    return counts
+
+
+def bootstrap_ci(values, level=0.95, resamples=BOOTSTRAP_RESAMPLES, seed=0):
+    """Mean and the percentile-bootstrap confidence interval of the mean over seeds:
+    (mean, low, high).
+
+    Of the n finite values x_1..x_n, draw B = ``resamples`` resamples of n values with
+    replacement (seeded: the same values give the same interval), take each one's mean
+    m*_b = (1/n) sum_i c_{b,i} x_i (c_{b,i}: how often x_i was drawn), and return the
+    (1 - level)/2 and (1 + level)/2 quantiles of m*_1..m*_B (linear interpolation). Every
+    m*_b lies in [min x, max x], so does the interval (both clipped there against rounding):
+    a rate's interval stays inside [0, 1], unlike mean +- t s / sqrt(n). With few seeds it is
+    narrower than the t interval (it under-covers: for n = 2 it is [min x, max x]). One value
+    gives a NaN interval (one seed says nothing of the spread over seeds); none, all NaN.
+    """
+    x = np.asarray([v for v in values if np.isfinite(v)], dtype=float)
+    if len(x) == 0:
+        return math.nan, math.nan, math.nan
+    m = float(np.clip(x.mean(), x.min(), x.max()))
+    if len(x) < 2:
+        return m, math.nan, math.nan
+    means = resample_counts(len(x), resamples, seed) @ x / len(x)
+    lo, hi = np.clip(np.quantile(means, [(1 - level) / 2, (1 + level) / 2]), x.min(), x.max())
+    return m, float(lo), float(hi)
 
 
 def final_transition_steps(transitions):
@@ -133,8 +176,7 @@ def check_run_config(run, method, seed, num_envs, critic_sees_clock=True):
     if differ:
         raise ValueError(f"{run} holds a run with another config ({', '.join(differ)} differ from a default "
                          f"`train --method {method} --seed {seed} --num-envs {num_envs} {clock_flag(critic_sees_clock)}`): "
-                         "move it away or give reproduce another --out (runs trained before the critics read the "
-                         "clock need --no-critic-sees-clock).")
+                         "move it away or give reproduce another --out.")
 
 
 def clock_flag(critic_sees_clock):
@@ -157,6 +199,29 @@ def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=
         cmds.append(["eval", run, "--episodes", str(episodes), "--num-envs", str(num_envs), "--no-progress",
                      "--sea-states", *map(str, sea_states)])
     return cmds
+
+
+def plan_jobs(methods, seeds, total_steps, episodes, sea_states, out, num_envs=64, critic_sees_clock=True):
+    """Every job (method, seed, commands still needed) that ``reproduce`` runs and ``list_jobs``
+    prints; seed-major, so an interrupted reproduction holds every method at the same seeds."""
+    return [(m, s, job_commands(out, m, s, total_steps, episodes, sea_states, num_envs, critic_sees_clock))
+            for s in range(seeds) for m in methods]
+
+
+def job_line(cmds):
+    """One job's commands as one shell line to run from the repository root, chained with
+    ``&&``: eval runs only if train reached its budget (exit status 0; 130 when stopped)."""
+    return " && ".join("python harlac.py " + shlex.join(cmd) for cmd in cmds)
+
+
+def list_jobs(methods, seeds, total_steps, episodes, sea_states, out, num_envs=64, critic_sees_clock=True):
+    """(lines, jobs): a shell line per job that is not finished (``job_line`` of ``plan_jobs``),
+    and the number of jobs. A relative ``out`` stays relative when listed from the repository
+    root (the lines then run in any checkout of it) and is made absolute otherwise."""
+    if not os.path.isabs(out) and os.path.realpath(os.getcwd()) != os.path.realpath(ROOT):
+        out = os.path.abspath(out)
+    jobs = plan_jobs(methods, seeds, total_steps, episodes, sea_states, out, num_envs, critic_sees_clock)
+    return [job_line(c) for _, _, c in jobs if c], len(jobs)
 
 
 def run_job(run, cmds, stop, total_steps):
@@ -188,9 +253,7 @@ def timed(fn, *args):
 def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, num_envs=64, progress=True,
               critic_sees_clock=True):
     """Train and evaluate every method x seed (skipping finished work), then summarise."""
-    # Seed-major order: an interrupted reproduction holds every method at the same seeds.
-    jobs = [(m, s, job_commands(out, m, s, total_steps, episodes, sea_states, num_envs, critic_sees_clock))
-            for s in range(seeds) for m in methods]
+    jobs = plan_jobs(methods, seeds, total_steps, episodes, sea_states, out, num_envs, critic_sees_clock)
     todo = [(m, s, c) for m, s, c in jobs if c]
     print(f"{len(jobs)} jobs, {len(jobs) - len(todo)} finished already, {len(todo)} to run on {workers} workers")
     stop, failures, start = {"requested": False}, [], time.perf_counter()
@@ -230,11 +293,13 @@ def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, n
 
 # ----------------------------------------------------------------- aggregation
 def stats_row(method, kind, key, metric, values, paper=math.nan):
+    """One summary.csv row; ``ci`` names the interval: t for transition steps, bootstrap for rates."""
     x = [v for v in values if np.isfinite(v)]
-    mean, lo, hi = mean_ci(x)
+    ci = "t" if kind == "transition" else "bootstrap"
+    mean, lo, hi = (mean_ci if ci == "t" else bootstrap_ci)(x)
     return {"method": method, "kind": kind, "key": key, "metric": metric, "n": len(x),
             "median": float(np.median(x)) if x else math.nan, "mean": mean, "ci_low": lo, "ci_high": hi,
-            "paper": paper}
+            "ci": ci, "paper": paper}
 
 
 def complete_runs(out, method, seeds, sea_states, total_steps=None, episodes=1):
@@ -288,9 +353,9 @@ def summarize(out, methods, seeds, sea_states, total_steps=None, episodes=1):
 
 
 def summary_markdown(rows):
-    """The summary as the README's Markdown tables: eval success, crash and timeout per
-    sea state (mean over seeds, with the 95% CI of the success where n > 1), the final
-    training rates, and the stage transitions each method kept; the paper's beside ours."""
+    """The summary as the README's Markdown tables, under a line that says what they hold: eval
+    success (95% bootstrap CI where n > 1), crash and timeout per sea state, the final training
+    rates, and the stage transitions each method kept; the paper's beside ours."""
     by = {(r["method"], r["kind"], r["key"], r["metric"]): r for r in rows}
     methods = list(dict.fromkeys(r["method"] for r in rows))
     states = list(dict.fromkeys(r["key"] for r in rows if r["kind"] == "eval"))
@@ -304,7 +369,9 @@ def summary_markdown(rows):
     def paper(r):
         return f"{100 * r['paper']:.1f}" if np.isfinite(r["paper"]) else "-"
 
-    lines = ["| method (runs) | " + " | ".join(f"sea state {k}" for k in states) + " |",
+    lines = [f"Success [95% CI: percentile bootstrap over seeds, {BOOTSTRAP_RESAMPLES:,} resamples] / crash / "
+             "timeout, mean over seeds, %; transitions: mean env step of the runs that kept the stage.", "",
+             "| method (runs) | " + " | ".join(f"sea state {k}" for k in states) + " |",
              "|---|" + "---|" * len(states)]
     for m in methods:
         n = by[(m, "eval", states[0], "success")]["n"]
@@ -330,7 +397,8 @@ def summary_markdown(rows):
 
 
 def format_summary(rows):
-    """The summary as text: ours (median; mean [95% CI], n runs) beside the paper's number."""
+    """The summary as text: ours (median; mean [95% CI], n runs) beside the paper's number;
+    the rates' CI is ``bootstrap_ci``, the transition steps' ``mean_ci`` (Student t)."""
 
     def pct(r):
         ci = "" if not np.isfinite(r["ci_low"]) else f" [{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}]"
@@ -344,7 +412,8 @@ def format_summary(rows):
         paper = f"{r['paper'] / 1e6:.0f} M of {PAPER_TOTAL_STEPS / 1e6:.0f} M" if np.isfinite(r["paper"]) else "-"
         return f"mean {r['mean'] / 1e6:.2f} M{ci} (n={r['n']}) | paper {paper}"
 
-    lines = ["rates in %: median; mean [95% CI] over seeds (n runs) | the paper's number (Sec. 5.1-5.2)"]
+    lines = ["rates in %: median; mean [95% CI, percentile bootstrap] over seeds (n runs) | the paper's number "
+             "(Sec. 5.1-5.2); transition steps: mean [95% CI, Student t]"]
     for r in rows:
         text = steps(r) if r["kind"] == "transition" else pct(r)
         key = f"sea state {r['key']}" if r["kind"] == "eval" else r["key"]

@@ -2,9 +2,17 @@
 
 import csv
 import math
+import os
+import shlex
 import statistics
+import subprocess
+import sys
 
+import numpy as np
 import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import config
 import harlac
@@ -19,9 +27,52 @@ def test_t_quantile_matches_the_printed_table(df, want):
     assert reproduce.t_quantile(0.975, df) == pytest.approx(want, abs=6e-5)
 
 
+def reference_bootstrap(x, level=0.95, resamples=10_000, seed=0):
+    """The docstring's percentile bootstrap written out: resample indices, means, quantiles."""
+    x = np.asarray(x, dtype=float)
+    idx = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
+    return tuple(np.quantile(x[idx].mean(axis=1), [(1 - level) / 2, (1 + level) / 2]))
+
+
+def test_bootstrap_ci_is_the_percentile_bootstrap_of_its_docstring():
+    """x = 0.80, 0.90, 1.00: the mean 0.9 and the 2.5 / 97.5 percentiles of 10,000 resampled
+    means; with two values the interval is [min, max]; one value gives no interval (NaN)."""
+    mean, lo, hi = reproduce.bootstrap_ci([0.8, 0.9, 1.0])
+    assert mean == pytest.approx(0.9)
+    assert (lo, hi) == pytest.approx(reference_bootstrap([0.8, 0.9, 1.0]), abs=1e-12)
+    assert 0.8 <= lo < 0.9 < hi <= 1.0
+    assert reproduce.bootstrap_ci([0.2, 0.4, math.nan]) == pytest.approx((0.3, 0.2, 0.4))
+    assert reproduce.bootstrap_ci([0.5])[0] == 0.5 and math.isnan(reproduce.bootstrap_ci([0.5])[1])
+    assert all(math.isnan(v) for v in reproduce.bootstrap_ci([]))
+    # where the t interval of a rate runs past 1, the bootstrap's stays inside [0, 1]
+    rates = [1.0, 1.0, 0.999, 0.62, 0.98]
+    assert reproduce.mean_ci(rates)[2] > 1 and reproduce.bootstrap_ci(rates)[2] <= 1
+
+
+RATES = st.lists(st.floats(0, 1, allow_nan=False), min_size=2, max_size=12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(RATES)
+def test_bootstrap_ci_holds_the_mean_within_the_values(values):
+    """The interval contains the mean and lies within [min, max] of the values, so inside
+    [0, 1] for rates; the same values give the same interval."""
+    mean, lo, hi = reproduce.bootstrap_ci(values)
+    assert min(values) <= lo <= mean <= hi <= max(values)
+    assert reproduce.bootstrap_ci(list(values)) == (mean, lo, hi)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=2, max_size=12), st.integers(0, 2**32 - 1))
+def test_bootstrap_ci_is_deterministic_for_any_values_and_seed(values, seed):
+    first = reproduce.bootstrap_ci(values, seed=seed, resamples=500)
+    assert reproduce.bootstrap_ci(values, seed=seed, resamples=500) == first
+    assert min(values) <= first[1] <= first[0] <= first[2] <= max(values)
+
+
 def test_mean_ci_hand_computed_example():
-    """x = 0.80, 0.90, 1.00: mean 0.9, s = 0.1, t_{0.975, 2} = 4.302653, so the half width is
-    4.302653 * 0.1 / sqrt(3) = 0.248414."""
+    """The transition steps' interval (Student t). x = 0.80, 0.90, 1.00: mean 0.9, s = 0.1,
+    t_{0.975, 2} = 4.302653, so the half width is 4.302653 * 0.1 / sqrt(3) = 0.248414."""
     mean, lo, hi = reproduce.mean_ci([0.8, 0.9, 1.0])
     assert mean == pytest.approx(0.9)
     assert (lo, hi) == pytest.approx((0.9 - 0.248414, 0.9 + 0.248414), abs=1e-6)
@@ -87,10 +138,8 @@ def write_rows(path, rows):
 
 def test_summarize_by_hand(tmp_path):
     """Three seeds with success 0.8 / 0.9 / 1.0 at sea state 4: median 0.9, mean 0.9 and
-    the CI of the hand-computed example; the paper's 96.3% beside it; a seed that did not keep
-    stage 3 leaves that transition out (n = 2)."""
-    import torch
-
+    the bootstrap CI of the same values; the paper's 96.3% beside it; a seed that did not keep
+    stage 3 leaves that transition out (n = 2), its interval Student's t."""
     for s, (succ, to3) in enumerate(((0.8, 3), (0.9, 3), (1.0, 2))):
         run = tmp_path / f"harl-ac-seed{s}"
         write_rows(run / "eval.csv", [{"sea_state": 4, "sigma": 4.0, "episodes": 64, "success": succ,
@@ -108,10 +157,11 @@ def test_summarize_by_hand(tmp_path):
     rows = {(r["kind"], r["key"], r["metric"]): r for r in summary}
     ev = rows[("eval", "4", "success")]
     assert ev["n"] == 3 and ev["median"] == pytest.approx(0.9) and ev["mean"] == pytest.approx(0.9)
-    assert (ev["ci_low"], ev["ci_high"]) == pytest.approx((0.9 - 0.248414, 0.9 + 0.248414), abs=1e-6)
-    assert ev["paper"] == pytest.approx(0.963)
+    assert (ev["ci_low"], ev["ci_high"]) == pytest.approx(reference_bootstrap([0.8, 0.9, 1.0]), abs=1e-12)
+    assert ev["ci"] == "bootstrap" and ev["paper"] == pytest.approx(0.963)
     t3 = rows[("transition", "2->3", "env_step")]
     assert t3["n"] == 2 and t3["mean"] == pytest.approx(3.5e6) and t3["paper"] == 108e6
+    assert t3["ci"] == "t" and (t3["ci_low"], t3["ci_high"]) == pytest.approx(reproduce.mean_ci([3e6, 4e6])[1:])
     assert rows[("transition", "0->1", "env_step")]["n"] == 3
     assert rows[("train", "final", "success")]["mean"] == pytest.approx(0.9)
 
@@ -147,9 +197,9 @@ def test_a_default_run_written_before_max_log_std_existed_is_accepted(tmp_path):
 
 
 def test_runs_trained_before_the_clock_are_the_paper_critics_config(tmp_path):
-    """The committed results/ have no critic_sees_clock key: reproduce takes them with
-    --no-critic-sees-clock, refuses them by default with a message that names the flag, and
-    trains new runs with the flag it was given."""
+    """A config.json without the critic_sees_clock key means the paper's critics: reproduce
+    takes such a run with --no-critic-sees-clock, refuses it by default with a message that
+    names the key, and trains new runs with the flag it was given."""
     import json
 
     run = tmp_path / "dr-seed0"
@@ -158,7 +208,7 @@ def test_runs_trained_before_the_clock_are_the_paper_critics_config(tmp_path):
     del saved["critic_sees_clock"]
     (run / "config.json").write_text(json.dumps(saved))
     reproduce.check_run_config(str(run), "dr", 0, 64, critic_sees_clock=False)  # no error
-    with pytest.raises(ValueError, match="critic_sees_clock.*--no-critic-sees-clock"):
+    with pytest.raises(ValueError, match="critic_sees_clock"):
         reproduce.check_run_config(str(run), "dr", 0, 64)
     train = reproduce.job_commands(str(tmp_path), "harl-ac", 1, 64, 4, [0], 4, critic_sees_clock=False)[0]
     assert train[0] == "train" and "--no-critic-sees-clock" in train
@@ -174,11 +224,11 @@ def test_summary_markdown_puts_ours_beside_the_papers():
     rows += [reproduce.stats_row("harl-ac", "train", "final", m, [v, v], 0.908 if m == "success" else math.nan)
              for m, v in (("success", 0.7), ("crash", 0.1), ("timeout", 0.2))]
     text = reproduce.summary_markdown(rows).splitlines()
-    assert text[0] == "| method (runs) | sea state 5 |"
-    half = 12.706205 * (0.02 ** 0.5) / 2 ** 0.5  # t_{0.975, 1} s / sqrt(n), s^2 = (0.1^2 + 0.1^2) / 1
-    lo, hi = 0.3 - half, 0.3 + half
-    assert text[2] == f"| harl-ac (2) | 30.0 [{100 * lo:.1f}, {100 * hi:.1f}] / 50.0 / 20.0 |"
-    assert text[3] == "| paper, harl-ac | 94.0 |"
+    assert "percentile bootstrap over seeds, 10,000 resamples" in text[0] and text[1] == ""
+    assert text[2] == "| method (runs) | sea state 5 |"
+    # two seeds: the bootstrap interval is [min, max] (the t interval would be [-97.1, 157.1])
+    assert text[4] == "| harl-ac (2) | 30.0 [20.0, 40.0] / 50.0 / 20.0 |"
+    assert text[5] == "| paper, harl-ac | 94.0 |"
     assert text[-1] == ("| harl-ac (2) | 70.0 / 10.0 / 20.0 | 90.8 | 5.00 M (kept by 2); paper 37 M "
                         "| kept by none; paper 93 M | kept by none; paper 108 M |")
 
@@ -200,3 +250,94 @@ def test_a_job_stopped_by_ctrl_c_stops_the_reproduction(tmp_path, monkeypatch):
     assert error == "not finished: interrupted" and stop["requested"] and len(calls) == 1
     assert reproduce.run_job(str(tmp_path / "dr-seed4"), [["train"]], stop, 100) == "not finished: interrupted"
     assert len(calls) == 1  # the next job starts nothing
+
+
+def fake_finished_run(run, steps, sea_states, episodes):
+    """A run folder as train + eval leave it, as far as reproduce looks: trained ``steps``,
+    evaluated on that checkpoint."""
+    torch.save({"env_step": steps}, run / "checkpoint.pt")
+    write_rows(run / "eval.csv", [{"sea_state": s, "episodes": episodes, "success": 0.5, "crash": 0.5,
+                                   "timeout": 0.0, "checkpoint_step": steps} for s in sea_states])
+    write_rows(run / "progress.csv", [{"iteration": 1, "success": 0.5, "crash": 0.5, "timeout": 0.0}])
+
+
+def test_listed_jobs_are_the_jobs_reproduce_runs(tmp_path, monkeypatch, capsys):
+    """--list-jobs prints, one line per job, exactly the commands reproduce runs with the same
+    flags (caught at its subprocess call): a finished run is not listed, a partly trained one
+    resumes, the others start fresh; seed-major, train && eval, flags passed through."""
+    flags = ["--methods", "harl-ac", "dr", "--seeds", "2", "--total-steps", "64", "--num-envs", "4",
+             "--episodes", "4", "--sea-states", "0", "4", "--out", str(tmp_path), "--no-critic-sees-clock"]
+    (tmp_path / "dr-seed0").mkdir()
+    fake_finished_run(tmp_path / "dr-seed0", 512, [0, 4], 4)
+    (tmp_path / "harl-ac-seed1").mkdir()
+    torch.save({"env_step": 32}, tmp_path / "harl-ac-seed1" / "checkpoint.pt")
+    assert harlac.reproduce_command(["--list-jobs", *flags]) == 0
+    captured = capsys.readouterr()
+    listed = captured.out.splitlines()
+    assert "3 of 4 jobs listed (1 finished already)" in captured.err
+    ran = []
+
+    def fake_run(cmd, **kwargs):  # stands for train / eval: a train leaves its checkpoint
+        assert cmd[:2] == [sys.executable, reproduce.HARLAC]
+        ran.append(cmd[2:])
+        if cmd[2] == "train":
+            run = cmd[cmd.index("--resume" if "--resume" in cmd else "--out") + 1]
+            torch.save({"env_step": 64}, os.path.join(run, "checkpoint.pt"))
+        return subprocess.CompletedProcess(cmd, 0)
+
+    monkeypatch.setattr(reproduce.subprocess, "run", fake_run)
+    assert harlac.reproduce_command([*flags, "--workers", "1"]) == 0
+    jobs = {}  # run folder -> its commands, in the order run (one worker: the order submitted)
+    for cmd in ran:
+        run = cmd[1] if cmd[0] == "eval" else cmd[cmd.index("--resume" if "--resume" in cmd else "--out") + 1]
+        jobs.setdefault(run, []).append("python harlac.py " + shlex.join(cmd))
+    assert listed == [" && ".join(c) for c in jobs.values()]
+    assert list(jobs) == [str(tmp_path / r) for r in ("harl-ac-seed0", "harl-ac-seed1", "dr-seed1")]
+    assert listed[1].startswith(f"python harlac.py train --resume {tmp_path / 'harl-ac-seed1'} --total-steps 64")
+    assert " && python harlac.py eval " in listed[0] and "--no-critic-sees-clock" in listed[0]
+    assert "--episodes 4 --num-envs 4 --no-progress --sea-states 0 4" in listed[2]
+
+
+def test_listed_jobs_of_a_relative_out_run_from_the_repository_root(tmp_path, monkeypatch):
+    """A relative --out stays relative when listed from the repository root; listed from
+    elsewhere it is made absolute, so the lines still run from the root."""
+    monkeypatch.chdir(reproduce.ROOT)
+    lines, jobs = reproduce.list_jobs(["dr"], 1, 64, 4, [0], os.path.join("no-such-dir", "out"), 4)
+    assert jobs == 1 and f" --out {os.path.join('no-such-dir', 'out', 'dr-seed0')} " in lines[0]
+    monkeypatch.chdir(tmp_path)
+    lines, _ = reproduce.list_jobs(["dr"], 1, 64, 4, [0], "out", 4)
+    assert f" --out {tmp_path / 'out' / 'dr-seed0'} " in lines[0]
+
+
+def test_list_jobs_flag_errors_name_the_flags(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        harlac.reproduce_command(["--list-jobs", "--summarize-only", "--out", str(tmp_path)])
+    assert "--list-jobs and --summarize-only" in capsys.readouterr().err
+    run = tmp_path / "dr-seed0"
+    run.mkdir()
+    (run / "config.json").write_text(runs.config_to_json(config.TrainConfig(method="dr", seed=0, rollout_steps=16,
+                                                                            out=str(run))))
+    assert harlac.reproduce_command(["--list-jobs", "--methods", "dr", "--seeds", "1", "--out", str(tmp_path)]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == "" and "another config" in captured.err and len(captured.err.strip().splitlines()) == 1
+
+
+def test_a_listed_job_runs_from_the_repository_root_and_is_then_summarised(tmp_path, capsys):
+    """Tiny: the one listed line of a dr seed runs in a shell from the repository root (train
+    && eval); listed again, nothing is left; --summarize-only then aggregates the folder."""
+    flags = ["--methods", "dr", "--seeds", "1", "--total-steps", "64", "--num-envs", "4", "--episodes", "2",
+             "--sea-states", "0", "--out", str(tmp_path)]
+    assert harlac.reproduce_command(["--list-jobs", *flags]) == 0
+    (line,) = capsys.readouterr().out.splitlines()
+    path = os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", "")  # `python` is this one
+    done = subprocess.run(line, shell=True, cwd=reproduce.ROOT, capture_output=True, text=True,
+                          env={**os.environ, "PATH": path}, timeout=600)
+    assert done.returncode == 0, done.stderr[-500:]
+    assert (tmp_path / "dr-seed0" / "eval.csv").exists()
+    assert harlac.reproduce_command(["--list-jobs", *flags]) == 0
+    captured = capsys.readouterr()
+    assert captured.out == "" and "0 of 1 jobs listed (1 finished already)" in captured.err
+    assert harlac.reproduce_command(["--summarize-only", *flags]) == 0
+    with open(tmp_path / "summary.csv") as f:
+        rows = [r for r in csv.DictReader(f) if r["kind"] == "eval"]
+    assert {r["n"] for r in rows} == {"1"} and len(rows) == 3
