@@ -44,7 +44,7 @@ from train import StopRequest, Trainer
 ATTACK_STAGE = EVAL_STAGE  # the full task: waves on (Table 1)
 PUSH_GAIN = 3.0  # a scripted wind's raw action: 3 x a unit vector, so its large components saturate
 WINDS = ("zero", "dr", "push-away", "push-along-velocity", "learned", "fresh")
-ATTACK_KEYS = ("wind", "sigma", "decision_steps", "episodes", "success", "crash", "timeout", "capture_time_s",
+ATTACK_KEYS = ("method", "wind", "sigma", "decision_steps", "episodes", "success", "crash", "timeout", "capture_time_s",
                *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), "checkpoint_step")
 ATTACK_PROGRESS_KEYS = ("iteration", "env_step", "success", "crash", "timeout", "episodes", "wind_std",
                         "wind_policy_loss", "wind_entropy", "wind_approx_kl", "value_loss_B", "steps_per_s", "wall_s")
@@ -149,7 +149,8 @@ def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, 
     fresh agent's ``attack_progress.csv``) in ``out`` (default: the run folder). Returns the rows.
     ``decision_steps``: the fresh agent's decision rate (default: the run's). A Ctrl-C stops
     after the current part, keeping the rows already played."""
-    run_hold = runs.read_config(run_dir).wind_decision_steps
+    run_cfg = runs.read_config(run_dir)
+    run_hold, run_method = run_cfg.wind_decision_steps, run_cfg.method
     fresh_hold = run_hold if decision_steps is None else decision_steps
     checkpoint = checkpoint or os.path.join(run_dir, "checkpoint.pt")
     team_a_policy = runs.load_policy(run_dir, checkpoint=checkpoint)
@@ -157,7 +158,7 @@ def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, 
     sigma = float(state["sigma"]) if sigma is None else float(sigma)
     if "learned" in winds and "B" not in state["teams"]:
         winds = tuple(w for w in winds if w != "learned")  # dr and baseline-ss4 runs have no wind agent
-        print(f"{checkpoint} has no wind agent (a {runs.read_config(run_dir).method} run): no `learned` row")
+        print(f"{checkpoint} has no wind agent (a {run_method} run): no `learned` row")
     out = out or run_dir
     os.makedirs(out, exist_ok=True)
     scripted = {"zero": zero_wind, "dr": "dr", "push-away": push_away, "push-along-velocity": push_along_velocity}
@@ -182,7 +183,7 @@ def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, 
             quota = math.ceil(episodes / num_envs) * num_envs
             with tqdm(total=quota, unit="episode", disable=not progress, desc=name) as bar:
                 r = play_wind(team_a_policy, wind, sigma, episodes, num_envs, seed, bar.update, hold)
-            rows.append({"wind": name, "sigma": sigma, "decision_steps": hold, **r,
+            rows.append({"method": run_method, "wind": name, "sigma": sigma, "decision_steps": hold, **r,
                          "checkpoint_step": team_a_policy.env_step})
             runs.write_csv(os.path.join(out, "attack.csv"), ATTACK_KEYS, rows)
     finally:

@@ -15,6 +15,7 @@
 | ``eq_sigma_rule.png``        | Sec. 3.5                 | ``curriculum.sigma_update``             |
 | ``exposure.png``             | Sec. 5.1 (open question) | runs' exposure.csv, eval_exposure.csv   |
 | ``robustness.png``           | Sec. 4.3, beyond sigma   | ``sweep.csv`` (``harlac.py sweep``)     |
+| ``attack.png``               | Sec. 3.2, 3.5            | runs' attack.csv (``harlac.py attack``) |
 
 A run folder is ``<method>-seed<k>`` under ``--results``; every such folder must hold the
 CSVs its figures read, and a missing one is an error that says how it is made. Methods
@@ -35,9 +36,10 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import exposure as ex  # noqa: E402
 from catch_env import METHODS  # noqa: E402
 from figures.common import COLORS, LABELS, MissingResults, made_by_eval, made_by_train, plt, read_needed_csv, save  # noqa: E402
+from figures.attack import attack_figure  # noqa: E402
 from figures.robustness import robustness  # noqa: E402
 from figures.equations import eq_deck_motion, eq_dr_wind, eq_dryden, eq_pm_spectrum, eq_sigma_rule, eq_stage_ema  # noqa: E402
-from reproduce import METRICS, final_transition_steps, mean_ci  # noqa: E402
+from reproduce import METRICS, bootstrap_ci, final_transition_steps, mean_ci  # noqa: E402
 from runs import trained_steps  # noqa: E402
 
 def still_training(run):
@@ -125,14 +127,15 @@ def training_curves(runs):
 
 
 def ci_band(values):
-    """Mean and 95% CI over axis 0, ignoring NaN (NaN where fewer than 2 values)."""
-    stats = np.array([mean_ci(v) for v in np.moveaxis(values, 0, -1).reshape(-1, values.shape[0])])
+    """Mean and 95% percentile-bootstrap CI (``bootstrap_ci``) over axis 0, ignoring NaN
+    (the CI NaN where fewer than 2 values): a band of rates stays inside [0, 1]."""
+    stats = np.array([bootstrap_ci(v) for v in np.moveaxis(values, 0, -1).reshape(-1, values.shape[0])])
     return stats.reshape(values.shape[1:] + (3,))
 
 
 def fig2_training(runs, out):
-    """Fig. 2a-c: training success / crash / timeout over env steps, mean and 95% CI over
-    seeds, with the mean (line) and 95% CI (band) of each kept stage transition."""
+    """Fig. 2a-c: training success / crash / timeout over env steps, mean and 95% bootstrap
+    CI over seeds, with the mean (line) and 95% Student t CI (band) of each kept stage transition."""
     curves = training_curves({m: r for m, r in runs.items() if m in ("harl-ac", "dr")})
     if not curves:
         raise MissingResults("Fig. 2 needs harl-ac or dr run folders.")
@@ -159,8 +162,9 @@ def fig2_training(runs, out):
         ax.set_ylabel(f"{metric} rate\n(last 512 episodes)")
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
-        ax.set_title(f"({'abc'[METRICS.index(metric)]}) training {metric} rate ({better} is better); bars: "
-                     "stage transitions 0->1, 1->2, 2->3 kept by a run (mean, band 95% CI)", fontsize=9)
+        ax.set_title(f"({'abc'[METRICS.index(metric)]}) training {metric} rate ({better} is better; band 95% "
+                     "bootstrap CI); bars: stage transitions 0->1, 1->2, 2->3 kept by a run (mean, band 95% t CI)",
+                     fontsize=9)
     axes[0].legend(fontsize=8, loc="lower right")
     axes[-1].set_xlim(0, x_max)  # a transition's CI band may run past the runs (few seeds): cut at them
     axes[-1].set_xlabel("env steps (millions)")
@@ -271,9 +275,10 @@ def fig_exposure(runs, out):
 
 
 # ----------------------------------------------------------------- all
-def make_all(results="results", out="figures", sweep_csv=None):
+def make_all(results="results", out="figures", sweep_csv=None, attack_runs=None):
     """Rebuild every figure; returns the PNG paths. Raises MissingResults with the fix.
-    ``sweep_csv`` (default ``<results>/sweep.csv``, where it exists) draws robustness.png."""
+    ``sweep_csv`` (default ``<results>/sweep.csv``, where it exists) draws robustness.png;
+    ``attack_runs`` (default: the run folders that hold an attack.csv) attack.png."""
     os.makedirs(out, exist_ok=True)
     runs = find_runs(results)
     missing = [m for m in METHODS if m not in runs]
@@ -287,6 +292,11 @@ def make_all(results="results", out="figures", sweep_csv=None):
         paths.append(robustness(sweep_csv or default_sweep, out))
     else:
         print(f"no {default_sweep} (`python harlac.py sweep RUN_DIR... --out {default_sweep}`): no robustness.png")
+    attacked = attack_runs or [r for rs in runs.values() for r in rs if os.path.exists(os.path.join(r, "attack.csv"))]
+    if attacked:
+        paths.append(attack_figure(attacked, out))
+    else:
+        print(f"no attack.csv in the run folders under {results} (`python harlac.py attack RUN_DIR`): no attack.png")
     return paths
 
 

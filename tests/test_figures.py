@@ -111,13 +111,20 @@ def test_figures_without_runs_is_a_clear_error(tmp_path, capsys):
 
 
 def test_fig2_mean_and_ci_over_seeds():
-    """The band of Fig. 2 is mean_ci over seeds at each env step (NaN for one seed)."""
+    """The band of Fig. 2 is bootstrap_ci over seeds at each env step, NaN seeds ignored (no
+    interval for one seed): inside [0, 1] where a t interval would run past 1."""
+    from reproduce import bootstrap_ci, mean_ci
+
     values = np.array([[[0.2, 0.1, 0.7]], [[0.4, 0.1, 0.5]], [[0.6, 0.1, 0.3]]])  # (seeds, M=1, 3)
     stats = make_figures.ci_band(values)
     assert stats.shape == (1, 3, 3)
-    half = 4.302653 * 0.2 / np.sqrt(3)
-    np.testing.assert_allclose(stats[0, 0], [0.4, 0.4 - half, 0.4 + half], atol=1e-6)
+    np.testing.assert_allclose(stats[0, 0], bootstrap_ci([0.2, 0.4, 0.6]))
+    np.testing.assert_allclose(stats[0, 1], [0.1, 0.1, 0.1])
     assert np.isnan(make_figures.ci_band(values[:1])[0, 0, 1])
+    near_one = np.array([[[1.0]], [[1.0]], [[0.7]], [[np.nan]]])
+    mean, lo, hi = make_figures.ci_band(near_one)[0, 0]
+    assert mean_ci([1.0, 1.0, 0.7])[2] > 1 and 0.7 <= lo <= mean <= hi <= 1.0
+    assert (mean, lo, hi) == bootstrap_ci([1.0, 1.0, 0.7])
 
 
 def test_a_run_still_short_of_its_budget_is_left_out(tmp_path, capsys):
@@ -135,3 +142,24 @@ def test_a_run_still_short_of_its_budget_is_left_out(tmp_path, capsys):
     torch.save({"env_step": 8192}, run / "checkpoint.pt")
     assert harlac.main(["figures", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "figs")]) == 0
     assert "baseline-ss4-seed1 is trained 8,192 of 20,000,000 steps: left out" in capsys.readouterr().out
+
+
+def attack_rows(method, success):
+    return [{"method": method, "wind": w, "sigma": 7.0, "decision_steps": 25, "episodes": 64, "success": s,
+             "crash": 0.0, "timeout": 1 - s, "checkpoint_step": 163840} for w, s in success.items()]
+
+
+def test_attack_png_is_drawn_from_the_runs_attack_csv(tmp_path, capsys):
+    results = tmp_path / "results"
+    synthetic_results(str(results))
+    write(str(results / "harl-ac-seed0" / "attack.csv"), attack_rows("harl-ac", {"zero": 0.9, "push-away": 0.7, "fresh": 0.5}))
+    write(str(results / "dr-seed0" / "attack.csv"), attack_rows("dr", {"zero": 0.95, "push-away": 0.8, "fresh": 0.6}))
+    assert harlac.main(["figures", "--results", str(results), "--out", str(tmp_path / "figs")]) == 0
+    w, h = png_size(tmp_path / "figs" / "attack.png")
+    assert w >= 400 and h >= 250
+    os.remove(results / "dr-seed0" / "attack.csv")
+    code = harlac.main(["figures", "--results", str(results), "--out", str(tmp_path / "figs"),
+                        "--attack", str(results / "dr-seed0")])
+    err = capsys.readouterr().err
+    assert code == 1 and "attack.csv is missing" in err and "python harlac.py attack" in err
+    assert len(err.strip().splitlines()) == 1

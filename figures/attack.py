@@ -1,0 +1,51 @@
+"""How far each wind lowers a frozen Team A, per method: Team A's success against the zero,
+DR, scripted, learned and fresh winds of ``python harlac.py attack`` (Sec. 3.2, 3.5), a bar
+per method (mean over its runs) with a dot per run, from each run's ``attack.csv``:
+``figures/attack.png``."""
+
+import os
+
+import numpy as np
+
+from figures.common import COLORS, LABELS, MissingResults, plt, read_needed_csv, save
+from runs import read_config
+
+WIND_ORDER = ("zero", "dr", "push-away", "push-along-velocity", "learned", "fresh")
+
+
+def attack_figure(run_dirs, out, name="attack.png"):
+    """``run_dirs``: run folders, each with the attack.csv of ``harlac.py attack RUN``."""
+    per_method = {}  # method -> [{wind: success %}, ...] one dict per run
+    sigmas, steps = set(), set()
+    for run in run_dirs:
+        rows = read_needed_csv(os.path.join(run, "attack.csv"), f"run `python harlac.py attack {run}`")
+        if not rows:
+            raise MissingResults(f"{run}/attack.csv has no rows: run `python harlac.py attack {run}`.")
+        method = rows[0].get("method") or read_config(run).method  # an older attack.csv has no method column
+        per_method.setdefault(method, []).append({r["wind"]: 100 * float(r["success"]) for r in rows})
+        sigmas |= {float(r["sigma"]) for r in rows}
+        steps |= {int(r["checkpoint_step"]) for r in rows}
+    winds = [w for w in WIND_ORDER if any(w in run for runs in per_method.values() for run in runs)]
+    methods = [m for m in LABELS if m in per_method]
+    width = 0.8 / len(methods)
+    fig, ax = plt.subplots(figsize=(1.3 * len(winds) + 2, 3.6))
+    for j, m in enumerate(methods):
+        x = np.arange(len(winds)) + (j - (len(methods) - 1) / 2) * width
+        values = [[run[w] for run in per_method[m] if w in run] for w in winds]
+        ax.bar(x, [np.mean(v) if v else np.nan for v in values], width * 0.9, color=COLORS[m], alpha=0.6,
+               label=f"{LABELS[m]} ({len(per_method[m])})")
+        for xi, v in zip(x, values):
+            ax.plot([xi] * len(v), v, "k.", ms=4)
+            if v:
+                ax.annotate(f"{np.mean(v):.1f}", (xi, np.mean(v)), ha="center", va="bottom", fontsize=7)
+    ax.set_xticks(np.arange(len(winds)), winds, fontsize=8)
+    ax.set_ylabel("Team A success (%): bar mean, dots runs")
+    low = min(v for runs in per_method.values() for run in runs for v in run.values())
+    ax.set_ylim(max(0.0, 5 * np.floor(low / 5) - 5), 101)  # from just under the lowest bar
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=7, loc="lower left")
+    sig = ", ".join(f"{s:g}" for s in sorted(sigmas))
+    ax.set_title(f"attack: frozen Team A (mean actions), stage 3, sigma {sig}; checkpoints at "
+                 f"{min(steps) / 1e6:.1f}-{max(steps) / 1e6:.1f} M steps", fontsize=9)
+    fig.tight_layout()
+    return save(fig, out, name)
