@@ -21,7 +21,7 @@ from happo import HAPPOConfig, config_from_json
 
 COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "update_threads", "checkpoint_every",
                 "wind_decision_steps")
-OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads")  # a config.json without them: their defaults
+OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale")  # a config.json without them: their defaults
 
 
 @dataclass
@@ -65,6 +65,9 @@ class TrainConfig:
     # from the goal (98.2 %); holding for 5, 25 or 50 steps, 97.3-97.5 % (RESULTS.md). A
     # config.json without the key: 1, every step, as those runs were trained.
     wind_decision_steps: int = 25
+    # An option, 1 by default (Table 1's sigma is the cap, DESIGN 7): the ceiling of the
+    # bidirectional sigma rule in stages 2-3 as a multiple of the stage's sigma.
+    sigma_cap_scale: float = 1.0
     happo: HAPPOConfig = field(default_factory=HAPPOConfig)
 
     def __post_init__(self):
@@ -75,6 +78,9 @@ class TrainConfig:
                 raise ValueError(f"--{name.replace('_', '-')} must be a positive integer; got {getattr(self, name)}.")
         if self.seed < 0:
             raise ValueError(f"--seed must be a non-negative integer; got {self.seed}.")
+        if not self.sigma_cap_scale >= 1.0:
+            raise ValueError(f"--sigma-cap-scale must be at least 1 (Table 1's sigma is the floor of the cap); "
+                             f"got {self.sigma_cap_scale}.")
         if self.method == "harl-ac" and self.rollout_steps < self.wind_decision_steps:
             raise ValueError(f"--rollout-steps ({self.rollout_steps}) must be at least --wind-decision-steps "
                              f"({self.wind_decision_steps}): the wind agent learns from the decisions whose held "
@@ -137,6 +143,8 @@ HELP = {
                          "60-D and 19-D critics",
     "terminal_time_outs": "with critics that read the clock, a time-out is terminal (no bootstrap); "
                           "--no-terminal-time-outs bootstraps it (the paper's critics always do)",
+    "sigma_cap_scale": "harl-ac: the bidirectional sigma rule's ceiling in stages 2-3, as a multiple of "
+                       "Table 1's sigma (default 1: Table 1's sigma is the cap)",
     "wind_decision_steps": "the wind agent takes a new action every this many control steps (and at "
                            "each episode's start) and holds it in between; 1: every step",
 }

@@ -241,7 +241,7 @@ class Trainer:
             for batch in self.curriculum.history[before:]:
                 if batch["stage"] == self.stage:
                     self.sigma = sigma_update(self.sigma, 1.0 - batch["success_rate"],
-                                              stage_cfg.sigma_min, stage_cfg.sigma_max)
+                                              stage_cfg.sigma_min, stage_cfg.sigma_max * self.cfg.sigma_cap_scale)
         self.env.sigma = self.sigma
         if self.curriculum.stage != self.stage:
             self.stage = self.curriculum.stage

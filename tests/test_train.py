@@ -346,3 +346,20 @@ def test_the_update_runs_on_its_own_threads_and_the_rollout_on_one(tmp_path, mon
     assert torch.get_num_threads() == trainer.cfg.torch_threads == 1
     assert json.loads((tmp_path / "config.json").read_text())["update_threads"] == 2
     torch.set_num_threads(before)
+
+
+@pytest.mark.parametrize("scale", [1.0, 2.0])
+def test_sigma_rises_to_the_cap_its_scale_sets_when_the_adversary_always_loses(tmp_path, scale):
+    """Sec. 3.5: with every episode a success the rule raises sigma each batch, up to Table 1's
+    sigma times ``sigma_cap_scale``, never past it."""
+    cfg = config.TrainConfig(num_envs=2, rollout_steps=25, total_steps=50, out=str(tmp_path), sigma_cap_scale=scale)
+    trainer = train.Trainer(cfg)
+    trainer.env.close()
+    trainer.curriculum.stage = trainer.stage = 3
+    trainer.curriculum.r_bar = 0.6  # a curriculum that reached stage 3 (no retreat)
+    trainer.sigma, seen = 7.0, []
+    for _ in range(60):
+        trainer.advance_curriculum([(1, 0, 0, 0)] * 512)
+        seen.append(trainer.sigma)
+    assert trainer.stage == 3 and max(seen) == pytest.approx(7.0 * scale)
+    assert all(s <= 7.0 * scale + 1e-12 for s in seen) and (scale == 1.0 or seen[0] > 7.0)
