@@ -38,12 +38,13 @@ from curriculum import get_stage  # noqa: E402
 from happo import HAPPOConfig  # noqa: E402
 
 
-def reference_update(shapes, happo, samples, repeats=1):
+def reference_update(shapes, happo, repeats=1):
     """Seconds of a bare forward + backward + Adam step per minibatch for every network of
-    ``shapes`` (name -> (in, out)), ``happo.epochs`` x ``happo.num_minibatches`` times."""
-    batch = samples // happo.num_minibatches
+    ``shapes`` (name -> (in, out, samples per update)), ``happo.epochs`` x
+    ``happo.num_minibatches`` times."""
     nets = {}
-    for name, (n_in, n_out) in shapes.items():
+    for name, (n_in, n_out, samples) in shapes.items():
+        batch = max(1, samples // happo.num_minibatches)
         layers, last = [], n_in
         for h in happo.hidden:
             layers += [nn.Linear(last, h), nn.ReLU()]
@@ -63,8 +64,10 @@ def reference_update(shapes, happo, samples, repeats=1):
     return best
 
 
-def trained_shapes(trainer, stage):
-    """name -> (input, output) of every network the update trains in ``stage``."""
+def trained_shapes(trainer, stage, samples):
+    """name -> (input, output, samples per update) of every network the update trains in
+    ``stage``; ``samples``: team -> its mean samples per update (Team B's decisions when the
+    wind holds its actions, decisions.py)."""
     cfg, s = trainer.cfg, get_stage(stage)
     shapes = {}
     for k, team in trainer.teams.items():
@@ -73,8 +76,8 @@ def trained_shapes(trainer, stage):
         for a, actor in team.actors.items():
             if s.arm_frozen and a != "drone":
                 continue
-            shapes[a] = (actor.obs_norm.mean.numel(), actor.log_std.numel())
-        shapes[f"critic_{k}"] = (config.critic_dims(cfg.critic_sees_clock)[k], 1)
+            shapes[a] = (actor.obs_norm.mean.numel(), actor.log_std.numel(), samples[k])
+        shapes[f"critic_{k}"] = (config.critic_dims(cfg.critic_sees_clock)[k], 1, samples[k])
     return shapes
 
 
@@ -94,7 +97,7 @@ def one_round(args):
         return out
 
     trainer.env.step = timed_step
-    t_roll, t_upd, t_envs = [], [], []
+    t_roll, t_upd, t_envs, samples = [], [], [], {k: [] for k in trainer.teams}
     for k in range(args.iterations + 1):
         t_env[0] = 0.0
         t0 = time.perf_counter()
@@ -106,9 +109,13 @@ def one_round(args):
             t_roll.append(t1 - t0)
             t_upd.append(t2 - t1)
             t_envs.append(t_env[0])
+            for team in trainer.teams:
+                learn = batch["learn"].get(team)
+                samples[team].append(cfg.steps_per_iter if learn is None else int(learn.sum()))
     trainer.env.close()
     torch.set_num_threads(cfg.update_threads)
-    t_ref = reference_update(trained_shapes(trainer, args.stage), cfg.happo, cfg.steps_per_iter, repeats=3)
+    mean_samples = {k: int(np.mean(v)) for k, v in samples.items()}
+    t_ref = reference_update(trained_shapes(trainer, args.stage, mean_samples), cfg.happo, repeats=3)
     return cfg, np.mean(t_roll), np.mean(t_upd), np.mean(t_envs), t_ref
 
 
