@@ -51,9 +51,8 @@ def play_in_stage3(policy, sigma, episodes, num_envs, seed, method="dr", wind_co
     ``wind_decision_steps`` steps; the wind's constants (``wind.WIND`` by default) may be
     replaced. The scenes are closed after."""
     kw = {} if wind_constants is None else {"wind_constants": wind_constants}
-    if method == "harl-ac":
-        kw["wind_decision_steps"] = wind_decision_steps
-    env = ce.CatchEnv(num_envs, stage=EVAL_STAGE, method=method, seed=seed, sigma=sigma, **kw)
+    env = ce.CatchEnv(num_envs, stage=EVAL_STAGE, method=method, seed=seed, sigma=sigma,
+                      wind_decision_steps=wind_decision_steps, **kw)
     try:
         return play_counted(policy, env, episodes, **play)
     finally:

@@ -45,6 +45,7 @@ from exposure import Exposure
 from happo import Team, gae, happo_update, load_fitting
 from progress import PROGRESS_KEYS, TRANSITION_KEYS, WINDOW_EPISODES, mean_terms, progress_row
 
+
 def bootstraps_time_outs(cfg):
     """Whether a time-out bootstraps the value of the episode's last state (DESIGN 4).
 
