@@ -62,8 +62,9 @@ class TrainConfig:
     # (``wind.AdversarialWind``); Team B learns at its decision steps, each reward the sum
     # over the held steps (``decisions.py``). Deciding every step, a fresh wind agent trained
     # 2 M steps against a final Team A left it 99.8 % success, above a scripted push away
-    # from the goal (98.2 %); holding for 5, 25 or 50 steps, 97.3-97.5 % (RESULTS.md). A
-    # config.json without the key: 1, every step, as those runs were trained.
+    # from the goal (98.2 %); holding for 5, 10, 25 or 50 steps, 97.5, 98.8, 97.3 and 97.3 %
+    # (one seed each, RESULTS.md). A config.json without the key: 1, every step, as those
+    # runs were trained.
     wind_decision_steps: int = 25
     # An option, 1 by default (Table 1's sigma is the cap, DESIGN 7): the ceiling of the
     # bidirectional sigma rule in stages 2-3 as a multiple of the stage's sigma.
