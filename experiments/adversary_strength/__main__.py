@@ -31,7 +31,7 @@ from runs import load_policy, load_team, write_csv
 from scripted import scripted_goal_velocity_policy
 
 EPISODES, NUM_ENVS, SEED, SIGMA = 512, 64, 0, 7.0
-RUN = os.path.join(ROOT, "results", "harl-ac-seed0")
+RUN = os.path.join(ROOT, "results", "experiments", "paper-critics", "harl-ac-seed0")
 KEYS = ("team_a", "wind", "episodes", "success", "crash", "timeout",
         *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), "heave_std_m", "wind_speed_mean_mps")
 

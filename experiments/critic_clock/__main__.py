@@ -15,7 +15,7 @@ import numpy as np
 from experiments import ROOT, parser
 from runs import read_csv
 
-CLOCK, PAPER = "results/experiments/critic-clock", "results"  # the runs with and without the clock
+CLOCK, PAPER = "results/experiments/critic-clock", "results/experiments/paper-critics"  # the runs with and without the clock
 PAIRS = tuple((f"{label} seed {seed}", f"{name}-seed{seed}")  # the same seed in both folders
               for label, name, seeds in (("HARL-AC", "harl-ac", 4), ("DR", "dr", 4), ("Baseline SS4", "baseline-ss4", 1))
               for seed in range(seeds))

@@ -27,7 +27,7 @@ KEYS = ("policy", "stage", "sigma", "episodes", "success", "crash", "timeout", "
 def main():
     policies = {"scripted": scripted_policy}
     for run in ("harl-ac-seed0", "dr-seed0"):
-        policies[run] = load_policy(os.path.join(ROOT, "results", run))
+        policies[run] = load_policy(os.path.join(ROOT, "results", "experiments", "paper-critics", run))
     rows = []
     for name, policy in policies.items():
         for sigma in (4.0, 7.0):

@@ -81,7 +81,7 @@ def anatomy(policy, sigma, episodes, num_envs=64, seed=0):
 
 def main():
     cli = parser(__spec__.name, __doc__)
-    cli.add_argument("--runs", nargs="+", default=["results/harl-ac-seed0", "results/dr-seed3"],
+    cli.add_argument("--runs", nargs="+", default=["results/experiments/paper-critics/harl-ac-seed0", "results/experiments/paper-critics/dr-seed3"],
                         help="run folders whose final checkpoints to play")
     cli.add_argument("--sigmas", type=float, nargs="+", default=[4.5, 7.0], help="DR wind sigmas (m/s)")
     cli.add_argument("--episodes", type=int, default=512, help="episodes per condition")
