@@ -143,6 +143,27 @@ def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress
     return trainer.teams["B"].actors["wind"], rows
 
 
+def expected_winds(method):
+    """The winds ``attack`` plays against a run of ``method`` by default: all but ``learned``
+    where the run has no wind agent."""
+    return WINDS if method == "harl-ac" else tuple(w for w in WINDS if w != "learned")
+
+
+def attack_covers(run_dir, steps, sigma, episodes, fresh_steps, out=None):
+    """Whether the run's attack.csv (in ``out``, default the run folder) played every default wind (``expected_winds``) against its
+    checkpoint of ``steps`` env steps at ``sigma`` with at least ``episodes`` each, the fresh
+    agent trained at least ``fresh_steps`` (its attack_progress.csv)."""
+    out = out or run_dir
+    path, progress = os.path.join(out, "attack.csv"), os.path.join(out, "attack_progress.csv")
+    if not (os.path.exists(path) and os.path.exists(progress)):
+        return False
+    played = {r["wind"]: int(r["episodes"]) for r in runs.read_csv(path)
+              if r["checkpoint_step"] == str(steps) and float(r["sigma"]) == float(sigma)}
+    curve = runs.read_csv(progress)
+    return (bool(curve) and int(curve[-1]["env_step"]) >= fresh_steps
+            and all(played.get(w, 0) >= episodes for w in expected_winds(runs.read_config(run_dir).method)))
+
+
 def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, seed=0, num_envs=64, winds=WINDS,
            out=None, progress=True, decision_steps=None):
     """Play every wind of ``winds`` against the run's frozen Team A; write ``attack.csv`` (and the

@@ -20,6 +20,7 @@ import replay
 import reproduce
 import runs
 import scripted
+import summary
 import sweep
 from config import COUNT_FIELDS, HELP, TrainConfig, train_config_from_json
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
@@ -170,9 +171,9 @@ def eval_command(argv):
 
 def reproduce_command(argv):
     """`python harlac.py reproduce`: Sec. 5 comparison, every method x seed, then summary.csv."""
-    parser = argparse.ArgumentParser(prog="harlac.py reproduce", description="Train and evaluate every method x "
-                                     "seed (each job an ordinary train / eval command, in worker processes), then "
-                                     "write OUT/summary.csv: median, mean and 95% CI over seeds (percentile "
+    parser = argparse.ArgumentParser(prog="harlac.py reproduce", description="Train, evaluate, attack and sweep "
+                                     "every method x seed (each job ordinary train / eval / attack / sweep commands, "
+                                     "in worker processes), then write OUT/summary.csv and OUT/sweep.csv: median, mean and 95% CI over seeds (percentile "
                                      "bootstrap for the rates, Student t for the stage-transition steps) beside the "
                                      "paper's numbers. Finished jobs are skipped: rerun it to continue, or run the "
                                      "jobs elsewhere with --list-jobs.")
@@ -192,14 +193,24 @@ def reproduce_command(argv):
                         help="the runs' critics read the episode clock, as `train` does by default; "
                              "--no-critic-sees-clock trains (and accepts) runs with the paper's critics, "
                              "as the committed results/ were trained (default: True)")
+    parser.add_argument("--parts", nargs="+", choices=reproduce.PARTS, default=list(reproduce.PARTS),
+                        help="what each job runs, in this order: train, eval at --sea-states, attack of the final "
+                             f"Team A at sigma {reproduce.ATTACK_SIGMA:g}, sweep over sigma x V_max (default: all)")
+    parser.add_argument("--attack-steps", type=count, default=reproduce.ATTACK_STEPS,
+                        help=f"env steps of the attack's fresh wind (default {reproduce.ATTACK_STEPS:,})")
+    parser.add_argument("--attack-episodes", type=count, default=reproduce.ATTACK_EPISODES,
+                        help=f"attack episodes per wind (default {reproduce.ATTACK_EPISODES})")
+    parser.add_argument("--sweep-episodes", type=count, default=reproduce.SWEEP_EPISODES,
+                        help=f"sweep episodes per grid point (default {reproduce.SWEEP_EPISODES})")
     parser.add_argument("--summarize-only", action="store_true",
                         help="run nothing; aggregate the run folders that exist into summary.csv (those trained "
-                             "to --total-steps and evaluated with --episodes at --sea-states)")
+                             "to --total-steps and evaluated with --episodes at --sea-states; the attack rows of "
+                             "those attacked as --parts says) and their sweep.csv files into OUT/sweep.csv")
     parser.add_argument("--markdown", action="store_true",
                         help="with --summarize-only: print the summary as the README's Markdown tables")
     parser.add_argument("--list-jobs", action="store_true",
                         help="run nothing; print each job these flags would run as one shell line (train && eval "
-                             "of one method x seed, to run from the repository root), e.g. for `parallel` or a "
+                             "&& attack && sweep of one method x seed, to run from the repository root), e.g. for `parallel` or a "
                              "SLURM array; finished jobs are not listed and a partly trained one is listed with "
                              "what it still needs (train --resume), so list again after an interruption; "
                              "then --summarize-only with the same flags")
@@ -209,10 +220,14 @@ def reproduce_command(argv):
         parser.error("--markdown goes with --summarize-only.")
     if args.list_jobs and args.summarize_only:
         parser.error("--list-jobs and --summarize-only both run nothing: give one of them.")
+    try:
+        job = reproduce.JobParts(tuple(args.parts), args.attack_steps, args.attack_episodes, args.sweep_episodes)
+    except ValueError as e:
+        parser.error(str(e))
     if args.list_jobs:
         try:
             lines, jobs = reproduce.list_jobs(args.methods, args.seeds, args.total_steps, args.episodes,
-                                              args.sea_states, args.out, args.num_envs, args.critic_sees_clock)
+                                              args.sea_states, args.out, args.num_envs, args.critic_sees_clock, job)
         except ValueError as e:
             print(f"harlac.py reproduce: {e}", file=sys.stderr)
             return 1
@@ -222,15 +237,14 @@ def reproduce_command(argv):
               "`python harlac.py reproduce --summarize-only` with the same flags", file=sys.stderr)
         return 0
     if args.summarize_only:
-        rows = reproduce.summarize(args.out, args.methods, args.seeds, args.sea_states, args.total_steps,
-                                   args.episodes)
-        runs.write_csv(os.path.join(args.out, "summary.csv"), reproduce.SUMMARY_KEYS, rows)
-        print(reproduce.summary_markdown(rows) if args.markdown else reproduce.format_summary(rows))
+        rows = reproduce.write_summary(args.out, args.methods, args.seeds, args.sea_states, args.total_steps,
+                                       args.episodes, job)
+        print(summary.summary_markdown(rows) if args.markdown else summary.format_summary(rows))
         return 0
     try:
         reproduce.reproduce(args.methods, args.seeds, args.workers, args.total_steps, args.episodes,
                             args.sea_states, args.out, args.num_envs, progress=not args.no_progress,
-                            critic_sees_clock=args.critic_sees_clock)
+                            critic_sees_clock=args.critic_sees_clock, job=job)
     except (RuntimeError, ValueError) as e:
         print(f"harlac.py reproduce: {e}", file=sys.stderr)
         return 1

@@ -202,3 +202,19 @@ def load_policy(run_dir, deterministic=True, checkpoint=None):
 
     policy.env_step = int(state["env_step"])  # the checkpoint's training step, for eval.csv
     return policy
+
+
+def run_dir(out, method, seed):
+    """The folder of one method x seed of a reproduction: OUT/<method>-seed<k>."""
+    return os.path.join(out, f"{method}-seed{seed}")
+
+
+def eval_covers(run, steps, sea_states, episodes):
+    """Whether the run's eval.csv evaluated its checkpoint of ``steps`` env steps (its
+    current one, ``trained_steps``) at every asked sea state with at least ``episodes``."""
+    path = os.path.join(run, "eval.csv")
+    if not os.path.exists(path):
+        return False
+    rows = read_csv(path)
+    have = {int(r["sea_state"]): int(r["episodes"]) for r in rows if r.get("checkpoint_step") == str(steps)}
+    return all(have.get(s, 0) >= episodes for s in sea_states)

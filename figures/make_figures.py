@@ -39,7 +39,7 @@ from figures.common import COLORS, LABELS, MissingResults, made_by_eval, made_by
 from figures.attack import attack_figure  # noqa: E402
 from figures.robustness import robustness  # noqa: E402
 from figures.equations import eq_deck_motion, eq_dr_wind, eq_dryden, eq_pm_spectrum, eq_sigma_rule, eq_stage_ema  # noqa: E402
-from reproduce import METRICS, bootstrap_ci, final_transition_steps, mean_ci  # noqa: E402
+from summary import METRICS, bootstrap_ci, final_transition_steps, mean_ci  # noqa: E402
 from runs import trained_steps  # noqa: E402
 
 def still_training(run):

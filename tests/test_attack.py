@@ -72,6 +72,10 @@ def test_attack_end_to_end_writes_every_wind_and_the_fresh_agents_curve(tiny_run
     curve = runs.read_csv(out / "attack_progress.csv")
     assert [int(r["env_step"]) for r in curve] == [64, 128]  # 4 envs x 16 steps per iteration
     assert all(float(r["wind_std"]) > 0 for r in curve)
+    steps = runs.trained_steps(str(tiny_run))
+    assert attack.attack_covers(str(tiny_run), steps, 7.0, 4, 128, out=str(out))  # what reproduce asks of it
+    for asked in [(steps + 1, 7.0, 4, 128), (steps, 4.0, 4, 128), (steps, 7.0, 5, 128), (steps, 7.0, 4, 192)]:
+        assert not attack.attack_covers(str(tiny_run), *asked, out=str(out))
 
 
 def test_attack_of_a_run_without_a_wind_agent_leaves_out_the_learned_row(tmp_path, capsys):
@@ -120,6 +124,11 @@ def test_sweep_end_to_end_covers_the_grid_in_order(tiny_run, tmp_path):
     rows = runs.read_csv(out)
     assert [(float(r["sigma"]), float(r["v_max"])) for r in rows] == [(0, 6), (0, 20), (16, 6), (16, 20)]
     assert all(r["method"] == "harl-ac" and int(r["episodes"]) == 4 for r in rows)
+    steps = runs.trained_steps(str(tiny_run))
+    assert {r["checkpoint_step"] for r in rows} == {str(steps)}
+    assert sweep.sweep_covers(str(tiny_run), steps, [0, 16], [6, 20], 4, path=str(out))
+    for asked in [(steps + 1, [0, 16], [6, 20], 4), (steps, [0, 7], [6, 20], 4), (steps, [0, 16], [6, 20], 8)]:
+        assert not sweep.sweep_covers(str(tiny_run), *asked, path=str(out))
     from PIL import Image
 
     from figures.common import MissingResults

@@ -113,7 +113,7 @@ def test_figures_without_runs_is_a_clear_error(tmp_path, capsys):
 def test_fig2_mean_and_ci_over_seeds():
     """The band of Fig. 2 is bootstrap_ci over seeds at each env step, NaN seeds ignored (no
     interval for one seed): inside [0, 1] where a t interval would run past 1."""
-    from reproduce import bootstrap_ci, mean_ci
+    from summary import bootstrap_ci, mean_ci
 
     values = np.array([[[0.2, 0.1, 0.7]], [[0.4, 0.1, 0.5]], [[0.6, 0.1, 0.3]]])  # (seeds, M=1, 3)
     stats = make_figures.ci_band(values)

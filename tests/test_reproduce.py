@@ -14,17 +14,20 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import attack
 import config
 import harlac
 import reproduce
 import runs
+import summary
+import sweep
 
 
 @pytest.mark.parametrize("df, want", [(1, 12.7062), (2, 4.3027), (4, 2.7764), (9, 2.2622), (30, 2.0423),
                                       (10_000, 1.9602)])
 def test_t_quantile_matches_the_printed_table(df, want):
     """Student's t_{0.975, df} as printed in every statistics table (4 decimals)."""
-    assert reproduce.t_quantile(0.975, df) == pytest.approx(want, abs=6e-5)
+    assert summary.t_quantile(0.975, df) == pytest.approx(want, abs=6e-5)
 
 
 def reference_bootstrap(x, level=0.95, resamples=10_000, seed=0):
@@ -37,16 +40,16 @@ def reference_bootstrap(x, level=0.95, resamples=10_000, seed=0):
 def test_bootstrap_ci_is_the_percentile_bootstrap_of_its_docstring():
     """x = 0.80, 0.90, 1.00: the mean 0.9 and the 2.5 / 97.5 percentiles of 10,000 resampled
     means; with two values the interval is [min, max]; one value gives no interval (NaN)."""
-    mean, lo, hi = reproduce.bootstrap_ci([0.8, 0.9, 1.0])
+    mean, lo, hi = summary.bootstrap_ci([0.8, 0.9, 1.0])
     assert mean == pytest.approx(0.9)
     assert (lo, hi) == pytest.approx(reference_bootstrap([0.8, 0.9, 1.0]), abs=1e-12)
     assert 0.8 <= lo < 0.9 < hi <= 1.0
-    assert reproduce.bootstrap_ci([0.2, 0.4, math.nan]) == pytest.approx((0.3, 0.2, 0.4))
-    assert reproduce.bootstrap_ci([0.5])[0] == 0.5 and math.isnan(reproduce.bootstrap_ci([0.5])[1])
-    assert all(math.isnan(v) for v in reproduce.bootstrap_ci([]))
+    assert summary.bootstrap_ci([0.2, 0.4, math.nan]) == pytest.approx((0.3, 0.2, 0.4))
+    assert summary.bootstrap_ci([0.5])[0] == 0.5 and math.isnan(summary.bootstrap_ci([0.5])[1])
+    assert all(math.isnan(v) for v in summary.bootstrap_ci([]))
     # where the t interval of a rate runs past 1, the bootstrap's stays inside [0, 1]
     rates = [1.0, 1.0, 0.999, 0.62, 0.98]
-    assert reproduce.mean_ci(rates)[2] > 1 and reproduce.bootstrap_ci(rates)[2] <= 1
+    assert summary.mean_ci(rates)[2] > 1 and summary.bootstrap_ci(rates)[2] <= 1
 
 
 RATES = st.lists(st.floats(0, 1, allow_nan=False), min_size=2, max_size=12)
@@ -57,26 +60,26 @@ RATES = st.lists(st.floats(0, 1, allow_nan=False), min_size=2, max_size=12)
 def test_bootstrap_ci_holds_the_mean_within_the_values(values):
     """The interval contains the mean and lies within [min, max] of the values, so inside
     [0, 1] for rates; the same values give the same interval."""
-    mean, lo, hi = reproduce.bootstrap_ci(values)
+    mean, lo, hi = summary.bootstrap_ci(values)
     assert min(values) <= lo <= mean <= hi <= max(values)
-    assert reproduce.bootstrap_ci(list(values)) == (mean, lo, hi)
+    assert summary.bootstrap_ci(list(values)) == (mean, lo, hi)
 
 
 @settings(max_examples=30, deadline=None)
 @given(st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=2, max_size=12), st.integers(0, 2**32 - 1))
 def test_bootstrap_ci_is_deterministic_for_any_values_and_seed(values, seed):
-    first = reproduce.bootstrap_ci(values, seed=seed, resamples=500)
-    assert reproduce.bootstrap_ci(values, seed=seed, resamples=500) == first
+    first = summary.bootstrap_ci(values, seed=seed, resamples=500)
+    assert summary.bootstrap_ci(values, seed=seed, resamples=500) == first
     assert min(values) <= first[1] <= first[0] <= first[2] <= max(values)
 
 
 def test_mean_ci_hand_computed_example():
     """The transition steps' interval (Student t). x = 0.80, 0.90, 1.00: mean 0.9, s = 0.1,
     t_{0.975, 2} = 4.302653, so the half width is 4.302653 * 0.1 / sqrt(3) = 0.248414."""
-    mean, lo, hi = reproduce.mean_ci([0.8, 0.9, 1.0])
+    mean, lo, hi = summary.mean_ci([0.8, 0.9, 1.0])
     assert mean == pytest.approx(0.9)
     assert (lo, hi) == pytest.approx((0.9 - 0.248414, 0.9 + 0.248414), abs=1e-6)
-    assert math.isnan(reproduce.mean_ci([0.5])[1]) and math.isnan(reproduce.mean_ci([])[0])
+    assert math.isnan(summary.mean_ci([0.5])[1]) and math.isnan(summary.mean_ci([])[0])
 
 
 def test_final_transition_steps_ignore_stages_that_were_not_kept():
@@ -84,17 +87,17 @@ def test_final_transition_steps_ignore_stages_that_were_not_kept():
     here a run that entered stage 3 and fell back to stage 1 keeps stage 1 only."""
     moves = [(0, 1, 4.67), (1, 2, 6.18), (2, 3, 11.28), (3, 2, 12.59), (2, 1, 13.18), (1, 2, 17.68), (2, 1, 18.85)]
     rows = [{"from_stage": a, "to_stage": b, "env_step": s * 1e6} for a, b, s in moves]
-    steps = reproduce.final_transition_steps(rows)
+    steps = summary.final_transition_steps(rows)
     assert steps[0] == 4.67e6 and math.isnan(steps[1]) and math.isnan(steps[2])
     kept = rows[:6]  # had it stopped after the second 1 -> 2
-    assert reproduce.final_transition_steps(kept)[:2] == [4.67e6, 17.68e6]
+    assert summary.final_transition_steps(kept)[:2] == [4.67e6, 17.68e6]
 
 
 def test_reproduce_runs_skips_finished_jobs_and_summarises(tmp_path, capsys):
     """2 methods x 2 seeds on a tiny budget, end to end through real train/eval commands: each
     eval row of summary.csv is the mean and median over the seeds of the eval.csv values in
     the run folders; a second call runs nothing and rewrites the same summary."""
-    argv = ["--methods", "harl-ac", "dr", "--seeds", "2", "--workers", "2", "--total-steps", "1024",
+    argv = ["--parts", "train", "eval", "--methods", "harl-ac", "dr", "--seeds", "2", "--workers", "2", "--total-steps", "1024",
             "--num-envs", "4", "--episodes", "4", "--sea-states", "0", "4", "--out", str(tmp_path), "--no-progress"]
     assert harlac.reproduce_command(argv) == 0
     out = capsys.readouterr().out
@@ -122,9 +125,10 @@ def test_reproduce_runs_skips_finished_jobs_and_summarises(tmp_path, capsys):
     with open(tmp_path / "summary.csv") as f:
         assert list(csv.DictReader(f)) == written
     # a larger budget: the run resumes, then is evaluated again; more episodes: eval only
-    cmds = reproduce.job_commands(str(tmp_path), "dr", 0, 2048, 4, [0, 4], 4)
+    no_attack = reproduce.JobParts(("train", "eval"))
+    cmds = reproduce.job_commands(str(tmp_path), "dr", 0, 2048, 4, [0, 4], 4, job=no_attack)
     assert [c[:2] for c in cmds] == [["train", "--resume"], ["eval", str(tmp_path / "dr-seed0")]]
-    cmds = reproduce.job_commands(str(tmp_path), "dr", 0, 1024, 64, [0, 4], 4)
+    cmds = reproduce.job_commands(str(tmp_path), "dr", 0, 1024, 64, [0, 4], 4, job=no_attack)
     assert [c[:1] for c in cmds] == [["eval"]]
 
 
@@ -153,15 +157,15 @@ def test_summarize_by_hand(tmp_path):
     partial = tmp_path / "harl-ac-seed3"  # trained short of the budget: left out
     write_rows(partial / "progress.csv", [{"iteration": 1, "success": 0.0, "crash": 1.0, "timeout": 0.0}])
     torch.save({"env_step": 1_000_000}, partial / "checkpoint.pt")
-    summary = reproduce.summarize(str(tmp_path), ["harl-ac"], 4, [4], total_steps=6_000_000)
-    rows = {(r["kind"], r["key"], r["metric"]): r for r in summary}
+    summarized = summary.summarize(str(tmp_path), ["harl-ac"], 4, [4], total_steps=6_000_000)
+    rows = {(r["kind"], r["key"], r["metric"]): r for r in summarized}
     ev = rows[("eval", "4", "success")]
     assert ev["n"] == 3 and ev["median"] == pytest.approx(0.9) and ev["mean"] == pytest.approx(0.9)
     assert (ev["ci_low"], ev["ci_high"]) == pytest.approx(reference_bootstrap([0.8, 0.9, 1.0]), abs=1e-12)
     assert ev["ci"] == "bootstrap" and ev["paper"] == pytest.approx(0.963)
     t3 = rows[("transition", "2->3", "env_step")]
     assert t3["n"] == 2 and t3["mean"] == pytest.approx(3.5e6) and t3["paper"] == 108e6
-    assert t3["ci"] == "t" and (t3["ci_low"], t3["ci_high"]) == pytest.approx(reproduce.mean_ci([3e6, 4e6])[1:])
+    assert t3["ci"] == "t" and (t3["ci_low"], t3["ci_high"]) == pytest.approx(summary.mean_ci([3e6, 4e6])[1:])
     assert rows[("transition", "0->1", "env_step")]["n"] == 3
     assert rows[("train", "final", "success")]["mean"] == pytest.approx(0.9)
 
@@ -217,13 +221,13 @@ def test_runs_trained_before_the_clock_are_the_paper_critics_config(tmp_path):
 
 
 def test_summary_markdown_puts_ours_beside_the_papers():
-    rows = [reproduce.stats_row("harl-ac", "eval", "5", m, v, p) for m, v, p in
+    rows = [summary.stats_row("harl-ac", "eval", "5", m, v, p) for m, v, p in
             (("success", [0.2, 0.4], 0.94), ("crash", [0.5, 0.5], math.nan), ("timeout", [0.3, 0.1], math.nan))]
-    rows += [reproduce.stats_row("harl-ac", "transition", k, "env_step", v, p) for k, v, p in
+    rows += [summary.stats_row("harl-ac", "transition", k, "env_step", v, p) for k, v, p in
              (("0->1", [4e6, 6e6], 37e6), ("1->2", [], 93e6), ("2->3", [], 108e6))]
-    rows += [reproduce.stats_row("harl-ac", "train", "final", m, [v, v], 0.908 if m == "success" else math.nan)
+    rows += [summary.stats_row("harl-ac", "train", "final", m, [v, v], 0.908 if m == "success" else math.nan)
              for m, v in (("success", 0.7), ("crash", 0.1), ("timeout", 0.2))]
-    text = reproduce.summary_markdown(rows).splitlines()
+    text = summary.summary_markdown(rows).splitlines()
     assert "percentile bootstrap over seeds, 10,000 resamples" in text[0] and text[1] == ""
     assert text[2] == "| method (runs) | sea state 5 |"
     # two seeds: the bootstrap interval is [min, max] (the t interval would be [-97.1, 157.1])
@@ -265,7 +269,7 @@ def test_listed_jobs_are_the_jobs_reproduce_runs(tmp_path, monkeypatch, capsys):
     """--list-jobs prints, one line per job, exactly the commands reproduce runs with the same
     flags (caught at its subprocess call): a finished run is not listed, a partly trained one
     resumes, the others start fresh; seed-major, train && eval, flags passed through."""
-    flags = ["--methods", "harl-ac", "dr", "--seeds", "2", "--total-steps", "64", "--num-envs", "4",
+    flags = ["--parts", "train", "eval", "--methods", "harl-ac", "dr", "--seeds", "2", "--total-steps", "64", "--num-envs", "4",
              "--episodes", "4", "--sea-states", "0", "4", "--out", str(tmp_path), "--no-critic-sees-clock"]
     (tmp_path / "dr-seed0").mkdir()
     fake_finished_run(tmp_path / "dr-seed0", 512, [0, 4], 4)
@@ -325,7 +329,7 @@ def test_list_jobs_flag_errors_name_the_flags(tmp_path, capsys):
 def test_a_listed_job_runs_from_the_repository_root_and_is_then_summarised(tmp_path, capsys):
     """Tiny: the one listed line of a dr seed runs in a shell from the repository root (train
     && eval); listed again, nothing is left; --summarize-only then aggregates the folder."""
-    flags = ["--methods", "dr", "--seeds", "1", "--total-steps", "64", "--num-envs", "4", "--episodes", "2",
+    flags = ["--parts", "train", "eval", "--methods", "dr", "--seeds", "1", "--total-steps", "64", "--num-envs", "4", "--episodes", "2",
              "--sea-states", "0", "--out", str(tmp_path)]
     assert harlac.reproduce_command(["--list-jobs", *flags]) == 0
     (line,) = capsys.readouterr().out.splitlines()
@@ -341,3 +345,51 @@ def test_a_listed_job_runs_from_the_repository_root_and_is_then_summarised(tmp_p
     with open(tmp_path / "summary.csv") as f:
         rows = [r for r in csv.DictReader(f) if r["kind"] == "eval"]
     assert {r["n"] for r in rows} == {"1"} and len(rows) == 3
+
+
+def fake_attack_and_sweep(run, steps, method, sigma=7.0, episodes=512, fresh_steps=2_000_000, sweep_episodes=256):
+    """attack.csv, attack_progress.csv and sweep.csv as `attack` and `sweep` leave them, as far
+    as reproduce looks (the winds, sigma, episodes, the fresh agent's last step, the grid)."""
+    write_rows(run / "attack.csv", [{"method": method, "wind": w, "sigma": sigma, "episodes": episodes,
+                                     "success": 0.9, "crash": 0.05, "timeout": 0.05, "checkpoint_step": steps}
+                                    for w in attack.expected_winds(method)])
+    write_rows(run / "attack_progress.csv", [{"iteration": 1, "env_step": fresh_steps}])
+    write_rows(run / "sweep.csv", [{"run": str(run), "method": method, "seed": 0, "sigma": s, "v_max": v,
+                                    "episodes": sweep_episodes, "success": 0.5, "crash": 0.5, "timeout": 0.0,
+                                    "checkpoint_step": steps} for s in sweep.SWEEP_SIGMAS for v in sweep.SWEEP_V_MAX])
+
+
+def test_a_job_attacks_and_sweeps_the_final_team_a_once(tmp_path):
+    """After train and eval a job attacks the final Team A at stage 3's sigma and sweeps it
+    into its own sweep.csv; a run whose files cover that checkpoint needs nothing; trained
+    further (a larger budget) it needs every part again; too few episodes redo that part."""
+    run = tmp_path / "dr-seed0"
+    run.mkdir()
+    (run / "config.json").write_text(runs.config_to_json(config.TrainConfig(method="dr", seed=0, num_envs=4,
+                                                                            out=str(run))))
+    fake_finished_run(run, 512, [0], 4)
+    cmds = reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4)
+    assert cmds == [["attack", str(run), "--sigma", "7.0", "--steps", "2000000", "--episodes", "512", "--num-envs",
+                     "4", "--no-progress"],
+                    ["sweep", str(run), "--episodes", "256", "--num-envs", "4", "--out", str(run / "sweep.csv"),
+                     "--no-progress"]]
+    fake_attack_and_sweep(run, 512, "dr")
+    assert reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4) == []
+    assert [c[0] for c in reproduce.job_commands(str(tmp_path), "dr", 0, 1024, 4, [0], 4)] == [
+        "train", "eval", "attack", "sweep"]
+    more = reproduce.JobParts(attack_episodes=1024, sweep_episodes=512)
+    assert [c[0] for c in reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4, job=more)] == [
+        "attack", "sweep"]
+    longer = reproduce.JobParts(attack_steps=4_000_000)
+    assert [c[0] for c in reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4, job=longer)] == ["attack"]
+    rows = summary.summarize(str(tmp_path), ["dr"], 1, [0], 512, 4, (7.0, 512, 2_000_000))
+    attacked = {r["key"] for r in rows if r["kind"] == "attack"}
+    assert attacked == set(attack.expected_winds("dr")) and "learned" not in attacked
+    assert summary.merge_sweeps(str(tmp_path), ["dr", "harl-ac"], 2, str(tmp_path / "sweep.csv")) == 1
+    assert len(runs.read_csv(tmp_path / "sweep.csv")) == len(sweep.SWEEP_SIGMAS) * len(sweep.SWEEP_V_MAX)
+
+
+def test_parts_without_train_are_a_flag_error(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        harlac.reproduce_command(["--parts", "eval", "--list-jobs", "--out", str(tmp_path)])
+    assert "--parts must include train" in capsys.readouterr().err
