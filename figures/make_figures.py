@@ -39,7 +39,7 @@ from figures.common import COLORS, LABELS, MissingResults, made_by_eval, made_by
 from figures.attack import attack_figure  # noqa: E402
 from figures.robustness import robustness  # noqa: E402
 from figures.equations import eq_deck_motion, eq_dr_wind, eq_dryden, eq_pm_spectrum, eq_sigma_rule, eq_stage_ema  # noqa: E402
-from summary import METRICS, bootstrap_ci, final_transition_steps, mean_ci  # noqa: E402
+from summary import METRICS, PAPER_EVAL_SUCCESS, bootstrap_ci, final_transition_steps, mean_ci  # noqa: E402
 from runs import trained_steps  # noqa: E402
 
 def still_training(run):
@@ -174,7 +174,8 @@ def fig2_training(runs, out):
 
 # ----------------------------------------------------------------- Fig. 3
 def fig3_sea_states(runs, results, out):
-    """Fig. 3a-c: per sea state, box plots over seeds of each method's eval rates, and the
+    """Fig. 3a-c: per sea state, box plots over seeds of each method's eval rates, the paper's
+    success rates (Sec. 5.2; medians at sea states 7/8/10) as diamonds beside the boxes, and the
     scripted controller as a reference line."""
     evals = {m: [read_needed_csv(os.path.join(r, "eval.csv"), made_by_eval(r)) for r in folders]
              for m, folders in runs.items()}
@@ -199,7 +200,12 @@ def fig3_sea_states(runs, results, out):
                             whis=(2.5, 97.5))
             for patch in bp["boxes"]:
                 patch.set(facecolor=COLORS[m], alpha=0.5)
-            ax.plot([], [], color=COLORS[m], lw=6, alpha=0.5, label=f"{LABELS[m]} ({len(evals[m])} seeds)")
+            n = len(evals[m])
+            ax.plot([], [], color=COLORS[m], lw=6, alpha=0.5, label=f"{LABELS[m]} ({n} seed{'s' if n > 1 else ''})")
+            paper = PAPER_EVAL_SUCCESS.get(m, {})
+            if metric == "success" and paper:  # Sec. 5.2's numbers (medians at 7/8/10), beside our boxes
+                ax.plot(pos, [paper.get(s, np.nan) / 100 for s in states], "D", color=COLORS[m], mec="k", ms=5,
+                        label=f"paper, {LABELS[m]}")
         if scripted:
             ref = [float(scripted[s][metric]) if s in scripted else np.nan for s in states]
             ax.plot(np.arange(len(states)), ref, "k:", marker="x", label="scripted controller")
@@ -291,7 +297,8 @@ def make_all(results="results", out="figures", sweep_csv=None, attack_runs=None)
     if sweep_csv or os.path.exists(default_sweep):
         paths.append(robustness(sweep_csv or default_sweep, out))
     else:
-        print(f"no {default_sweep} (`python harlac.py sweep RUN_DIR... --out {default_sweep}`): no robustness.png")
+        print(f"no {default_sweep} (`python harlac.py reproduce` sweeps every run into it; or `python harlac.py "
+              f"sweep RUN_DIR... --out {default_sweep}`): no robustness.png")
     attacked = attack_runs or [r for rs in runs.values() for r in rs if os.path.exists(os.path.join(r, "attack.csv"))]
     if attacked:
         paths.append(attack_figure(attacked, out))
