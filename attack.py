@@ -37,8 +37,9 @@ from tqdm import tqdm
 
 import catch_env as ce
 import runs
-from config import TrainConfig
+from config import TEAM_B_AGENTS, TrainConfig
 from evaluation import EVAL_STAGE, play_in_stage3
+from happo import Actor, load_fitting
 from train import StopRequest, Trainer
 
 ATTACK_STAGE = EVAL_STAGE  # the full task: waves on (Table 1)
@@ -46,6 +47,7 @@ PUSH_GAIN = 3.0  # a scripted wind's raw action: 3 x a unit vector, so its large
 WINDS = ("zero", "dr", "push-away", "push-along-velocity", "learned", "fresh")
 ATTACK_KEYS = ("method", "wind", "sigma", "decision_steps", "episodes", "success", "crash", "timeout", "capture_time_s",
                *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), "checkpoint_step")
+FRESH_WIND = "fresh_wind.pt"  # the fresh agent's actor, saved beside attack.csv (``--fresh-wind`` replays it)
 ATTACK_PROGRESS_KEYS = ("iteration", "env_step", "success", "crash", "timeout", "episodes", "wind_std",
                         "wind_policy_loss", "wind_entropy", "wind_approx_kl", "value_loss_B", "steps_per_s", "wall_s")
 
@@ -164,12 +166,26 @@ def attack_covers(run_dir, steps, sigma, episodes, fresh_steps, out=None):
             and all(played.get(w, 0) >= episodes for w in expected_winds(runs.read_config(run_dir).method)))
 
 
+def save_fresh_wind(actor, path, **facts):
+    """The fresh wind's actor and how it was trained (env_step: its steps; seed, sigma, decision_steps...)."""
+    return runs.save_checkpoint({"wind": actor.state_dict(), **facts}, path)
+
+
+def load_fresh_wind(path, happo):
+    """(actor, facts) of a ``save_fresh_wind`` file; ``happo``: the run's HAPPOConfig."""
+    state = runs.load_checkpoint(path)
+    actor = Actor(*TEAM_B_AGENTS["wind"], happo)
+    load_fitting(lambda: actor.load_state_dict(state.pop("wind")), path)
+    return actor, state
+
+
 def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, seed=0, num_envs=64, winds=WINDS,
-           out=None, progress=True, decision_steps=None):
+           out=None, progress=True, decision_steps=None, fresh_wind=None):
     """Play every wind of ``winds`` against the run's frozen Team A; write ``attack.csv`` (and the
-    fresh agent's ``attack_progress.csv``) in ``out`` (default: the run folder). Returns the rows.
-    ``decision_steps``: the fresh agent's decision rate (default: the run's). A Ctrl-C stops
-    after the current part, keeping the rows already played."""
+    fresh agent's ``attack_progress.csv`` and ``fresh_wind.pt``) in ``out`` (default: the run
+    folder). Returns the rows. ``decision_steps``: the fresh agent's decision rate (default: the
+    run's); ``fresh_wind``: a saved fresh agent to play instead of training one (its own decision
+    rate). A Ctrl-C stops after the current part, keeping the rows already played."""
     run_cfg = runs.read_config(run_dir)
     run_hold, run_method = run_cfg.wind_decision_steps, run_cfg.method
     fresh_hold = run_hold if decision_steps is None else decision_steps
@@ -192,12 +208,19 @@ def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, 
             hold = {"learned": run_hold, "fresh": fresh_hold}.get(name, 1)
             if name == "learned":
                 wind = actor_wind(runs.load_team(run_dir, "B", checkpoint)[0].actors["wind"])
+            elif name == "fresh" and fresh_wind:
+                actor, facts = load_fresh_wind(fresh_wind, run_cfg.happo)
+                hold = int(facts["decision_steps"])
+                wind = actor_wind(actor)
             elif name == "fresh":
                 actor, _ = train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed,
                                             os.path.join(out, "attack_progress.csv"), progress, stop,
                                             decision_steps=fresh_hold)
                 if stop.requested:
                     break
+                save_fresh_wind(actor, os.path.join(out, FRESH_WIND), env_step=steps, seed=seed, sigma=sigma,
+                                decision_steps=fresh_hold, checkpoint=os.path.abspath(checkpoint),
+                                checkpoint_step=team_a_policy.env_step)
                 wind = actor_wind(actor)
             else:
                 wind = scripted[name]

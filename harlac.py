@@ -310,7 +310,7 @@ def attack_command(argv):
     parser = argparse.ArgumentParser(prog="harlac.py attack", description="Play a run's Team A (mean actions) in "
                                      "stage 3 at one sigma against the zero, DR, push-away and push-along-velocity "
                                      "winds, the run's own learned wind and a fresh wind agent trained against it "
-                                     "(attack.py), and write attack.csv and attack_progress.csv.")
+                                     "(attack.py): attack.csv, attack_progress.csv, fresh_wind.pt.")
     parser.add_argument("run_dir", help="run folder of `harlac.py train`")
     parser.add_argument("--checkpoint", default=None, help="checkpoint to attack (default RUN_DIR/checkpoint.pt), "
                         "e.g. a checkpoint_stage3_step<n>.pt")
@@ -323,7 +323,9 @@ def attack_command(argv):
                         help=f"winds to play, of {' '.join(attack.WINDS)} (default: all)")
     parser.add_argument("--decision-steps", type=count, default=None,
                         help="control steps the fresh wind holds each action (default: the run's wind_decision_steps)")
-    parser.add_argument("--out", default=None, help="where attack.csv goes (default RUN_DIR)")
+    parser.add_argument("--fresh-wind", default=None, help=f"a fresh agent's {attack.FRESH_WIND} (which attack saves "
+                        "beside attack.csv) to play as `fresh` instead of training one")
+    parser.add_argument("--out", default=None, help=f"where attack.csv and {attack.FRESH_WIND} go (default RUN_DIR)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     if args.sigma is not None and args.sigma < 0:
@@ -331,7 +333,7 @@ def attack_command(argv):
     try:
         rows, stopped = attack.attack(args.run_dir, args.checkpoint, args.steps, args.sigma, args.episodes, args.seed,
                                       args.num_envs, tuple(args.winds), args.out, not args.no_progress,
-                                      args.decision_steps)
+                                      args.decision_steps, args.fresh_wind)
     except (FileNotFoundError, ValueError) as e:
         fail("attack", str(e))
     if rows:

@@ -74,6 +74,12 @@ def test_attack_end_to_end_writes_every_wind_and_the_fresh_agents_curve(tiny_run
     assert all(float(r["wind_std"]) > 0 for r in curve)
     steps = runs.trained_steps(str(tiny_run))
     assert attack.attack_covers(str(tiny_run), steps, 7.0, 4, 128, out=str(out))  # what reproduce asks of it
+    replay = tmp_path / "replay"  # the saved fresh agent, played again without training: the same row
+    assert harlac.main(["attack", str(tiny_run), "--fresh-wind", str(out / attack.FRESH_WIND), "--winds", "fresh",
+                        "--episodes", "4", "--num-envs", "4", "--sigma", "7", "--out", str(replay),
+                        "--no-progress"]) == 0
+    assert runs.read_csv(replay / "attack.csv") == [r for r in rows if r["wind"] == "fresh"]
+    assert not (replay / "attack_progress.csv").exists()
     for asked in [(steps + 1, 7.0, 4, 128), (steps, 4.0, 4, 128), (steps, 7.0, 5, 128), (steps, 7.0, 4, 192)]:
         assert not attack.attack_covers(str(tiny_run), *asked, out=str(out))
 

@@ -2,8 +2,9 @@
 
 Run from the repo root: ``python -m experiments.per_run_table [RESULTS]``. For each
 <method>-seed<k> folder with an eval.csv: eval success per sea state, where training ended
-(stage, sigma, success / crash / timeout of its last 512 episodes) and its wall time by the
-run's own clock. Runs whose ``wall_s`` restarts at a resume (those resumed by a version of
+(stage, sigma, success / crash / timeout of its last 512 episodes), its wall time by the
+run's own clock and, where it was attacked (attack.csv), Team A's success against the zero wind
+action, the better of the two scripted pushes and the fresh wind agent. Runs whose ``wall_s`` restarts at a resume (those resumed by a version of
 ``train`` that did not carry the clock on) have their segments added up here.
 """
 
@@ -24,8 +25,8 @@ def wall_minutes(rows):
 def main(results="results"):
     print("| run | success at sea states " + " / ".join(r["sea_state"] for r in read(
         os.path.join(results, "harl-ac-seed0", "eval.csv"))) + " | training end: stage, sigma, last 512 "
-          "S / C / T | wall time |")
-    print("|---|---|---|---|")
+          "S / C / T | wall time | attack: zero / best scripted / fresh |")
+    print("|---|---|---|---|---|")
     for m in METHODS:
         for s in SEEDS:
             run = os.path.join(results, f"{m}-seed{s}")
@@ -36,7 +37,17 @@ def main(results="results"):
             succ = " / ".join(f"{100 * float(e['success']):.1f}" for e in read(os.path.join(run, "eval.csv")))
             end = (f"{last['stage']}, {float(last['sigma']):.2f}, "
                    + " / ".join(f"{100 * float(last[k]):.0f}" for k in ("success", "crash", "timeout")))
-            print(f"| {m} seed {s} | {succ} | {end} | {wall_minutes(rows):.1f} min |")
+            print(f"| {m} seed {s} | {succ} | {end} | {wall_minutes(rows):.1f} min | {attack_cell(run)} |")
+
+
+def attack_cell(run):
+    """zero / min(push-away, push-along-velocity) / fresh success in %, or "-" without attack.csv."""
+    path = os.path.join(run, "attack.csv")
+    if not os.path.exists(path):
+        return "-"
+    got = {r["wind"]: 100 * float(r["success"]) for r in read(path)}
+    best = min(got.get("push-away", float("nan")), got.get("push-along-velocity", float("nan")))
+    return " / ".join(f"{v:.1f}" for v in (got.get("zero", float("nan")), best, got.get("fresh", float("nan"))))
 
 
 if __name__ == "__main__":
