@@ -10,6 +10,7 @@ Student t interval), the final training rates and, where the runs were attacked
 | symbol                                            | code name                          |
 |---------------------------------------------------|------------------------------------|
 | 2.5 / 97.5 percentiles of B resampled means       | ``bootstrap_ci`` (rates)           |
+| the same, of B differences of two groups' means   | ``bootstrap_difference_ci``        |
 | mean +- t_{0.975, n-1} s / sqrt(n)                | ``mean_ci`` (transition steps)     |
 | t_{0.975, nu} (Student)                           | ``t_quantile``                     |
 | transition step of stage k -> k+1                 | ``final_transition_steps``         |
@@ -113,6 +114,29 @@ def bootstrap_ci(values, level=0.95, resamples=BOOTSTRAP_RESAMPLES, seed=0):
     means = resample_counts(len(x), resamples, seed) @ x / len(x)
     lo, hi = np.clip(np.quantile(means, [(1 - level) / 2, (1 + level) / 2]), x.min(), x.max())
     return m, float(lo), float(hi)
+
+
+def bootstrap_difference_ci(a, b, level=0.95, resamples=BOOTSTRAP_RESAMPLES, seed=0):
+    """mean(a) - mean(b) and its percentile-bootstrap confidence interval, for two independent
+    groups of runs (two methods' seeds): (difference, low, high).
+
+    Each resample draws len(a) values of a and, independently, len(b) of b with replacement
+    (``resample_counts`` with seeds ``seed`` and ``seed + 1``); the interval is the (1 - level)/2
+    and (1 + level)/2 quantiles of the B differences of their means. It lies inside
+    [min a - max b, max a - min b]. NaN where either group has fewer than two finite values.
+    """
+    x = np.asarray([v for v in a if np.isfinite(v)], dtype=float)
+    y = np.asarray([v for v in b if np.isfinite(v)], dtype=float)
+    if len(x) == 0 or len(y) == 0:
+        return math.nan, math.nan, math.nan
+    d = float(x.mean() - y.mean())
+    if len(x) < 2 or len(y) < 2:
+        return d, math.nan, math.nan
+    mean_x = resample_counts(len(x), resamples, seed) @ x / len(x)  # (B,) resampled means of a
+    mean_y = resample_counts(len(y), resamples, seed + 1) @ y / len(y)  # (B,) of b, drawn independently
+    diffs = mean_x - mean_y
+    lo, hi = np.clip(np.quantile(diffs, [(1 - level) / 2, (1 + level) / 2]), x.min() - y.max(), x.max() - y.min())
+    return d, float(lo), float(hi)
 
 
 def final_transition_steps(transitions):

@@ -73,6 +73,30 @@ def test_bootstrap_ci_is_deterministic_for_any_values_and_seed(values, seed):
     assert min(values) <= first[1] <= first[0] <= first[2] <= max(values)
 
 
+def test_bootstrap_difference_ci_is_the_two_group_bootstrap_of_its_docstring():
+    """HARL-AC-like 0.9 / 0.8 / 0.95 against DR-like 0.7 / 0.75: each group resampled on its own
+    (seeds 0 and 1), the 2.5 / 97.5 percentiles of the differences of the means."""
+    a, b = [0.9, 0.8, 0.95], [0.7, 0.75]
+    d, lo, hi = summary.bootstrap_difference_ci(a, b)
+    ia = np.random.default_rng(0).integers(0, 3, size=(10_000, 3))
+    ib = np.random.default_rng(1).integers(0, 2, size=(10_000, 2))
+    diffs = np.asarray(a)[ia].mean(axis=1) - np.asarray(b)[ib].mean(axis=1)
+    assert d == pytest.approx(np.mean(a) - np.mean(b))
+    assert (lo, hi) == pytest.approx(tuple(np.quantile(diffs, [0.025, 0.975])), abs=1e-12)
+    assert summary.bootstrap_difference_ci([0.4, 0.4, 0.4], [0.1, 0.1]) == pytest.approx((0.3, 0.3, 0.3))
+    assert math.isnan(summary.bootstrap_difference_ci([0.5], [0.1, 0.2])[1])
+    assert all(math.isnan(v) for v in summary.bootstrap_difference_ci([], [0.1, 0.2]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(RATES, RATES, st.floats(-1, 1))
+def test_bootstrap_difference_ci_stays_in_its_bounds_and_moves_with_a_shift(a, b, c):
+    d, lo, hi = summary.bootstrap_difference_ci(a, b, resamples=500)
+    assert min(a) - max(b) - 1e-12 <= lo <= hi <= max(a) - min(b) + 1e-12
+    d2, lo2, hi2 = summary.bootstrap_difference_ci(a, [v + c for v in b], resamples=500)
+    assert (d2, lo2, hi2) == pytest.approx((d - c, lo - c, hi - c), abs=1e-9)
+
+
 def test_mean_ci_hand_computed_example():
     """The transition steps' interval (Student t). x = 0.80, 0.90, 1.00: mean 0.9, s = 0.1,
     t_{0.975, 2} = 4.302653, so the half width is 4.302653 * 0.1 / sqrt(3) = 0.248414."""

@@ -1,0 +1,111 @@
+"""Is HARL-AC ahead of DR out of distribution, across the robustness map, and against the attacks?
+
+Run from the repo root, after ``python harlac.py reproduce``: ``python -m experiments.claim
+[--results DIR]``. The paper's claim (Sec. 5.2) is that HARL-AC keeps more success than DR
+beyond the training distribution. This compares the two methods' runs (every finished
+``<method>-seed<k>`` folder under DIR) three ways, each as the difference of the means over
+seeds, HARL-AC - DR, with its 95% percentile-bootstrap interval over seeds
+(``summary.bootstrap_difference_ci``):
+
+1. the paper's protocol: eval success per sea state (sigma alone rises; V_max 13 m/s),
+   beside the paper's numbers;
+2. the robustness map: success at every sigma x V_max of ``DIR/sweep.csv``;
+3. the attack: Team A's success against each wind of the runs' ``attack.csv``.
+
+Prints the three as Markdown tables and writes every row to
+``results/experiments/claim/claim.csv`` (comparison, key, n and mean of each method, the
+difference and its interval). A difference whose interval excludes 0 is marked.
+"""
+
+import math
+import os
+
+from experiments import data_dir, parser
+from runs import read_csv, write_csv
+from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs
+
+A, B = "harl-ac", "dr"
+SEA_STATES = (0, 4, 5, 7, 8, 10)
+KEYS = ("comparison", "key", "n_harl_ac", "mean_harl_ac", "n_dr", "mean_dr", "difference", "ci_low", "ci_high")
+
+
+def runs_of(results, method):
+    """The method's trained and evaluated run folders (``summary.complete_runs``, 5 seeds)."""
+    return complete_runs(results, method, 5, SEA_STATES)[0]
+
+
+def compare(comparison, key, a, b):
+    """One row: HARL-AC's values ``a`` against DR's ``b`` (a value per run)."""
+    d, lo, hi = bootstrap_difference_ci(a, b)
+    mean = lambda x: sum(x) / len(x) if x else math.nan  # noqa: E731
+    return {"comparison": comparison, "key": key, "n_harl_ac": len(a), "mean_harl_ac": mean(a), "n_dr": len(b),
+            "mean_dr": mean(b), "difference": d, "ci_low": lo, "ci_high": hi}
+
+
+def eval_rows(results):
+    per = {m: [read_csv(os.path.join(r, "eval.csv")) for r in runs_of(results, m)] for m in (A, B)}
+    return [compare("sea state", str(s), *[[float(r["success"]) for e in per[m] for r in e if int(r["sea_state"]) == s]
+                                          for m in (A, B)]) for s in SEA_STATES]
+
+
+def sweep_rows(results):
+    path = os.path.join(results, "sweep.csv")
+    if not os.path.exists(path):
+        print(f"no {path} (`python harlac.py reproduce` sweeps every run into it): no robustness comparison")
+        return []
+    rows = read_csv(path)
+    cells = sorted({(float(r["sigma"]), float(r["v_max"])) for r in rows})
+    value = lambda m, c: [float(r["success"]) for r in rows  # noqa: E731
+                          if r["method"] == m and (float(r["sigma"]), float(r["v_max"])) == c]
+    return [compare("sigma x V_max", f"{s:g} x {v:g}", value(A, (s, v)), value(B, (s, v))) for s, v in cells]
+
+
+def attack_rows(results):
+    per = {m: [read_csv(os.path.join(r, "attack.csv")) for r in runs_of(results, m)
+               if os.path.exists(os.path.join(r, "attack.csv"))] for m in (A, B)}
+    winds = list(dict.fromkeys(r["wind"] for rs in per[A] + per[B] for r in rs if r["wind"] != "learned"))
+    return [compare("attack", w, *[[float(r["success"]) for rs in per[m] for r in rs if r["wind"] == w]
+                                  for m in (A, B)]) for w in winds]
+
+
+def cell(r):
+    pct = lambda v: f"{100 * v:+.1f}" if math.isfinite(v) else "-"  # noqa: E731
+    text = pct(r["difference"]) + (f" [{pct(r['ci_low'])}, {pct(r['ci_high'])}]" if math.isfinite(r["ci_low"]) else "")
+    excludes = math.isfinite(r["ci_low"]) and (r["ci_low"] > 0 or r["ci_high"] < 0)
+    return f"**{text}**" if excludes else text
+
+
+def table(rows, first, paper=False):
+    head = f"| {first} | HARL-AC (runs) | DR (runs) | HARL-AC - DR [95% CI] |" + (" paper: HARL-AC / DR |" if paper else "")
+    lines = [head, "|---" * (5 if paper else 4) + "|"]
+    for r in rows:
+        line = (f"| {r['key']} | {100 * r['mean_harl_ac']:.1f} ({r['n_harl_ac']}) | {100 * r['mean_dr']:.1f} "
+                f"({r['n_dr']}) | {cell(r)} |")
+        if paper:
+            p = [PAPER_EVAL_SUCCESS[m].get(int(r["key"])) for m in (A, B)]
+            line += f" {p[0]} / {p[1]} |"
+        lines.append(line)
+    return "\n".join(lines)
+
+
+def main(results="results"):
+    ev, sw, at = eval_rows(results), sweep_rows(results), attack_rows(results)
+    print("Success in %, mean over seeds; the difference's 95% interval is a percentile bootstrap over "
+          "seeds, in bold where it excludes 0.\n")
+    print(table(ev, "sea state", paper=True))
+    if sw:
+        print("\n" + table(sw, "sigma x V_max (m/s)"))
+        ahead = sum(r["ci_low"] > 0 for r in sw)
+        behind = sum(r["ci_high"] < 0 for r in sw)
+        print(f"\nOf {len(sw)} cells: HARL-AC ahead (interval above 0) in {ahead}, behind in {behind}.")
+    if at:
+        print("\n" + table(at, "wind (attack, sigma 7)"))
+    path = os.path.join(data_dir("claim"), "claim.csv")
+    write_csv(path, KEYS, ev + sw + at)
+    print(f"\nwrote {path}")
+
+
+if __name__ == "__main__":
+    cli = parser(__spec__.name, __doc__)
+    cli.add_argument("--results", default="results", help="folder of the run folders and sweep.csv (default results)")
+    main(cli.parse_args().results)
