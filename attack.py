@@ -47,6 +47,7 @@ PUSH_GAIN = 3.0  # a scripted wind's raw action: 3 x a unit vector, so its large
 WINDS = ("zero", "dr", "push-away", "push-along-velocity", "learned", "fresh")
 ATTACK_KEYS = ("method", "wind", "sigma", "decision_steps", "episodes", "success", "crash", "timeout", "capture_time_s",
                *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), "checkpoint_step")
+FRESH_STEPS, ATTACK_EPISODES = 2_000_000, 512  # the defaults of --steps and --episodes
 FRESH_WIND = "fresh_wind.pt"  # the fresh agent's actor, saved beside attack.csv (``--fresh-wind`` replays it)
 ATTACK_PROGRESS_KEYS = ("iteration", "env_step", "success", "crash", "timeout", "episodes", "wind_std",
                         "wind_policy_loss", "wind_entropy", "wind_approx_kl", "value_loss_B", "steps_per_s", "wall_s")
@@ -152,18 +153,17 @@ def expected_winds(method):
 
 
 def attack_covers(run_dir, steps, sigma, episodes, fresh_steps, out=None):
-    """Whether the run's attack.csv (in ``out``, default the run folder) played every default wind (``expected_winds``) against its
-    checkpoint of ``steps`` env steps at ``sigma`` with at least ``episodes`` each, the fresh
-    agent trained at least ``fresh_steps`` (its attack_progress.csv)."""
+    """Whether the run's attack.csv (in ``out``, default the run folder) played every default
+    wind (``expected_winds``) against its checkpoint of ``steps`` env steps at ``sigma`` with at
+    least ``episodes`` each, the fresh agent trained at least ``fresh_steps`` (its
+    attack_progress.csv)."""
     out = out or run_dir
-    path, progress = os.path.join(out, "attack.csv"), os.path.join(out, "attack_progress.csv")
-    if not (os.path.exists(path) and os.path.exists(progress)):
-        return False
-    played = {r["wind"]: int(r["episodes"]) for r in runs.read_csv(path)
-              if r["checkpoint_step"] == str(steps) and float(r["sigma"]) == float(sigma)}
-    curve = runs.read_csv(progress)
+    progress = os.path.join(out, "attack_progress.csv")
+    curve = runs.read_csv(progress) if os.path.exists(progress) else []
     return (bool(curve) and int(curve[-1]["env_step"]) >= fresh_steps
-            and all(played.get(w, 0) >= episodes for w in expected_winds(runs.read_config(run_dir).method)))
+            and runs.csv_covers(os.path.join(out, "attack.csv"), steps, lambda r: r["wind"],
+                                expected_winds(runs.read_config(run_dir).method), episodes,
+                                keep=lambda r: float(r["sigma"]) == float(sigma)))
 
 
 def save_fresh_wind(actor, path, **facts):
@@ -179,7 +179,7 @@ def load_fresh_wind(path, happo):
     return actor, state
 
 
-def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, seed=0, num_envs=64, winds=WINDS,
+def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATTACK_EPISODES, seed=0, num_envs=64, winds=WINDS,
            out=None, progress=True, decision_steps=None, fresh_wind=None):
     """Play every wind of ``winds`` against the run's frozen Team A; write ``attack.csv`` (and the
     fresh agent's ``attack_progress.csv`` and ``fresh_wind.pt``) in ``out`` (default: the run
@@ -219,7 +219,7 @@ def attack(run_dir, checkpoint=None, steps=2_000_000, sigma=None, episodes=512, 
                 if stop.requested:
                     break
                 save_fresh_wind(actor, os.path.join(out, FRESH_WIND), env_step=steps, seed=seed, sigma=sigma,
-                                decision_steps=fresh_hold, checkpoint=os.path.abspath(checkpoint),
+                                decision_steps=fresh_hold, checkpoint=checkpoint,
                                 checkpoint_step=team_a_policy.env_step)
                 wind = actor_wind(actor)
             else:

@@ -173,7 +173,8 @@ def reproduce_command(argv):
     """`python harlac.py reproduce`: Sec. 5 comparison, every method x seed, then summary.csv."""
     parser = argparse.ArgumentParser(prog="harlac.py reproduce", description="Train, evaluate, attack and sweep "
                                      "every method x seed (each job ordinary train / eval / attack / sweep commands, "
-                                     "in worker processes), then write OUT/summary.csv and OUT/sweep.csv: median, mean and 95% CI over seeds (percentile "
+                                     "in worker processes), then write OUT/summary.csv and OUT/sweep.csv: median, "
+                                     "mean and 95% CI over seeds (percentile "
                                      "bootstrap for the rates, Student t for the stage-transition steps) beside the "
                                      "paper's numbers. Finished jobs are skipped: rerun it to continue, or run the "
                                      "jobs elsewhere with --list-jobs.")
@@ -196,12 +197,12 @@ def reproduce_command(argv):
     parser.add_argument("--parts", nargs="+", choices=reproduce.PARTS, default=list(reproduce.PARTS),
                         help="what each job runs, in this order: train, eval at --sea-states, attack of the final "
                              f"Team A at sigma {reproduce.ATTACK_SIGMA:g}, sweep over sigma x V_max (default: all)")
-    parser.add_argument("--attack-steps", type=count, default=reproduce.ATTACK_STEPS,
-                        help=f"env steps of the attack's fresh wind (default {reproduce.ATTACK_STEPS:,})")
-    parser.add_argument("--attack-episodes", type=count, default=reproduce.ATTACK_EPISODES,
-                        help=f"attack episodes per wind (default {reproduce.ATTACK_EPISODES})")
-    parser.add_argument("--sweep-episodes", type=count, default=reproduce.SWEEP_EPISODES,
-                        help=f"sweep episodes per grid point (default {reproduce.SWEEP_EPISODES})")
+    parser.add_argument("--attack-steps", type=count, default=attack.FRESH_STEPS,
+                        help=f"env steps of the attack's fresh wind (default {attack.FRESH_STEPS:,})")
+    parser.add_argument("--attack-episodes", type=count, default=attack.ATTACK_EPISODES,
+                        help=f"attack episodes per wind (default {attack.ATTACK_EPISODES})")
+    parser.add_argument("--sweep-episodes", type=count, default=sweep.SWEEP_EPISODES,
+                        help=f"sweep episodes per grid point (default {sweep.SWEEP_EPISODES})")
     parser.add_argument("--summarize-only", action="store_true",
                         help="run nothing; aggregate the run folders that exist into summary.csv (those trained "
                              "to --total-steps and evaluated with --episodes at --sea-states; the attack rows of "
@@ -210,8 +211,8 @@ def reproduce_command(argv):
                         help="with --summarize-only: print the summary as the README's Markdown tables")
     parser.add_argument("--list-jobs", action="store_true",
                         help="run nothing; print each job these flags would run as one shell line (train && eval "
-                             "&& attack && sweep of one method x seed, to run from the repository root), e.g. for `parallel` or a "
-                             "SLURM array; finished jobs are not listed and a partly trained one is listed with "
+                             "&& attack && sweep of one method x seed, to run from the repository root), e.g. for "
+                             "`parallel` or a SLURM array; finished jobs are not listed and a partly trained one is listed with "
                              "what it still needs (train --resume), so list again after an interruption; "
                              "then --summarize-only with the same flags")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -314,9 +315,11 @@ def attack_command(argv):
     parser.add_argument("run_dir", help="run folder of `harlac.py train`")
     parser.add_argument("--checkpoint", default=None, help="checkpoint to attack (default RUN_DIR/checkpoint.pt), "
                         "e.g. a checkpoint_stage3_step<n>.pt")
-    parser.add_argument("--steps", type=count, default=2_000_000, help="env steps to train the fresh wind (default 2,000,000)")
+    parser.add_argument("--steps", type=count, default=attack.FRESH_STEPS,
+                        help=f"env steps to train the fresh wind (default {attack.FRESH_STEPS:,})")
     parser.add_argument("--sigma", type=float, default=None, help="Dryden sigma (default: the checkpoint's)")
-    parser.add_argument("--episodes", type=count, default=512, help="episodes per wind (default 512)")
+    parser.add_argument("--episodes", type=count, default=attack.ATTACK_EPISODES,
+                        help=f"episodes per wind (default {attack.ATTACK_EPISODES})")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the envs and the fresh wind (default 0)")
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
     parser.add_argument("--winds", nargs="+", choices=attack.WINDS, default=list(attack.WINDS), metavar="W",
@@ -352,7 +355,8 @@ def sweep_command(argv):
                         help=f"sigmas in m/s (default {' '.join(map(str, sweep.SWEEP_SIGMAS))})")
     parser.add_argument("--v-max", type=float, nargs="+", default=list(sweep.SWEEP_V_MAX),
                         help=f"wind-speed caps in m/s (default {' '.join(map(str, sweep.SWEEP_V_MAX))})")
-    parser.add_argument("--episodes", type=count, default=256, help="episodes per grid point (default 256)")
+    parser.add_argument("--episodes", type=count, default=sweep.SWEEP_EPISODES,
+                        help=f"episodes per grid point (default {sweep.SWEEP_EPISODES})")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the evaluation envs (default 0)")
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
     parser.add_argument("--out", default=os.path.join("results", "sweep.csv"),

@@ -29,12 +29,12 @@ from dataclasses import dataclass
 
 from tqdm import tqdm
 
-from attack import attack_covers
+from attack import ATTACK_EPISODES, FRESH_STEPS, attack_covers
 from config import TrainConfig, train_config_from_json
 from curriculum import get_stage
 from runs import config_to_json, eval_covers, read_config_dict, run_dir, trained_steps, write_csv
 from summary import SUMMARY_KEYS, format_summary, merge_sweeps, summarize
-from sweep import SWEEP_SIGMAS, SWEEP_V_MAX, sweep_covers
+from sweep import SWEEP_EPISODES, SWEEP_SIGMAS, SWEEP_V_MAX, sweep_covers
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
 HARLAC = os.path.join(ROOT, "harlac.py")
@@ -42,7 +42,6 @@ PARTS = ("train", "eval", "attack", "sweep")  # what a job runs, in this order
 # Implementation detail: every method's final Team A is attacked at stage 3's sigma (Table 1),
 # the sigma HARL-AC and DR train stage 3 at, so that the methods meet the same winds.
 ATTACK_SIGMA = get_stage(3).sigma
-ATTACK_STEPS, ATTACK_EPISODES, SWEEP_EPISODES = 2_000_000, 512, 256  # the commands' defaults
 
 
 # ----------------------------------------------------------------- run folders
@@ -72,7 +71,7 @@ class JobParts:
     ``sweep`` settings are their commands' defaults (``--attack-steps`` etc. for small runs)."""
 
     parts: tuple = PARTS
-    attack_steps: int = ATTACK_STEPS
+    attack_steps: int = FRESH_STEPS
     attack_episodes: int = ATTACK_EPISODES
     sweep_episodes: int = SWEEP_EPISODES
 

@@ -209,12 +209,19 @@ def run_dir(out, method, seed):
     return os.path.join(out, f"{method}-seed{seed}")
 
 
+def csv_covers(path, steps, key, wanted, episodes, keep=None):
+    """Whether the CSV at ``path`` (eval.csv, attack.csv, sweep.csv) holds, for the checkpoint of
+    ``steps`` env steps (its ``checkpoint_step`` column), a row of at least ``episodes`` for every
+    key of ``wanted``; ``key(row)`` names a row's condition, ``keep(row)`` (optional) narrows the
+    rows that count. A missing file covers nothing."""
+    if not os.path.exists(path):
+        return False
+    have = {key(r): int(r["episodes"]) for r in read_csv(path)
+            if r.get("checkpoint_step") == str(steps) and (keep is None or keep(r))}
+    return all(have.get(k, 0) >= episodes for k in wanted)
+
+
 def eval_covers(run, steps, sea_states, episodes):
     """Whether the run's eval.csv evaluated its checkpoint of ``steps`` env steps (its
     current one, ``trained_steps``) at every asked sea state with at least ``episodes``."""
-    path = os.path.join(run, "eval.csv")
-    if not os.path.exists(path):
-        return False
-    rows = read_csv(path)
-    have = {int(r["sea_state"]): int(r["episodes"]) for r in rows if r.get("checkpoint_step") == str(steps)}
-    return all(have.get(s, 0) >= episodes for s in sea_states)
+    return csv_covers(os.path.join(run, "eval.csv"), steps, lambda r: int(r["sea_state"]), sea_states, episodes)

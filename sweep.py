@@ -26,6 +26,7 @@ from wind import WIND
 
 SWEEP_SIGMAS = tuple(SEA_STATE_SIGMA[s] for s in (4, 5, 7, 8, 10))  # 4, 7, 16, 25, 40 m/s
 SWEEP_V_MAX = (8.0, 13.0, 18.0, 23.0, 28.0)  # 13 is the evaluation's cap (WindConstants.v_max_mps)
+SWEEP_EPISODES = 256  # the default of --episodes, per grid point
 SWEEP_KEYS = ("run", "method", "seed", "sigma", "v_max", "episodes", "success", "crash", "timeout", "checkpoint_step")
 
 
@@ -53,15 +54,12 @@ def sweep_run(run_dir, sigmas, v_maxes, episodes, num_envs=64, seed=0, on_step=N
 def sweep_covers(run_dir, steps, sigmas, v_maxes, episodes, path=None):
     """Whether ``path`` (default RUN_DIR/sweep.csv) holds the run's checkpoint of ``steps`` env
     steps at every (sigma, V_max) of the grid with at least ``episodes`` each."""
-    path = path or os.path.join(run_dir, "sweep.csv")
-    if not os.path.exists(path):
-        return False
-    have = {(float(r["sigma"]), float(r["v_max"])): int(r["episodes"]) for r in runs.read_csv(path)
-            if r.get("checkpoint_step") == str(steps)}
-    return all(have.get((float(s), float(v)), 0) >= episodes for s in sigmas for v in v_maxes)
+    return runs.csv_covers(path or os.path.join(run_dir, "sweep.csv"), steps,
+                           lambda r: (float(r["sigma"]), float(r["v_max"])),
+                           [(float(s), float(v)) for s in sigmas for v in v_maxes], episodes)
 
 
-def sweep(run_dirs, sigmas=SWEEP_SIGMAS, v_maxes=SWEEP_V_MAX, episodes=256, num_envs=64, seed=0, progress=True,
+def sweep(run_dirs, sigmas=SWEEP_SIGMAS, v_maxes=SWEEP_V_MAX, episodes=SWEEP_EPISODES, num_envs=64, seed=0, progress=True,
           out_csv=None):
     """Every run's rows, in order (``sweep_run``), with one progress bar over all episodes;
     with ``out_csv``, the rows so far are written after each run (a Ctrl-C keeps them)."""

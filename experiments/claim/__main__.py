@@ -10,7 +10,8 @@ seeds, HARL-AC - DR, with its 95% percentile-bootstrap interval over seeds
 1. the paper's protocol: eval success per sea state (sigma alone rises; V_max 13 m/s),
    beside the paper's numbers;
 2. the robustness map: success at every sigma x V_max of ``DIR/sweep.csv``;
-3. the attack: Team A's success against each wind of the runs' ``attack.csv``.
+3. the attack: Team A's success against each wind of the runs' ``attack.csv``, where it covers
+   what ``reproduce`` asks of it (``attack.attack_covers``: sigma 7, every wind).
 
 Prints the three as Markdown tables and writes every row to
 ``results/experiments/claim/claim.csv`` (comparison, key, n and mean of each method, the
@@ -20,12 +21,15 @@ difference and its interval). A difference whose interval excludes 0 is marked.
 import math
 import os
 
+from attack import ATTACK_EPISODES, FRESH_STEPS, attack_covers
+from constants import SEA_STATE_SIGMA
 from experiments import data_dir, parser
-from runs import read_csv, write_csv
+from reproduce import ATTACK_SIGMA
+from runs import read_csv, trained_steps, write_csv
 from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs
 
 A, B = "harl-ac", "dr"
-SEA_STATES = (0, 4, 5, 7, 8, 10)
+SEA_STATES = tuple(SEA_STATE_SIGMA)  # 0, 4, 5, 7, 8, 10
 KEYS = ("comparison", "key", "n_harl_ac", "mean_harl_ac", "n_dr", "mean_dr", "difference", "ci_low", "ci_high")
 
 
@@ -61,8 +65,9 @@ def sweep_rows(results):
 
 
 def attack_rows(results):
-    per = {m: [read_csv(os.path.join(r, "attack.csv")) for r in runs_of(results, m)
-               if os.path.exists(os.path.join(r, "attack.csv"))] for m in (A, B)}
+    per = {m: [[a for a in read_csv(os.path.join(r, "attack.csv")) if float(a["sigma"]) == ATTACK_SIGMA]
+               for r in runs_of(results, m)
+               if attack_covers(r, trained_steps(r), ATTACK_SIGMA, ATTACK_EPISODES, FRESH_STEPS)] for m in (A, B)}
     winds = list(dict.fromkeys(r["wind"] for rs in per[A] + per[B] for r in rs if r["wind"] != "learned"))
     return [compare("attack", w, *[[float(r["success"]) for rs in per[m] for r in rs if r["wind"] == w]
                                   for m in (A, B)]) for w in winds]
@@ -91,7 +96,8 @@ def table(rows, first, paper=False):
 def main(results="results"):
     ev, sw, at = eval_rows(results), sweep_rows(results), attack_rows(results)
     print("Success in %, mean over seeds; the difference's 95% interval is a percentile bootstrap over "
-          "seeds, in bold where it excludes 0.\n")
+          "seeds, in bold where it excludes 0 (with few seeds it is too narrow: with 2 a method it spans "
+          "little more than the runs themselves).\n")
     print(table(ev, "sea state", paper=True))
     if sw:
         print("\n" + table(sw, "sigma x V_max (m/s)"))

@@ -3,9 +3,10 @@
 Run from the repo root: ``python -m experiments.per_run_table [RESULTS]``. For each
 <method>-seed<k> folder with an eval.csv: eval success per sea state, where training ended
 (stage, sigma, success / crash / timeout of its last 512 episodes), its wall time by the
-run's own clock and, where it was attacked (attack.csv), Team A's success against the zero wind
-action, the better of the two scripted pushes and the fresh wind agent. Runs whose ``wall_s`` restarts at a resume (those resumed by a version of
-``train`` that did not carry the clock on) have their segments added up here.
+run's own clock and, where it was attacked (attack.csv), Team A's success against the zero
+wind action, the better of the two scripted pushes and the fresh wind agent. Runs whose
+``wall_s`` restarts at a resume (those resumed by a version of ``train`` that did not carry
+the clock on) have their segments added up here.
 """
 
 import os
