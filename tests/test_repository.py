@@ -10,7 +10,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-DOCS = ("README.md", "RESULTS.md")
+DOCS = ("README.md", "RESULTS.md", "docs/earlier-configs.md")
 
 
 def tracked_files():
@@ -52,6 +52,42 @@ def test_every_documented_command_answers_help_and_knows_its_flags():
         for flag in (a.split("=")[0] for a in argv[2:] if a.startswith("--")):
             assert re.search(rf"(?<![\w-]){re.escape(flag)}(?![\w-])", text), \
                 f"`{shlex.join(argv)}`: {flag} is not a flag of {' '.join(command_key(argv))}"
+
+
+# ----------------------------------------------------------------- links
+def anchors(path):
+    """The anchors GitHub gives the headings of a markdown file: lower case, punctuation
+    dropped, spaces as hyphens, a repeated heading numbered -1, -2, ..."""
+    seen, out = {}, set()
+    in_code = False
+    for line in open(path, encoding="utf-8"):
+        if line.startswith("```"):
+            in_code = not in_code
+        m = None if in_code else re.match(r"#{1,6} +(.*?) *$", line)
+        if m:
+            slug = re.sub(r"[^\w\- ]", "", m.group(1).lower()).replace(" ", "-")
+            n = seen.get(slug, 0)
+            seen[slug] = n + 1
+            out.add(slug if n == 0 else f"{slug}-{n}")
+    return out
+
+
+def test_every_link_between_the_docs_resolves():
+    """Each relative link of a tracked markdown file names a file of the tree and, with a
+    #fragment, a heading of that file."""
+    broken = []
+    for doc in (f for f in tracked_files() if f.endswith(".md")):
+        text = open(os.path.join(ROOT, doc), encoding="utf-8").read()
+        for target in re.findall(r"\]\(([^)\s]+)\)", text):
+            if re.match(r"[a-z]+:", target):
+                continue  # a web address
+            path, _, fragment = target.partition("#")
+            full = os.path.normpath(os.path.join(ROOT, os.path.dirname(doc), path)) if path else os.path.join(ROOT, doc)
+            if not os.path.exists(full):
+                broken.append(f"{doc}: {target} (no such file)")
+            elif fragment and full.endswith(".md") and fragment not in anchors(full):
+                broken.append(f"{doc}: {target} (no such heading)")
+    assert not broken, "broken links:\n" + "\n".join(broken)
 
 
 # ----------------------------------------------------------------- imports
