@@ -54,43 +54,71 @@ def wind_turn_rate(earlier_wind, wind, dt):
 
 
 class Exposure:
-    """Histograms of the quantities above per group, fed one control step at a time."""
+    """Histograms of the quantities above per group, fed one control step at a time.
+
+    ``record`` only keeps a step's arrays; every ``FLUSH_STEPS`` steps (and before the counts
+    are read or the episodes restart) the kept steps are turned into values at once, stacked
+    (S, N, ...), which costs a rollout a few numpy calls instead of a dozen per step.
+    """
+
+    FLUSH_STEPS = 128  # one default rollout
 
     def __init__(self, dt, window=TURN_WINDOW_STEPS):
         self.dt, self.window = dt, window
         self._counts = {}  # (group, quantity) -> counts (bins,)
         self._pending = {}  # (group, quantity) -> value arrays recorded but not yet binned
-        self.history = None  # (window, N, 3): the last ``window`` winds of each env, a ring
+        self._steps = []  # (group, info arrays, counted) of the steps not yet turned into values
+        self.history = None  # (window, N, 3): each env's winds of the last ``window`` steps, oldest first
         self.age = None  # (N,) steps recorded in each env's current episode
 
     def new_episodes(self):
         """Every env starts a new episode (a stage change): no turn rate across the reset."""
+        self._flush()
         self.history, self.age = None, None
 
     def record(self, group, info, counted=None):
         """Add one step of every env (or of the envs where ``counted``, a (N,) bool mask):
         ``info`` of ``CatchEnv.step``."""
-        wind = info["wind"]
-        n = len(wind)
+        ended = info["success"] | info["crash"] | info["timeout"] | info["nonfinite"]
+        n = len(ended)
+        mask = np.ones(n, dtype=bool) if counted is None else np.asarray(counted, dtype=bool)
+        self._steps.append((group, info["wind"], info["wind_force"], info["distance"],
+                            info["tilt_rad"], ended, mask))
+        if len(self._steps) >= self.FLUSH_STEPS:
+            self._flush()
+
+    def _flush(self):
+        """Turn the kept steps into values: (S, N) arrays, the turn rate against each env's
+        wind ``window`` steps before, where its episode is at least that old."""
+        if not self._steps:
+            return
+        groups, wind, force, distance, tilt, ended, mask = zip(*self._steps)
+        self._steps = []
+        wind, ended = np.stack(wind), np.stack(ended)  # (S, N, 3), (S, N)
+        S, n = ended.shape
         if self.history is None:
             self.history, self.age = np.zeros((self.window, n, 3)), np.zeros(n, dtype=int)
-        slot = self.age % self.window  # where this env's wind of `window` steps ago sits
-        earlier = self.history[slot, np.arange(n)]
-        turn = wind_turn_rate(earlier, wind, self.window * self.dt)
-        turn = np.where(self.age >= self.window, turn, np.nan)
-        mask = np.ones(n, dtype=bool) if counted is None else np.asarray(counted, dtype=bool)
-        values = {"wind_speed_mps": np.linalg.norm(wind, axis=1),
-                  "wind_force_n": np.linalg.norm(info["wind_force"], axis=1),
-                  "wind_turn_rate_radps": turn, "distance_m": info["distance"], "tilt_rad": info["tilt_rad"]}
-        for quantity, x in values.items():  # binned in bulk by `counts`: this runs every step
-            self._pending.setdefault((group, quantity), []).append(x[mask])
-        self.history[slot, np.arange(n)] = wind
-        ended = info["success"] | info["crash"] | info["timeout"] | info["nonfinite"]
-        self.age = np.where(ended, 0, self.age + 1)  # the next step starts a new episode
+        ages = np.empty((S, n), dtype=int)  # each step's age before it, as the episodes run on
+        for s in range(S):
+            ages[s] = self.age
+            self.age = np.where(ended[s], 0, self.age + 1)  # the next step starts a new episode
+        winds = np.concatenate([self.history, wind])  # winds[s] is the wind `window` steps before step s
+        turn = wind_turn_rate(winds[:S], wind, self.window * self.dt)
+        self.history = winds[-self.window:]
+        values = {"wind_speed_mps": np.linalg.norm(wind, axis=-1),
+                  "wind_force_n": np.linalg.norm(np.stack(force), axis=-1),
+                  "wind_turn_rate_radps": np.where(ages >= self.window, turn, np.nan),
+                  "distance_m": np.stack(distance), "tilt_rad": np.stack(tilt)}
+        mask = np.stack(mask)
+        for group in dict.fromkeys(groups):  # binned in bulk by `counts`
+            counted = mask & np.array([g == group for g in groups])[:, None]
+            for quantity, x in values.items():
+                self._pending.setdefault((group, quantity), []).append(x[counted])
 
     @property
     def counts(self):
         """(group, quantity) -> histogram counts (bins,), with every recorded step binned."""
+        self._flush()
         for key, xs in self._pending.items():
             x = np.concatenate(xs)
             self._counts[key] = self._counts.get(key, 0) + bin_counts(x[np.isfinite(x)], *EXPOSURE_BINS[key[1]])
@@ -111,7 +139,7 @@ class Exposure:
 
     def load_state_dict(self, state):
         self._counts = {(g, q): np.array(v, dtype=np.int64) for g, q, v in state["rows"]}
-        self._pending = {}
+        self._pending, self._steps = {}, []
         self.new_episodes()
 
     def write_csv(self, path):

@@ -106,3 +106,34 @@ def test_exposure_counts_only_the_masked_envs():
     exp = ex.Exposure(0.02)
     exp.record("sea state 4", info, np.array([True, False, True, False]))
     assert exp.counts[("sea state 4", "distance_m")].sum() == 2
+
+
+def test_exposure_counts_do_not_depend_on_when_the_steps_are_binned():
+    """The kept steps are turned into values in batches (``FLUSH_STEPS``); binning every step
+    at once, every 7 steps or at the default gives the same counts, across a change of group,
+    a restart of the episodes, masks, and episodes ending mid-batch."""
+    n, steps = 8, 300
+    env = ce.CatchEnv(n, stage=2, method="dr", seed=4, sigma=4.0)
+    exposures = [ex.Exposure(ce.CONTROL_DT_S) for _ in range(3)]
+    exposures[0].FLUSH_STEPS, exposures[1].FLUSH_STEPS = 1, 7
+    rng = np.random.default_rng(2)
+    env.reset()
+    ended = 0
+    try:
+        for t in range(steps):
+            _, _, _, _, info = env.step({k: rng.uniform(-1, 1, (n, d)) for k, d in ce.ACT_DIMS.items()})
+            ended += int((info["success"] | info["crash"] | info["timeout"]).sum())
+            counted = rng.random(n) < 0.8 if t % 2 else None
+            for e in exposures:
+                e.record("stage 2" if t < 150 else "sea state 4", info, counted)
+                if t == 200:
+                    e.new_episodes()
+    finally:
+        env.close()
+    assert ended > 0  # episodes ended inside the batches
+    first = exposures[0].counts
+    assert {g for g, _ in first} == {"stage 2", "sea state 4"}
+    for e in exposures[1:]:
+        assert e.counts.keys() == first.keys()
+        for key, counts in first.items():
+            np.testing.assert_array_equal(e.counts[key], counts)
