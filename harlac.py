@@ -192,8 +192,8 @@ def reproduce_command(argv):
                         "and summary.csv (default results)")
     parser.add_argument("--critic-sees-clock", action=argparse.BooleanOptionalAction, default=True,
                         help="the runs' critics read the episode clock, as `train` does by default; "
-                             "--no-critic-sees-clock trains (and accepts) runs with the paper's critics, "
-                             "as the committed results/ were trained (default: True)")
+                             "--no-critic-sees-clock trains (and accepts) runs with the paper's 60-D and 19-D "
+                             "critics (default: True)")
     parser.add_argument("--parts", nargs="+", choices=reproduce.PARTS, default=list(reproduce.PARTS),
                         help="what each job runs, in this order: train, eval at --sea-states, attack of the final "
                              f"Team A at sigma {reproduce.ATTACK_SIGMA:g}, sweep over sigma x V_max (default: all)")
@@ -208,7 +208,7 @@ def reproduce_command(argv):
                              "to --total-steps and evaluated with --episodes at --sea-states; the attack rows of "
                              "those attacked as --parts says) and their sweep.csv files into OUT/sweep.csv")
     parser.add_argument("--markdown", action="store_true",
-                        help="with --summarize-only: print the summary as the README's Markdown tables")
+                        help="with --summarize-only: print the summary as Markdown tables (as RESULTS.md shows them)")
     parser.add_argument("--list-jobs", action="store_true",
                         help="run nothing; print each job these flags would run as one shell line (train && eval "
                              "&& attack && sweep of one method x seed, to run from the repository root), e.g. for "

@@ -45,7 +45,8 @@ def attack_figure(run_dirs, out, name="attack.png"):
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=7, loc="lower left")
     sig = ", ".join(f"{s:g}" for s in sorted(sigmas))
-    ax.set_title(f"attack: frozen Team A (mean actions), stage 3, sigma {sig}; checkpoints at "
-                 f"{min(steps) / 1e6:.1f}-{max(steps) / 1e6:.1f} M steps", fontsize=9)
+    span = f"{min(steps) / 1e6:.1f}" + ("" if min(steps) == max(steps) else f"-{max(steps) / 1e6:.1f}")
+    ax.set_title(f"attack: frozen Team A (mean actions), stage 3, sigma {sig}; checkpoints at {span} M steps",
+                 fontsize=9)
     fig.tight_layout()
     return save(fig, out, name)

@@ -83,8 +83,8 @@ def fig1_flowchart(out):
                             "advance r_bar > 0.6, retreat < 0.3\n5-batch warm-up"),
         "env": (3.7, 2.5, "CatchEnv (Sec. 3.1)\nUR10 on a moving deck + quadrotor\nstage s: spawn, bounds, "
                           "wind, ocean\nsuccess / crash / timeout"),
-        "teamA": (7.2, 4.3, "Team A (HAPPO)\ndrone + arm actors\ncritic V_A on 60-D obs\nreward r_A (App. D)"),
-        "teamB": (7.2, 0.5, "Team B (PPO)\nwind actor\ncritic V_B on 19-D obs\nreward -r_A + shaping"),
+        "teamA": (7.2, 4.3, "Team A (HAPPO)\ndrone + arm actors\ncritic V_A: 60-D obs + clock\nreward r_A (App. D)"),
+        "teamB": (7.2, 0.5, "Team B (PPO)\nwind actor, a decision / 25 steps\ncritic V_B: 19-D obs + clock\nreward -r_A + shaping"),
         "sigma": (0.2, 0.5, "Bidirectional sigma (Sec. 3.5)\nR_adv = 1 - batch success\n"
                             "R_adv < 0.2: sigma x 1.05\nR_adv > 0.4: sigma x 0.95"),
         "wind": (3.7, 0.1, "Wind (Sec. 3.2, App. A)\nmu <- smoothed V_max tanh(a)\n+ Dryden(sigma), |v| <= V_max"),

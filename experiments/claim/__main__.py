@@ -108,7 +108,7 @@ def main(results="results"):
         print("\n" + table(at, "wind (attack, sigma 7)"))
     path = os.path.join(data_dir("claim"), "claim.csv")
     write_csv(path, KEYS, ev + sw + at)
-    print(f"\nwrote {path}")
+    print(f"\nwrote {os.path.relpath(path)}")
 
 
 if __name__ == "__main__":
