@@ -38,6 +38,8 @@ class TrainConfig:
     # torch threads of the HAPPO update alone (the rollout keeps torch_threads). Two speed the
     # update on an idle 2-core machine and slow it when another job holds the second core;
     # they also change its floating-point sums, so a run is repeatable only at one setting.
+    # ``harlac.py train`` without the flag takes ``default_update_threads()``; a TrainConfig
+    # (and every ``reproduce`` worker) keeps one.
     update_threads: int = 1
     checkpoint_every: int = 25  # iterations between rolling checkpoints
     # Implementation detail, off by default (DESIGN 3 keeps the paper's 23-D drone obs): the
@@ -126,6 +128,15 @@ def train_config_from_json(d, path="config.json"):
         raise ValueError(f"{path}: {str(e).removeprefix('--')}") from None
 
 
+def default_update_threads(cpus=None):
+    """The update's torch threads for a new ``harlac.py train`` run without ``--update-threads``,
+    and why: 2 where this process may use 2 CPUs or more (``cpus``), else 1. With OpenMP's
+    threads waiting passively (``openmp.py``), 2 cost an update little when another job holds
+    the second core and save a quarter of it when the core is free."""
+    cpus = len(os.sched_getaffinity(0)) if cpus is None else cpus
+    return (2 if cpus >= 2 else 1), f"{cpus} CPU(s) for this process"
+
+
 HELP = {
     "method": "harl-ac (learned wind adversary + bidirectional sigma), dr (stochastic wind, "
               "sigma fixed per stage) or baseline-ss4 (no curriculum, sea state 4)",
@@ -135,7 +146,9 @@ HELP = {
     "rollout_steps": "control steps per env per iteration; a batch is num_envs x rollout_steps",
     "out": "run folder (default runs/<method>-seed<seed>)",
     "torch_threads": "torch CPU threads (the rollout's, and the update's unless --update-threads)",
-    "update_threads": "torch CPU threads of the HAPPO update alone; 2 help only where a core is free",
+    "update_threads": "torch CPU threads of the HAPPO update alone; 2 help only where a core is free, and "
+                      "they change the run's floating-point sums (a new run's default: 2 where the process may use "
+                      "2 CPUs or more, else 1)",
     "checkpoint_every": "iterations between rolling checkpoints",
     "drone_sees_ee_velocity": "an experiment, not the paper's layout: the drone's actor also reads "
                               "the end effector's linear velocity (26-D input instead of 23-D)",

@@ -13,6 +13,7 @@ import dataclasses
 import os
 import sys
 
+import openmp  # noqa: F401  (first of the kit's modules: it must precede torch's import)
 import attack
 import catch_env as ce
 import evaluation
@@ -22,7 +23,7 @@ import runs
 import scripted
 import summary
 import sweep
-from config import COUNT_FIELDS, HELP, TrainConfig, train_config_from_json
+from config import COUNT_FIELDS, HELP, TrainConfig, default_update_threads, train_config_from_json
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
 from exposure import Exposure
 from figures import make_figures
@@ -70,7 +71,7 @@ def parse_train_args(argv):
         kind = type(getattr(defaults, f.name))
         kind = count if f.name in COUNT_FIELDS else non_negative if f.name == "seed" else kind
         extra = {"choices": ce.METHODS} if f.name == "method" else {}
-        shown = "" if f.name == "out" else f" (default: {getattr(defaults, f.name)})"
+        shown = "" if f.name in ("out", "update_threads") else f" (default: {getattr(defaults, f.name)})"
         if kind is bool:  # --x / --no-x; not given leaves the default (or the run's)
             parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=None,
                                 help=HELP[f.name] + shown)
@@ -106,6 +107,10 @@ def parse_train_args(argv):
             return train_config_from_json(saved, path), True, not args.no_progress, False
         except ValueError as e:
             fail("train", f"--resume: {e}")
+    if "update_threads" not in given:
+        given["update_threads"], why = default_update_threads()
+        print(f"harlac.py train: the update on {given['update_threads']} torch thread(s) ({why}; "
+              "--update-threads N chooses)", file=sys.stderr)
     try:
         return TrainConfig(**given), False, not args.no_progress, args.overwrite
     except ValueError as e:

@@ -93,8 +93,8 @@ def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=
             cmds.append(["train", "--resume", run, "--total-steps", str(total_steps), "--no-progress"])
         else:  # nothing trained worth keeping (at most a few iterations before a first checkpoint)
             cmds.append(["train", "--method", method, "--seed", str(seed), "--total-steps", str(total_steps),
-                         "--num-envs", str(num_envs), clock_flag(critic_sees_clock), "--out", run, "--overwrite",
-                         "--no-progress"])
+                         "--num-envs", str(num_envs), clock_flag(critic_sees_clock), "--update-threads", "1",
+                         "--out", run, "--overwrite", "--no-progress"])  # one core a worker
     trained = not cmds  # the parts below evaluate the checkpoint of total_steps, not today's
     if "eval" in job.parts and not (trained and eval_covers(run, steps, sea_states, episodes)):
         cmds.append(["eval", run, "--episodes", str(episodes), "--num-envs", str(num_envs), "--no-progress",

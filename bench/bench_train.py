@@ -37,11 +37,12 @@ import sys
 import tempfile
 import time
 
-import numpy as np
-import torch
-from torch import nn
-
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import openmp  # noqa: E402, F401  (before torch: OpenMP's threads wait passively, as in `train`)
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from torch import nn  # noqa: E402
+
 import catch_env as ce  # noqa: E402
 import config  # noqa: E402
 import happo  # noqa: E402

@@ -5,6 +5,8 @@ what it measures is written under ``results/experiments/<data folder>/``."""
 import argparse
 import os
 
+import openmp  # noqa: F401  (before anything imports torch)
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the repository
 
 

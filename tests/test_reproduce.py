@@ -242,6 +242,7 @@ def test_runs_trained_before_the_clock_are_the_paper_critics_config(tmp_path):
     assert train[0] == "train" and "--no-critic-sees-clock" in train
     cfg, _, _, _ = harlac.parse_train_args(train[1:])
     assert cfg.critic_sees_clock is False
+    assert cfg.update_threads == 1  # a worker keeps to its core, whatever `train` would choose
 
 
 def test_summary_markdown_puts_ours_beside_the_papers():

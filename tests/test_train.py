@@ -363,3 +363,44 @@ def test_sigma_rises_to_the_cap_its_scale_sets_when_the_adversary_always_loses(t
         seen.append(trainer.sigma)
     assert trainer.stage == 3 and max(seen) == pytest.approx(7.0 * scale)
     assert all(s <= 7.0 * scale + 1e-12 for s in seen) and (scale == 1.0 or seen[0] > 7.0)
+
+
+def test_a_new_run_takes_two_update_threads_where_it_may_use_two_cpus(tmp_path, monkeypatch):
+    """Without --update-threads a new run's update gets 2 torch threads on a machine where the
+    process may use 2 CPUs or more, 1 on one; the flag and a resumed run's config.json win."""
+    assert [config.default_update_threads(c)[0] for c in (1, 2, 8)] == [1, 2, 2]
+    for cpus in ({0}, {0, 1}):
+        monkeypatch.setattr(os, "sched_getaffinity", lambda pid, cpus=cpus: cpus)
+        cfg, _, _, _ = harlac.parse_train_args(TINY + ["--out", str(tmp_path / "new")])
+        assert cfg.update_threads == len(cpus)
+    cfg, _, _, _ = harlac.parse_train_args(TINY + ["--update-threads", "1", "--out", str(tmp_path / "new")])
+    assert cfg.update_threads == 1
+    run(tmp_path / "one", "--total-steps", "64", "--update-threads", "1")
+    cfg, resume, _, _ = harlac.parse_train_args(["--resume", str(tmp_path / "one"), "--total-steps", "128"])
+    assert resume and cfg.update_threads == 1  # the run's own setting, on the 2 CPUs above
+
+
+@pytest.mark.parametrize("entry", ["harlac", "experiments.same_rows.__main__"])
+def test_openmp_threads_wait_passively_once_torch_loads(entry):
+    """The command line and the experiments set OMP_WAIT_POLICY=PASSIVE before torch is first
+    imported (OpenMP reads it then), and keep a value already set."""
+    import subprocess
+    import sys
+    probe = ("import os, sys\n"
+             "seen = []\n"
+             "class Watch:\n"
+             "    def find_spec(self, name, path=None, target=None):\n"
+             "        if name == 'torch' and not seen:\n"
+             "            seen.append(os.environ.get('OMP_WAIT_POLICY'))\n"
+             "sys.meta_path.insert(0, Watch())\n"
+             f"import {entry}\n"
+             "print(seen[0] if seen else 'torch not imported')\n")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    for preset, want in ((None, "PASSIVE"), ("ACTIVE", "ACTIVE")):
+        env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+        if preset:
+            env["OMP_WAIT_POLICY"] = preset
+        done = subprocess.run([sys.executable, "-c", probe], cwd=root, env=env, capture_output=True, text=True,
+                              timeout=120)
+        assert done.returncode == 0, done.stderr[-500:]
+        assert done.stdout.strip().splitlines()[-1] == want
