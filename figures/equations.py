@@ -147,20 +147,21 @@ def eq_stage_ema(out):
 
 
 def eq_sigma_rule(out, runs=None):
-    """Sec. 3.5: sigma under the bidirectional rule, for a toy adversary whose win rate
-    rises with sigma (R_adv = sigma / 10 plus noise), and in the training run(s) if given."""
+    """Sec. 3.5: sigma under the bidirectional rule, from stage 3's entry value, for a toy
+    adversary whose win rate rises with sigma and falls as Team A learns (R_adv = sigma / 10 -
+    0.4 batch / 200, plus noise), and in the training run(s) if given."""
     stage = curriculum.get_stage(3)
     rng = np.random.default_rng(0)
-    sigmas, wins, s = [], [], stage.sigma_min
-    for _ in range(200):
-        r_adv = float(np.clip(s / 10 + rng.normal(0, 0.05), 0, 1))
+    sigmas, wins, s = [], [], stage.sigma
+    for batch in range(200):
+        r_adv = float(np.clip(s / 10 - 0.4 * batch / 200 + rng.normal(0, 0.05), 0, 1))
         sigmas.append(s)
         wins.append(r_adv)
         s = curriculum.sigma_update(s, r_adv, stage.sigma_min, stage.sigma_max)
     fig, axes = plt.subplots(1, 2 if runs else 1, figsize=(12 if runs else 7, 4), squeeze=False)
     a = axes[0, 0]
     a.plot(sigmas, label="sigma")
-    a.plot(np.array(wins) * 10, ".", ms=3, color="0.5", label="10 R_adv (toy: R_adv ~ sigma / 10)")
+    a.plot(np.array(wins) * 10, ".", ms=3, color="0.5", label="10 R_adv (toy: sigma / 10 - Team A's skill)")
     band = curriculum.ADV_TARGET + np.array([-1, 1]) * curriculum.ADV_BAND
     a.axhspan(*(10 * band), color="tab:green", alpha=0.1, label="10 x [0.2, 0.4]: sigma holds")
     a.axhline(stage.sigma_max, color="k", ls=":", lw=1, label="stage-3 bounds")
