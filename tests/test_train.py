@@ -383,7 +383,7 @@ def test_a_new_run_takes_two_update_threads_where_it_may_use_two_cpus(tmp_path, 
 @pytest.mark.parametrize("entry", ["harlac", "experiments.same_rows.__main__"])
 def test_openmp_threads_wait_passively_once_torch_loads(entry):
     """The command line and the experiments set OMP_WAIT_POLICY=PASSIVE before torch is first
-    imported (OpenMP reads it then), and keep a value already set."""
+    imported (OpenMP reads it then)."""
     import subprocess
     import sys
     probe = ("import os, sys\n"
@@ -396,11 +396,20 @@ def test_openmp_threads_wait_passively_once_torch_loads(entry):
              f"import {entry}\n"
              "print(seen[0] if seen else 'torch not imported')\n")
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    for preset, want in ((None, "PASSIVE"), ("ACTIVE", "ACTIVE")):
-        env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
-        if preset:
-            env["OMP_WAIT_POLICY"] = preset
-        done = subprocess.run([sys.executable, "-c", probe], cwd=root, env=env, capture_output=True, text=True,
-                              timeout=120)
-        assert done.returncode == 0, done.stderr[-500:]
-        assert done.stdout.strip().splitlines()[-1] == want
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    done = subprocess.run([sys.executable, "-c", probe], cwd=root, env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr[-500:]
+    assert done.stdout.strip().splitlines()[-1] == "PASSIVE"
+
+
+def test_openmp_keeps_a_wait_policy_already_set(monkeypatch):
+    import importlib
+
+    import openmp
+    monkeypatch.setenv("OMP_WAIT_POLICY", "ACTIVE")
+    importlib.reload(openmp)
+    assert os.environ["OMP_WAIT_POLICY"] == "ACTIVE"
+    monkeypatch.delenv("OMP_WAIT_POLICY")
+    importlib.reload(openmp)
+    assert os.environ["OMP_WAIT_POLICY"] == "PASSIVE"
