@@ -1,4 +1,4 @@
-"""Shared pytest set-up: hypothesis profiles and the import path.
+"""Shared pytest set-up: hypothesis profiles, the import path and OpenMP's wait policy.
 
 The `ci` profile is derandomised (the same examples every run) and has no deadline: the CI
 machine is shared and noisy, so wall-clock limits on single examples would be flaky. It is
@@ -12,6 +12,7 @@ import sys
 from hypothesis import HealthCheck, settings
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import openmp  # noqa: E402, F401  (before any test imports torch, as the command line does)
 
 settings.register_profile("dev", max_examples=100, deadline=None)
 settings.register_profile(
