@@ -129,12 +129,12 @@ def train_config_from_json(d, path="config.json"):
 
 
 def default_update_threads(cpus=None):
-    """The update's torch threads for a new ``harlac.py train`` run without ``--update-threads``,
-    and why: 2 where this process may use 2 CPUs or more (``cpus``), else 1. With OpenMP's
-    threads waiting passively (``openmp.py``), 2 cost an update little when another job holds
-    the second core and save a quarter of it when the core is free."""
+    """The update's torch threads for a new ``harlac.py train`` run without ``--update-threads``:
+    2 where this process may use 2 CPUs or more (``cpus``), else 1. With OpenMP's threads
+    waiting passively (``openmp.py``), 2 cost an update little when another job holds the
+    second core, and save part of it when the core is free (RESULTS.md, "Threads")."""
     cpus = len(os.sched_getaffinity(0)) if cpus is None else cpus
-    return (2 if cpus >= 2 else 1), f"{cpus} CPU(s) for this process"
+    return 2 if cpus >= 2 else 1
 
 
 HELP = {

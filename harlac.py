@@ -108,9 +108,7 @@ def parse_train_args(argv):
         except ValueError as e:
             fail("train", f"--resume: {e}")
     if "update_threads" not in given:
-        given["update_threads"], why = default_update_threads()
-        print(f"harlac.py train: the update on {given['update_threads']} torch thread(s) ({why}; "
-              "--update-threads N chooses)", file=sys.stderr)
+        given["update_threads"] = default_update_threads()
     try:
         return TrainConfig(**given), False, not args.no_progress, args.overwrite
     except ValueError as e:
@@ -120,6 +118,8 @@ def parse_train_args(argv):
 def train_command(argv):
     """`python harlac.py train`: exit status 0 when the budget is reached, 130 when stopped."""
     cfg, resume, progress, overwrite = parse_train_args(argv)
+    print(f"torch threads: the rollout {cfg.torch_threads}, the update {cfg.update_threads} "
+          "(--torch-threads, --update-threads)")
     try:
         trainer = train(cfg, resume, progress, overwrite)
     except ValueError as e:

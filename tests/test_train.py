@@ -368,7 +368,7 @@ def test_sigma_rises_to_the_cap_its_scale_sets_when_the_adversary_always_loses(t
 def test_a_new_run_takes_two_update_threads_where_it_may_use_two_cpus(tmp_path, monkeypatch):
     """Without --update-threads a new run's update gets 2 torch threads on a machine where the
     process may use 2 CPUs or more, 1 on one; the flag and a resumed run's config.json win."""
-    assert [config.default_update_threads(c)[0] for c in (1, 2, 8)] == [1, 2, 2]
+    assert [config.default_update_threads(c) for c in (1, 2, 8)] == [1, 2, 2]
     for cpus in ({0}, {0, 1}):
         monkeypatch.setattr(os, "sched_getaffinity", lambda pid, cpus=cpus: cpus)
         cfg, _, _, _ = harlac.parse_train_args(TINY + ["--out", str(tmp_path / "new")])
