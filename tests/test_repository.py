@@ -4,10 +4,10 @@ circle, and the tree speaks of the kit, not of how it was made."""
 import ast
 import os
 import re
+import runpy
 import shlex
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOCS = ("README.md", "RESULTS.md", "docs/earlier-configs.md")
@@ -33,25 +33,55 @@ def command_key(argv):
     return tuple(argv[1:3]) if argv[1] == "harlac.py" else (argv[1],)
 
 
-def test_every_documented_command_answers_help_and_knows_its_flags():
-    """Each ``python ...`` line in the README's and RESULTS.md's code blocks runs with --help
-    (exit 0, from the repository root), and every --flag it uses is one that --help lists."""
+def helptext(key, capsys):
+    """(exit status, output) of ``python <key> --help`` from the repository root. The kit's own
+    entry points (``harlac.py`` and its subcommands, ``-m experiments.<name>``, the bench
+    scripts) run in this process as ``__main__`` (``runpy``), the import cost paid once;
+    anything else (``-m pytest``) in a subprocess."""
+    argv0 = " ".join(key)
+    if key[0] == "harlac.py":
+        target = lambda: runpy.run_path(os.path.join(ROOT, "harlac.py"), run_name="__main__")  # noqa: E731
+    elif key[0] == "-m" and key[1].startswith("experiments."):
+        target = lambda: runpy.run_module(key[1], run_name="__main__", alter_sys=True)  # noqa: E731
+    elif key[0].startswith("bench/"):
+        target = lambda: runpy.run_path(os.path.join(ROOT, key[0]), run_name="__main__")  # noqa: E731
+    else:
+        done = subprocess.run([sys.executable, *key, "--help"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+        return done.returncode, done.stdout + done.stderr
+    saved_argv, saved_cwd = sys.argv, os.getcwd()
+    sys.argv = [argv0 if key[0] == "-m" else key[0], *key[1:], "--help"]
+    os.chdir(ROOT)
+    try:
+        target()
+        code = 0
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    finally:
+        sys.argv = saved_argv
+        os.chdir(saved_cwd)
+    out = capsys.readouterr()
+    return code, out.out + out.err
+
+
+def test_every_documented_command_answers_help_and_knows_its_flags(capsys):
+    """Each ``python ...`` line in the docs' code blocks runs with --help (exit 0, from the
+    repository root), and every --flag it uses is one that --help lists."""
     commands = [shlex.split(c) for doc in DOCS for c in documented_commands(doc)]
     assert len(commands) >= 20, "the docs should show the kit's commands"
-    keys = sorted({command_key(argv) for argv in commands})
-
-    def helptext(key):
-        done = subprocess.run([sys.executable, *key, "--help"], cwd=ROOT, capture_output=True, text=True, timeout=120)
-        return key, done.returncode, done.stdout + done.stderr
-
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        helps = {key: (code, text) for key, code, text in pool.map(helptext, keys)}
+    helps = {key: helptext(key, capsys) for key in sorted({command_key(argv) for argv in commands})}
     for argv in commands:
         code, text = helps[command_key(argv)]
         assert code == 0, f"`{shlex.join(argv)} --help` exited with {code}: {text[-300:]}"
         for flag in (a.split("=")[0] for a in argv[2:] if a.startswith("--")):
             assert re.search(rf"(?<![\w-]){re.escape(flag)}(?![\w-])", text), \
                 f"`{shlex.join(argv)}`: {flag} is not a flag of {' '.join(command_key(argv))}"
+
+
+def test_the_command_line_answers_help_in_a_fresh_process():
+    """`python harlac.py --help` from the repository root, in its own process, as a user runs it."""
+    done = subprocess.run([sys.executable, "harlac.py", "--help"], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0 and "train" in done.stdout and "reproduce" in done.stdout, done.stderr[-300:]
 
 
 # ----------------------------------------------------------------- links
