@@ -35,9 +35,10 @@ class TrainConfig:
     rollout_steps: int = 128  # control steps per env per iteration (T)
     out: str = ""  # run folder; default runs/<method>-seed<seed>
     torch_threads: int = 1  # one core steps PyBullet; torch is small at this batch
-    # torch threads of the HAPPO update alone (the rollout keeps torch_threads). Two speed the
-    # update on an idle 2-core machine and slow it when another job holds the second core;
-    # they also change its floating-point sums, so a run is repeatable only at one setting.
+    # torch threads of the HAPPO update alone (the rollout keeps torch_threads). Two can speed
+    # the update where a core is free; beside a job on the other core they cost little only
+    # because OpenMP's threads wait passively (``openmp.py``; spinning, 18x slower). They change
+    # the update's floating-point sums, so a run is repeatable only at one setting.
     # ``harlac.py train`` without the flag takes ``default_update_threads()``; a TrainConfig
     # (and every ``reproduce`` worker) keeps one.
     update_threads: int = 1
