@@ -166,6 +166,17 @@ def attack_covers(run_dir, steps, sigma, episodes, fresh_steps, out=None):
                                 keep=lambda r: float(r["sigma"]) == float(sigma)))
 
 
+def final_attack_rows(run_dir, sigma, episodes=ATTACK_EPISODES, fresh_steps=FRESH_STEPS):
+    """The rows of the run's attack.csv for its final checkpoint (``runs.trained_steps``) at
+    ``sigma``, where they cover what ``attack_covers`` asks; None where they do not. Rows of
+    other checkpoints (a run attacked, then trained further) or sigmas are left out."""
+    steps = runs.trained_steps(run_dir)
+    if not attack_covers(run_dir, steps, sigma, episodes, fresh_steps):
+        return None
+    return [r for r in runs.read_csv(os.path.join(run_dir, "attack.csv"))
+            if r["checkpoint_step"] == str(steps) and float(r["sigma"]) == float(sigma)]
+
+
 def save_fresh_wind(actor, path, **facts):
     """The fresh wind's actor and how it was trained (env_step: its steps; seed, sigma, decision_steps...)."""
     return runs.save_checkpoint({"wind": actor.state_dict(), **facts}, path)
@@ -179,8 +190,8 @@ def load_fresh_wind(path, happo):
     return actor, state
 
 
-def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATTACK_EPISODES, seed=0, num_envs=64, winds=WINDS,
-           out=None, progress=True, decision_steps=None, fresh_wind=None):
+def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATTACK_EPISODES, seed=0, num_envs=64,
+           winds=WINDS, out=None, progress=True, decision_steps=None, fresh_wind=None):
     """Play every wind of ``winds`` against the run's frozen Team A; write ``attack.csv`` (and the
     fresh agent's ``attack_progress.csv`` and ``fresh_wind.pt``) in ``out`` (default: the run
     folder). Returns the rows. ``decision_steps``: the fresh agent's decision rate (default: the

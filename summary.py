@@ -23,7 +23,7 @@ import sys
 
 import numpy as np
 
-from attack import WINDS, attack_covers
+from attack import WINDS, final_attack_rows
 from runs import eval_covers, read_csv, run_dir, trained_steps, write_csv
 from sweep import SWEEP_KEYS
 
@@ -220,12 +220,10 @@ def summarize(out, methods, seeds, sea_states, total_steps=None, episodes=1, att
             paper = PAPER_TRAIN_SUCCESS.get(m, math.nan) / 100 if metric == "success" else math.nan
             rows.append(stats_row(m, "train", "final", metric, [float(f[metric]) for f in finals], paper))
         if attack is not None:
-            attacked = [read_csv(os.path.join(r, "attack.csv")) for r in runs
-                        if attack_covers(r, trained_steps(r), *attack)]
+            attacked = [rs for rs in (final_attack_rows(r, *attack) for r in runs) if rs is not None]
             for wind in WINDS:
                 for metric in METRICS:
-                    values = [float(a[metric]) for rs in attacked for a in rs
-                              if a["wind"] == wind and float(a["sigma"]) == attack[0]]
+                    values = [float(a[metric]) for rs in attacked for a in rs if a["wind"] == wind]
                     if values:
                         rows.append(stats_row(m, "attack", wind, metric, values))
     return rows

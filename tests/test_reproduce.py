@@ -407,9 +407,15 @@ def test_a_job_attacks_and_sweeps_the_final_team_a_once(tmp_path):
         "attack", "sweep"]
     longer = reproduce.JobParts(attack_steps=4_000_000)
     assert [c[0] for c in reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4, job=longer)] == ["attack"]
+    earlier = runs.read_csv(run / "attack.csv")  # rows of an earlier checkpoint and another sigma do not count
+    write_rows(run / "attack.csv", earlier + [{**r, "checkpoint_step": 256, "success": 0.1} for r in earlier]
+               + [{**r, "sigma": 4.0, "success": 0.2} for r in earlier])
     rows = summary.summarize(str(tmp_path), ["dr"], 1, [0], 512, 4, (7.0, 512, 2_000_000))
-    attacked = {r["key"] for r in rows if r["kind"] == "attack"}
-    assert attacked == set(attack.expected_winds("dr")) and "learned" not in attacked
+    attacked = {r["key"]: r for r in rows if r["kind"] == "attack" and r["metric"] == "success"}
+    assert set(attacked) == set(attack.expected_winds("dr")) and "learned" not in attacked
+    assert {(r["n"], r["mean"]) for r in attacked.values()} == {(1, 0.9)}
+    assert attack.final_attack_rows(str(run), 7.0) == [r for r in runs.read_csv(run / "attack.csv")
+                                                      if r["checkpoint_step"] == "512" and r["sigma"] == "7.0"]
     assert summary.merge_sweeps(str(tmp_path), ["dr", "harl-ac"], 2, str(tmp_path / "sweep.csv")) == 1
     assert len(runs.read_csv(tmp_path / "sweep.csv")) == len(sweep.SWEEP_SIGMAS) * len(sweep.SWEEP_V_MAX)
 

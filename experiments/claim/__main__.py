@@ -11,7 +11,8 @@ seeds, HARL-AC - DR, with its 95% percentile-bootstrap interval over seeds
    beside the paper's numbers;
 2. the robustness map: success at every sigma x V_max of ``DIR/sweep.csv``;
 3. the attack: Team A's success against each wind of the runs' ``attack.csv``, where it covers
-   what ``reproduce`` asks of it (``attack.attack_covers``: sigma 7, every wind).
+   what ``reproduce`` asks of it (``attack.final_attack_rows``: the final checkpoint at sigma 7,
+   every wind).
 
 Prints the three as Markdown tables and writes every row to
 ``results/experiments/claim/claim.csv`` (comparison, key, n and mean of each method, the
@@ -21,11 +22,11 @@ difference and its interval). A difference whose interval excludes 0 is marked.
 import math
 import os
 
-from attack import ATTACK_EPISODES, FRESH_STEPS, attack_covers
+from attack import final_attack_rows
 from constants import SEA_STATE_SIGMA
 from experiments import data_dir, parser
 from reproduce import ATTACK_SIGMA
-from runs import read_csv, trained_steps, write_csv
+from runs import read_csv, write_csv
 from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs
 
 A, B = "harl-ac", "dr"
@@ -65,9 +66,8 @@ def sweep_rows(results):
 
 
 def attack_rows(results):
-    per = {m: [[a for a in read_csv(os.path.join(r, "attack.csv")) if float(a["sigma"]) == ATTACK_SIGMA]
-               for r in runs_of(results, m)
-               if attack_covers(r, trained_steps(r), ATTACK_SIGMA, ATTACK_EPISODES, FRESH_STEPS)] for m in (A, B)}
+    per = {m: [rs for rs in (final_attack_rows(r, ATTACK_SIGMA) for r in runs_of(results, m)) if rs is not None]
+           for m in (A, B)}
     winds = list(dict.fromkeys(r["wind"] for rs in per[A] + per[B] for r in rs if r["wind"] != "learned"))
     return [compare("attack", w, *[[float(r["success"]) for rs in per[m] for r in rs if r["wind"] == w]
                                   for m in (A, B)]) for w in winds]
