@@ -107,7 +107,7 @@ def one_round(args):
             parts.timing(nn.utils, "clip_grad_norm_", "grad clip"), \
             parts.timing(happo.RunningNorm, "update", "normalisers"), \
             parts.timing(happo.Actor, "log_prob", "factor M", when=lambda *a, normalized=False: normalized):
-        t_roll, t_upd, samples, inputs = [], [], {k: [] for k in trainer.teams}, None
+        t_roll, t_upd, samples = [], [], {k: [] for k in trainer.teams}
         for k in range(args.iterations + 1):
             parts.reset()
             t0 = time.perf_counter()
@@ -122,9 +122,8 @@ def one_round(args):
                 for team in trainer.teams:
                     learn = batch["learn"].get(team)
                     samples[team].append(cfg.steps_per_iter if learn is None else int(learn.sum()))
-            inputs = config.actor_inputs(obs, cfg.drone_sees_ee_velocity)
     trainer.env.close()
-    t_act_ref = reference_inference(trainer, inputs, cfg.rollout_steps)
+    t_act_ref = reference_inference(trainer, config.actor_inputs(obs, cfg.drone_sees_ee_velocity), cfg.rollout_steps)
     torch.set_num_threads(cfg.update_threads)
     mean_samples = {k: int(np.mean(v)) for k, v in samples.items()}
     t_ref = reference_update(trained_shapes(trainer, args.stage, mean_samples), cfg.happo, repeats=3)

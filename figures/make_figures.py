@@ -290,25 +290,22 @@ def make_all(results="results", out="figures", sweep_csv=None, attack_runs=None)
     missing = [m for m in METHODS if m not in runs]
     if missing:
         print(f"no run folders for {', '.join(missing)} under {results}: left out of the figures")
-    paths = []  # the files asked for by name first, so that a missing one fails before the rest is drawn
+    default_sweep = os.path.join(results, "sweep.csv")
+    sweep_csv = sweep_csv or (default_sweep if os.path.exists(default_sweep) else None)
+    attack_runs = attack_runs or [r for rs in runs.values() for r in rs if os.path.exists(os.path.join(r, "attack.csv"))]
+    paths = []  # these two first, so that a file given by flag that is missing fails before the rest is drawn
     if attack_runs:
         paths.append(attack_figure(attack_runs, out))
+    else:
+        print(f"no attack.csv in the run folders under {results} (`python harlac.py attack RUN_DIR`): no attack.png")
     if sweep_csv:
         paths.append(robustness(sweep_csv, out))
+    else:
+        print(f"no {default_sweep} (`python harlac.py reproduce` sweeps every run into it; or `python harlac.py "
+              f"sweep RUN_DIR... --out {default_sweep}`): no robustness.png")
     paths += [fig1_flowchart(out), fig2_training(runs, out), fig3_sea_states(runs, results, out)]
     paths += [eq_dryden(out), eq_dr_wind(out), eq_pm_spectrum(out), eq_deck_motion(out), eq_stage_ema(out),
               eq_sigma_rule(out, runs.get("harl-ac")), fig_exposure(runs, out)]
-    default_sweep = os.path.join(results, "sweep.csv")
-    if os.path.exists(default_sweep) and not sweep_csv:
-        paths.append(robustness(default_sweep, out))
-    elif not sweep_csv:
-        print(f"no {default_sweep} (`python harlac.py reproduce` sweeps every run into it; or `python harlac.py "
-              f"sweep RUN_DIR... --out {default_sweep}`): no robustness.png")
-    attacked = [r for rs in runs.values() for r in rs if os.path.exists(os.path.join(r, "attack.csv"))]
-    if attacked and not attack_runs:
-        paths.append(attack_figure(attacked, out))
-    elif not attack_runs:
-        print(f"no attack.csv in the run folders under {results} (`python harlac.py attack RUN_DIR`): no attack.png")
     return paths
 
 
