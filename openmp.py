@@ -11,7 +11,8 @@ job. Measured on the 2-core machine of RESULTS.md, a Team A HAPPO update of 8,19
 | 1 | 0.42 s | 0.42 s |
 | 2 | 7.9 s | 0.44 s |
 
-and with both cores free, 2 threads take 0.67 of one thread's time spinning, 0.71-0.75 passive.
+and with both cores free, 2 threads took 0.67-0.76 of one thread's time spinning, 0.71-0.87
+passive (medians over two pauses of the other jobs; RESULTS.md, "Threads").
 Passive waiting changes no number, only how idle threads wait.
 """
 

@@ -1,8 +1,11 @@
 """`python harlac.py train` end to end on a tiny budget: the real loop, real PyBullet."""
 
 import csv
+import importlib
 import json
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -11,6 +14,7 @@ import torch
 import catch_env as ce
 import config
 import harlac
+import openmp
 import progress
 import runs
 import train
@@ -384,8 +388,6 @@ def test_a_new_run_takes_two_update_threads_where_it_may_use_two_cpus(tmp_path, 
 def test_openmp_threads_wait_passively_once_torch_loads(entry):
     """The command line and the experiments set OMP_WAIT_POLICY=PASSIVE before torch is first
     imported (OpenMP reads it then)."""
-    import subprocess
-    import sys
     probe = ("import os, sys\n"
              "seen = []\n"
              "class Watch:\n"
@@ -404,9 +406,6 @@ def test_openmp_threads_wait_passively_once_torch_loads(entry):
 
 
 def test_openmp_keeps_a_wait_policy_already_set(monkeypatch):
-    import importlib
-
-    import openmp
     monkeypatch.setenv("OMP_WAIT_POLICY", "ACTIVE")
     importlib.reload(openmp)
     assert os.environ["OMP_WAIT_POLICY"] == "ACTIVE"
