@@ -28,6 +28,15 @@ Then where the time beyond the ceiling goes, timed where the loop calls it:
 - the update: HAPPO's factor M (one forward of each updated actor over the whole batch
   after its epochs, ``Actor.log_prob`` with ``normalized=True``), the gradient clipping,
   the normalisers' statistics (``RunningNorm.update``) and the rest.
+
+Last, the ceiling the algorithm itself sets: ``t_ref`` counts the networks' forward,
+backward and Adam step only, but HAPPO's maths asks for more arithmetic than that (input
+normalisation, tanh, the Gaussian's log-probabilities, ratios, clipping, entropy, M, the
+value clip, gradient clipping; the noise of every sampled action). ``reference_rollout`` and
+``reference_happo`` time that arithmetic written straight, on tensors of the same shapes,
+and the bench prints the loop's share of ``1 / (t_env + both)`` (what is left of the gap is
+the kit's loop around the maths) and the share of the first ceiling that a loop doing that
+arithmetic and nothing else would reach.
 """
 
 import argparse
@@ -51,6 +60,24 @@ from curriculum import get_stage  # noqa: E402
 from happo import HAPPOConfig  # noqa: E402
 
 
+def best_time(once, repeats):
+    """The least of ``repeats`` timings of ``once()``, in seconds."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        once()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def plain_mlp(n_in, hidden, n_out):
+    layers, last = [], n_in
+    for h in hidden:
+        layers += [nn.Linear(last, h), nn.ReLU()]
+        last = h
+    return nn.Sequential(*layers, nn.Linear(last, n_out))
+
+
 def reference_update(shapes, hp, repeats=1):
     """Seconds of a bare forward + backward + Adam step per minibatch for every network of
     ``shapes`` (name -> (in, out, samples per update)), ``hp.epochs`` x
@@ -58,23 +85,59 @@ def reference_update(shapes, hp, repeats=1):
     nets = {}
     for name, (n_in, n_out, samples) in shapes.items():
         batch = max(1, samples // hp.num_minibatches)
-        layers, last = [], n_in
-        for h in hp.hidden:
-            layers += [nn.Linear(last, h), nn.ReLU()]
-            last = h
-        net = nn.Sequential(*layers, nn.Linear(last, n_out))
+        net = plain_mlp(n_in, hp.hidden, n_out)
         nets[name] = (net, torch.optim.Adam(net.parameters(), lr=hp.actor_lr, eps=1e-5),
                       torch.randn(batch, n_in))
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
+
+    def once():
         for net, opt, x in nets.values():
             for _ in range(hp.epochs * hp.num_minibatches):
                 opt.zero_grad()
                 net(x).pow(2).mean().backward()
                 opt.step()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    return best_time(once, repeats)
+
+
+def reference_happo(shapes, hp, repeats=1, seed=0):
+    """Seconds of HAPPO's own arithmetic for the networks of ``shapes`` (as
+    ``reference_update``), written straight, without the kit's loop around it: per minibatch
+    of a random permutation, an actor's tanh-Gaussian log-probability, probability ratio,
+    clipped surrogate weighted by M and entropy bonus, backward, gradient clipping and Adam;
+    after its epochs one no-grad forward over the whole batch for M; a critic's clipped
+    value loss, backward, clipping and Adam. What the update cannot go below while its
+    maths stays Appendix B's (``reference_update`` leaves out everything but the networks)."""
+    gen = torch.Generator().manual_seed(seed)
+    nets = {}
+    for name, (n_in, n_out, samples) in shapes.items():
+        net = plain_mlp(n_in, hp.hidden, n_out)
+        log_std = nn.Parameter(torch.full((n_out,), hp.init_log_std))
+        params = list(net.parameters()) + ([] if name.startswith("critic") else [log_std])
+        data = [torch.randn(samples, n_in), torch.randn(samples, n_out).clamp(-1, 1), torch.randn(samples),
+                torch.randn(samples)]  # inputs; actions (critics: targets); old log-prob (old value); advantage
+        nets[name] = (net, log_std, params, torch.optim.Adam(params, lr=hp.actor_lr, eps=1e-5, foreach=True), data)
+    def once():
+        for name, (net, log_std, params, opt, (x, a, old, adv)) in nets.items():
+            critic, factor = name.startswith("critic"), torch.ones(x.shape[0])
+            for _ in range(hp.epochs):
+                for idx in torch.chunk(torch.randperm(x.shape[0], generator=gen), hp.num_minibatches):
+                    if critic:
+                        v = net(x[idx]).squeeze(-1)
+                        v_clip = old[idx] + torch.clamp(v - old[idx], -hp.clip, hp.clip)
+                        loss = torch.max((v - a[idx, 0]) ** 2, (v_clip - a[idx, 0]) ** 2).mean()
+                    else:
+                        d = torch.distributions.Normal(torch.tanh(net(x[idx])), log_std.exp(), validate_args=False)
+                        ratio = torch.exp(d.log_prob(a[idx]).sum(-1) - old[idx])
+                        surr = torch.min(ratio * adv[idx], torch.clamp(ratio, 1 - hp.clip, 1 + hp.clip) * adv[idx])
+                        loss = -((factor[idx] * surr).mean() + hp.entropy_coef * d.entropy().sum(-1).mean())
+                    opt.zero_grad()
+                    loss.backward()
+                    nn.utils.clip_grad_norm_(params, hp.max_grad_norm)
+                    opt.step()
+            if not critic:
+                with torch.no_grad():
+                    d = torch.distributions.Normal(torch.tanh(net(x)), log_std.exp(), validate_args=False)
+                    factor = factor * torch.exp(d.log_prob(a).sum(-1) - old)
+    return best_time(once, repeats)
 
 
 def trained_shapes(trainer, stage, samples):
@@ -123,12 +186,15 @@ def one_round(args):
                     learn = batch["learn"].get(team)
                     samples[team].append(cfg.steps_per_iter if learn is None else int(learn.sum()))
     trainer.env.close()
-    t_act_ref = reference_inference(trainer, config.actor_inputs(obs, cfg.drone_sees_ee_velocity), cfg.rollout_steps)
+    inputs = config.actor_inputs(obs, cfg.drone_sees_ee_velocity)
+    t_act_ref = reference_inference(trainer, inputs, cfg.rollout_steps)
+    t_roll_alg = reference_rollout(trainer, inputs, cfg.rollout_steps)
     torch.set_num_threads(cfg.update_threads)
-    mean_samples = {k: int(np.mean(v)) for k, v in samples.items()}
-    t_ref = reference_update(trained_shapes(trainer, args.stage, mean_samples), cfg.happo, repeats=3)
+    shapes = trained_shapes(trainer, args.stage, {k: int(np.mean(v)) for k, v in samples.items()})
+    t_ref = reference_update(shapes, cfg.happo, repeats=3)
+    t_upd_alg = reference_happo(shapes, cfg.happo, repeats=3)
     part = parts.means()
-    return cfg, np.mean(t_roll), np.mean(t_upd), part["env"], t_ref, part, t_act_ref
+    return cfg, np.mean(t_roll), np.mean(t_upd), part["env"], t_ref, part, t_act_ref, t_roll_alg, t_upd_alg
 
 
 class Parts:
@@ -172,15 +238,42 @@ def reference_inference(trainer, inputs, steps, repeats=3):
     ``repeats``)."""
     nets = [(torch.as_tensor(inputs[a], dtype=torch.float32), actor.mean_net)
             for team in trainer.teams.values() for a, actor in team.actors.items()]
-    best = float("inf")
+    def once():
+        for _ in range(steps):
+            for x, net in nets:
+                happo.run_mlp(net, x)
     with torch.inference_mode():
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            for _ in range(steps):
-                for x, net in nets:
-                    happo.run_mlp(net, x)
-            best = min(best, time.perf_counter() - t0)
-    return best
+        return best_time(once, repeats)
+
+
+def reference_rollout(trainer, inputs, steps, repeats=3):
+    """Seconds of the rollout's own arithmetic beyond the env steps: ``steps`` times every
+    actor's sampled action from its (N, obs) input (feature normalisation, MLP, tanh, mean +
+    std * noise), then, over the T * N samples at once, every actor's log-probability and
+    every critic's value of its normalised input (the best of ``repeats``)."""
+    actors = [(torch.as_tensor(inputs[a], dtype=torch.float32), actor)
+              for team in trainer.teams.values() for a, actor in team.actors.items()]
+    cdims = config.critic_dims(trainer.cfg.critic_sees_clock)
+    n = steps * actors[0][0].shape[0]
+    flat = [(x.repeat(steps, 1), torch.randn(n, actor.log_std.numel()), actor) for x, actor in actors]
+    critics = [(torch.randn(n, cdims[k]), team.critic) for k, team in trainer.teams.items()]
+
+    def norm(x, rn):
+        mean, std = rn.stats32()
+        return ((x - mean) / std).clamp(-rn.clip, rn.clip)
+
+    def once():
+        for _ in range(steps):
+            for x, actor in actors:
+                m = torch.tanh(happo.run_mlp(actor.mean_net, norm(x, actor.obs_norm)))
+                m + actor.log_std.exp() * torch.randn_like(m)
+        for x, a, actor in flat:
+            m = torch.tanh(happo.run_mlp(actor.mean_net, norm(x, actor.obs_norm)))
+            torch.distributions.Normal(m, actor.log_std.exp(), validate_args=False).log_prob(a).sum(-1)
+        for x, critic in critics:
+            happo.run_mlp(critic.net, norm(x, critic.obs_norm))
+    with torch.inference_mode():
+        return best_time(once, repeats)
 
 
 def main():
@@ -197,7 +290,8 @@ def main():
     args = parser.parse_args()
     rounds = [one_round(args) for _ in range(args.repeats)]
     cfg = rounds[0][0]
-    roll, upd, env, ref, act_ref = (float(np.median([r[k] for r in rounds])) for k in (1, 2, 3, 4, 6))
+    roll, upd, env, ref, act_ref, roll_alg, upd_alg = (float(np.median([r[k] for r in rounds]))
+                                                       for k in (1, 2, 3, 4, 6, 7, 8))
     part = {n: float(np.median([r[5].get(n, 0.0) for r in rounds])) for n in rounds[0][5]}
     n = cfg.steps_per_iter
     print(f"default config: {cfg.num_envs} envs x {cfg.rollout_steps} steps = {n} samples per iteration, "
@@ -219,7 +313,12 @@ def main():
     rest = upd - sum(part.get(n, 0.0) for n, _ in update_parts)
     print("update, ms/iter: " + ", ".join(f"{label} {part.get(n, 0.0) * 1e3:.0f}" for n, label in update_parts)
           + f", the rest (epochs' forward, backward, Adam; GAE) {rest * 1e3:.0f} against the reference's {ref * 1e3:.0f}")
-    for k, (_, r, u, e, f, _, a) in enumerate(rounds):
+    print(f"HAPPO's own arithmetic (reference_rollout, reference_happo): the rollout's beyond its env steps "
+          f"{roll_alg * 1e3:.0f} ms, the update's {upd_alg * 1e3:.0f} ms (update / it {upd / upd_alg:.2f}); "
+          f"the loop's share of the ceiling they set, 1 / (t_env + both), {(env + roll_alg + upd_alg) / (roll + upd):6.1%}; "
+          f"a loop doing that arithmetic and nothing else would be at {(env + ref) / (env + roll_alg + upd_alg):6.1%} "
+          "of the first ceiling")
+    for k, (_, r, u, e, f, _, a, _, _) in enumerate(rounds):
         print(f"  round {k}: rollout {r * 1e3:.0f} (env {e * 1e3:.0f}, actors' arithmetic {a * 1e3:.0f}) "
               f"update {u * 1e3:.0f} (ref {f * 1e3:.0f}) ms")
 
