@@ -1,6 +1,7 @@
 """Sec. 5.1-5.2: the reproduction command and its statistics."""
 
 import csv
+import importlib
 import math
 import os
 import shlex
@@ -424,3 +425,31 @@ def test_parts_without_train_are_a_flag_error(tmp_path, capsys):
     with pytest.raises(SystemExit):
         harlac.reproduce_command(["--parts", "eval", "--list-jobs", "--out", str(tmp_path)])
     assert "--parts must include train" in capsys.readouterr().err
+
+
+def test_the_claim_compares_the_methods_runs_and_lays_the_map_out_by_sigma_and_v_max(tmp_path):
+    """experiments.claim on two HARL-AC and two DR runs: the eval difference at each sea state
+    is the bootstrap difference of the runs' values, bold where its interval excludes 0, and
+    the robustness grid puts each cell at its sigma's row and V_max's column."""
+    claim = importlib.import_module("experiments.claim.__main__")
+    success = {("harl-ac", 0): 0.6, ("harl-ac", 1): 0.8, ("dr", 0): 0.9, ("dr", 1): 0.95}
+    sweep_rows = []
+    for (m, s), succ in success.items():
+        run = tmp_path / f"{m}-seed{s}"
+        write_rows(run / "eval.csv", [{"sea_state": k, "sigma": 0.0, "episodes": 64, "success": succ if k == 10 else 1.0,
+                                       "crash": 0.0, "timeout": 0.0, "capture_time_s": 3.0,
+                                       "checkpoint_step": 6_000_000} for k in (0, 4, 5, 7, 8, 10)])
+        torch.save({"env_step": 6_000_000}, run / "checkpoint.pt")
+        sweep_rows += [{"run": str(run), "method": m, "seed": s, "sigma": sig, "v_max": v, "episodes": 64,
+                        "success": succ if (sig, v) == (16.0, 18.0) else 1.0, "crash": 0.0, "timeout": 0.0,
+                        "checkpoint_step": 6_000_000} for sig in (7.0, 16.0) for v in (13.0, 18.0)]
+    write_rows(tmp_path / "sweep.csv", sweep_rows)
+    ev = {r["key"]: r for r in claim.eval_rows(str(tmp_path))}
+    want = summary.bootstrap_difference_ci([0.6, 0.8], [0.9, 0.95])
+    assert (ev["10"]["difference"], ev["10"]["ci_low"], ev["10"]["ci_high"]) == pytest.approx(want)
+    assert ev["10"]["difference"] == pytest.approx(0.7 - 0.925) and ev["10"]["n_harl_ac"] == 2
+    assert claim.cell(ev["10"]).startswith("**-22.5 [") and claim.cell(ev["4"]) == "+0.0 [+0.0, +0.0]"
+    lines = claim.grid(claim.sweep_rows(str(tmp_path))).splitlines()
+    assert lines[0] == "| sigma \\ V_max (m/s) | 13 | 18 |"
+    assert lines[2].startswith("| 7 | +0.0 [+0.0, +0.0] | +0.0 [+0.0, +0.0] |")
+    assert lines[3].startswith("| 16 | +0.0 [+0.0, +0.0] | **-22.5 [")

@@ -14,7 +14,8 @@ seeds, HARL-AC - DR, with its 95% percentile-bootstrap interval over seeds
    what ``reproduce`` asks of it (``attack.final_attack_rows``: the final checkpoint at sigma 7,
    every wind).
 
-Prints the three as Markdown tables and writes every row to
+Prints the three as Markdown tables (the robustness map as a sigma x V_max grid of the
+differences) and writes every row to
 ``results/experiments/claim/claim.csv`` (comparison, key, n and mean of each method, the
 difference and its interval). A difference whose interval excludes 0 is marked.
 """
@@ -93,6 +94,20 @@ def table(rows, first, paper=False):
     return "\n".join(lines)
 
 
+def grid(rows):
+    """The robustness rows as a sigma x V_max grid of HARL-AC - DR [95% CI] (rows: sigma)."""
+    key = lambda r: tuple(float(x) for x in r["key"].split(" x "))  # noqa: E731
+    sigmas = sorted({key(r)[0] for r in rows})
+    v_maxes = sorted({key(r)[1] for r in rows})
+    at = {key(r): r for r in rows}
+    lines = ["| sigma \\ V_max (m/s) | " + " | ".join(f"{v:g}" for v in v_maxes) + " |", "|---" * (len(v_maxes) + 1) + "|"]
+    for s in sigmas:
+        lines.append(f"| {s:g} | " + " | ".join(cell(at[(s, v)]) if (s, v) in at else "" for v in v_maxes) + " |")
+    n = {(r["n_harl_ac"], r["n_dr"]) for r in rows}
+    return "\n".join(lines) + "\n\nHARL-AC - DR, success in points; runs (HARL-AC, DR): " + ", ".join(
+        f"{a}, {b}" for a, b in sorted(n)) + "."
+
+
 def main(results="results"):
     ev, sw, at = eval_rows(results), sweep_rows(results), attack_rows(results)
     print("Success in %, mean over seeds; the difference's 95% interval is a percentile bootstrap over "
@@ -100,7 +115,7 @@ def main(results="results"):
           "little more than the runs themselves).\n")
     print(table(ev, "sea state", paper=True))
     if sw:
-        print("\n" + table(sw, "sigma x V_max (m/s)"))
+        print("\n" + grid(sw))
         ahead = sum(r["ci_low"] > 0 for r in sw)
         behind = sum(r["ci_high"] < 0 for r in sw)
         print(f"\nOf {len(sw)} cells: HARL-AC ahead (interval above 0) in {ahead}, behind in {behind}.")
