@@ -28,7 +28,9 @@ def attack_figure(run_dirs, out, name="attack.png"):
     winds = [w for w in WIND_ORDER if any(w in run for runs in per_method.values() for run in runs)]
     methods = [m for m in LABELS if m in per_method]
     width = 0.8 / len(methods)
-    fig, ax = plt.subplots(figsize=(1.3 * len(winds) + 2, 3.6))
+    low = min(v for runs in per_method.values() for run in runs for v in run.values())
+    floor = max(0.0, 5 * np.floor(low / 5) - 5)  # the axis starts just under the lowest run
+    fig, ax = plt.subplots(figsize=(1.3 * len(winds) + 2, 3.9))
     for j, m in enumerate(methods):
         x = np.arange(len(winds)) + (j - (len(methods) - 1) / 2) * width
         values = [[run[w] for run in per_method[m] if w in run] for w in winds]
@@ -37,13 +39,13 @@ def attack_figure(run_dirs, out, name="attack.png"):
         for xi, v in zip(x, values):
             ax.plot([xi] * len(v), v, "k.", ms=4)
             if v:
-                ax.annotate(f"{np.mean(v):.1f}", (xi, np.mean(v)), ha="center", va="bottom", fontsize=7)
+                ax.annotate(f"{np.mean(v):.1f}", (xi, floor + 0.5), ha="center", va="bottom", fontsize=7,
+                            rotation=90)  # inside the bar's foot, clear of the dots
     ax.set_xticks(np.arange(len(winds)), winds, fontsize=8)
     ax.set_ylabel("Team A success (%): bar mean, dots runs")
-    low = min(v for runs in per_method.values() for run in runs for v in run.values())
-    ax.set_ylim(max(0.0, 5 * np.floor(low / 5) - 5), 101)  # from just under the lowest bar
+    ax.set_ylim(floor, 101)
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=7, loc="lower left")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=len(methods), frameon=False)
     sig = ", ".join(f"{s:g}" for s in sorted(sigmas))
     span = f"{min(steps) / 1e6:.1f}" + ("" if min(steps) == max(steps) else f"-{max(steps) / 1e6:.1f}")
     ax.set_title(f"attack: frozen Team A (mean actions), stage 3, sigma {sig}; checkpoints at {span} M steps",
