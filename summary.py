@@ -11,12 +11,14 @@ Student t interval), the final training rates and, where the runs were attacked
 |---------------------------------------------------|------------------------------------|
 | 2.5 / 97.5 percentiles of B resampled means       | ``bootstrap_ci`` (rates)           |
 | the same, of B differences of two groups' means   | ``bootstrap_difference_ci``        |
+| share of splits with |difference| >= observed     | ``permutation_p`` (exact)          |
 | mean +- t_{0.975, n-1} s / sqrt(n)                | ``mean_ci`` (transition steps)     |
 | t_{0.975, nu} (Student)                           | ``t_quantile``                     |
 | transition step of stage k -> k+1                 | ``final_transition_steps``         |
 """
 
 import functools
+import itertools
 import math
 import os
 import sys
@@ -137,6 +139,29 @@ def bootstrap_difference_ci(a, b, level=0.95, resamples=BOOTSTRAP_RESAMPLES, see
     diffs = mean_x - mean_y
     lo, hi = np.clip(np.quantile(diffs, [(1 - level) / 2, (1 + level) / 2]), x.min() - y.max(), x.max() - y.min())
     return d, float(lo), float(hi)
+
+
+def permutation_p(a, b):
+    """Two-sided exact permutation p-value of mean(a) - mean(b) for two groups of runs.
+
+    Under the null hypothesis that the method does not matter, every split of the pooled
+    n_a + n_b values into groups of n_a and n_b is as likely as the one observed; p is the
+    share of all C(n_a + n_b, n_a) splits whose |difference of means| is at least the
+    observed one (ties counted, to 1e-12). Unlike the bootstrap interval it does not
+    under-cover with few runs, but it has a floor: 5 runs against 5 cannot go below
+    2 / 252 = 0.008, 3 against 3 below 2 / 20 = 0.1. NaN where either group is empty.
+    """
+    x = [v for v in a if np.isfinite(v)]
+    y = [v for v in b if np.isfinite(v)]
+    if not x or not y:
+        return math.nan
+    pool, n = np.asarray(x + y, dtype=float), len(x)
+    observed = abs(np.mean(x) - np.mean(y))
+    splits = np.array(list(itertools.combinations(range(len(pool)), n)))  # (C, n_a): group a's members
+    in_a = np.zeros((len(splits), len(pool)), dtype=bool)
+    np.put_along_axis(in_a, splits, True, axis=1)
+    diffs = in_a @ pool / n - ~in_a @ pool / len(y)
+    return float(np.mean(np.abs(diffs) >= observed - 1e-12))
 
 
 def final_transition_steps(transitions):

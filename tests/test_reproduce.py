@@ -98,6 +98,30 @@ def test_bootstrap_difference_ci_stays_in_its_bounds_and_moves_with_a_shift(a, b
     assert (d2, lo2, hi2) == pytest.approx((d - c, lo - c, hi - c), abs=1e-9)
 
 
+def test_permutation_p_by_hand():
+    """[1, 2] against [3, 4]: of the 6 splits of {1, 2, 3, 4} into pairs, the differences of the
+    means are -2, -1, 0, 0, 1, 2, and two reach |2|: p = 1/3. Five runs wholly above five others
+    reach the floor 2 / C(10, 5) = 2 / 252; equal groups give 1."""
+    assert summary.permutation_p([1, 2], [3, 4]) == pytest.approx(1 / 3)
+    assert summary.permutation_p([0.9, 0.92, 0.95, 0.97, 0.99], [0.6, 0.7, 0.8, 0.85, 0.88]) == pytest.approx(2 / 252)
+    assert summary.permutation_p([0.5, 0.5, 0.5], [0.5, 0.5]) == 1.0
+    assert math.isnan(summary.permutation_p([], [0.1]))
+
+
+FEW_RATES = st.lists(st.floats(0, 1, allow_nan=False), min_size=1, max_size=6)  # up to C(12, 6) splits
+
+
+@settings(max_examples=40, deadline=None)
+@given(FEW_RATES, FEW_RATES, st.floats(-1, 1))
+def test_permutation_p_is_symmetric_and_shift_free_of_the_labels(a, b, c):
+    """Swapping the groups, or adding a constant to every value, leaves p as it is; it is a
+    share of the splits, the observed one among them, so it is at least 1 / C(n_a + n_b, n_a)."""
+    p = summary.permutation_p(a, b)
+    assert p == pytest.approx(summary.permutation_p(b, a))
+    assert p == pytest.approx(summary.permutation_p([v + c for v in a], [v + c for v in b]), abs=1e-9)
+    assert 1 / math.comb(len(a) + len(b), len(a)) - 1e-12 <= p <= 1.0
+
+
 def test_mean_ci_hand_computed_example():
     """The transition steps' interval (Student t). x = 0.80, 0.90, 1.00: mean 0.9, s = 0.1,
     t_{0.975, 2} = 4.302653, so the half width is 4.302653 * 0.1 / sqrt(3) = 0.248414."""
@@ -448,6 +472,7 @@ def test_the_claim_compares_the_methods_runs_and_lays_the_map_out_by_sigma_and_v
     want = summary.bootstrap_difference_ci([0.6, 0.8], [0.9, 0.95])
     assert (ev["10"]["difference"], ev["10"]["ci_low"], ev["10"]["ci_high"]) == pytest.approx(want)
     assert ev["10"]["difference"] == pytest.approx(0.7 - 0.925) and ev["10"]["n_harl_ac"] == 2
+    assert ev["10"]["p_permutation"] == pytest.approx(1 / 3)  # 2 of the 6 splits are as far apart
     assert claim.cell(ev["10"]).startswith("**-22.5 [") and claim.cell(ev["4"]) == "+0.0 [+0.0, +0.0]"
     lines = claim.grid(claim.sweep_rows(str(tmp_path))).splitlines()
     assert lines[0] == "| sigma \\ V_max (m/s) | 13 | 18 |"

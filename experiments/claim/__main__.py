@@ -5,7 +5,8 @@ Run from the repo root, after ``python harlac.py reproduce``: ``python -m experi
 beyond the training distribution. This compares the two methods' runs (every finished
 ``<method>-seed<k>`` folder under DIR) three ways, each as the difference of the means over
 seeds, HARL-AC - DR, with its 95% percentile-bootstrap interval over seeds
-(``summary.bootstrap_difference_ci``):
+(``summary.bootstrap_difference_ci``) and the exact permutation p-value of the difference
+(``summary.permutation_p``), which does not under-cover with few seeds as the interval does:
 
 1. the paper's protocol: eval success per sea state (sigma alone rises; V_max 13 m/s),
    beside the paper's numbers;
@@ -28,11 +29,12 @@ from constants import SEA_STATE_SIGMA
 from experiments import data_dir, parser
 from reproduce import ATTACK_SIGMA
 from runs import read_csv, write_csv
-from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs
+from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs, permutation_p
 
 A, B = "harl-ac", "dr"
 SEA_STATES = tuple(SEA_STATE_SIGMA)  # 0, 4, 5, 7, 8, 10
-KEYS = ("comparison", "key", "n_harl_ac", "mean_harl_ac", "n_dr", "mean_dr", "difference", "ci_low", "ci_high")
+KEYS = ("comparison", "key", "n_harl_ac", "mean_harl_ac", "n_dr", "mean_dr", "difference", "ci_low", "ci_high",
+        "p_permutation")
 
 
 def runs_of(results, method):
@@ -45,7 +47,7 @@ def compare(comparison, key, a, b):
     d, lo, hi = bootstrap_difference_ci(a, b)
     mean = lambda x: sum(x) / len(x) if x else math.nan  # noqa: E731
     return {"comparison": comparison, "key": key, "n_harl_ac": len(a), "mean_harl_ac": mean(a), "n_dr": len(b),
-            "mean_dr": mean(b), "difference": d, "ci_low": lo, "ci_high": hi}
+            "mean_dr": mean(b), "difference": d, "ci_low": lo, "ci_high": hi, "p_permutation": permutation_p(a, b)}
 
 
 def eval_rows(results):
@@ -82,11 +84,12 @@ def cell(r):
 
 
 def table(rows, first, paper=False):
-    head = f"| {first} | HARL-AC (runs) | DR (runs) | HARL-AC - DR [95% CI] |" + (" paper: HARL-AC / DR |" if paper else "")
-    lines = [head, "|---" * (5 if paper else 4) + "|"]
+    head = f"| {first} | HARL-AC (runs) | DR (runs) | HARL-AC - DR [95% CI] | p |" + (" paper: HARL-AC / DR |" if paper else "")
+    lines = [head, "|---" * (6 if paper else 5) + "|"]
     for r in rows:
+        p = f"{r['p_permutation']:.3f}" if math.isfinite(r["p_permutation"]) else "-"
         line = (f"| {r['key']} | {100 * r['mean_harl_ac']:.1f} ({r['n_harl_ac']}) | {100 * r['mean_dr']:.1f} "
-                f"({r['n_dr']}) | {cell(r)} |")
+                f"({r['n_dr']}) | {cell(r)} | {p} |")
         if paper:
             p = [PAPER_EVAL_SUCCESS[m].get(int(r["key"])) for m in (A, B)]
             line += f" {p[0]} / {p[1]} |"
@@ -112,13 +115,16 @@ def main(results="results"):
     ev, sw, at = eval_rows(results), sweep_rows(results), attack_rows(results)
     print("Success in %, mean over seeds; the difference's 95% interval is a percentile bootstrap over "
           "seeds, in bold where it excludes 0 (with few seeds it is too narrow: with 2 a method it spans "
-          "little more than the runs themselves).\n")
+          "little more than the runs themselves); p: the exact two-sided permutation p-value of the "
+          "difference (summary.permutation_p; its floor is 2 / C(n_a + n_b, n_a), 0.008 for 5 runs against 5).\n")
     print(table(ev, "sea state", paper=True))
     if sw:
         print("\n" + grid(sw))
         ahead = sum(r["ci_low"] > 0 for r in sw)
         behind = sum(r["ci_high"] < 0 for r in sw)
-        print(f"\nOf {len(sw)} cells: HARL-AC ahead (interval above 0) in {ahead}, behind in {behind}.")
+        p_low = sum(r["p_permutation"] < 0.05 for r in sw)
+        print(f"\nOf {len(sw)} cells: HARL-AC ahead (interval above 0) in {ahead}, behind in {behind}; "
+              f"p < 0.05 in {p_low}.")
     if at:
         print("\n" + table(at, "wind (attack, sigma 7)"))
     path = os.path.join(data_dir("claim"), "claim.csv")
