@@ -16,9 +16,9 @@ seeds, HARL-AC - DR, with its 95% percentile-bootstrap interval over seeds
    every wind).
 
 Prints the three as Markdown tables (the robustness map as a sigma x V_max grid of the
-differences) and writes every row to
-``results/experiments/claim/claim.csv`` (comparison, key, n and mean of each method, the
-difference and its interval). A difference whose interval excludes 0 is marked.
+differences) and writes every row to ``DIR/experiments/claim/claim.csv`` (under
+``results/`` by default): comparison, key, n and mean of each method, the difference, its
+interval and its p-value. A difference whose interval excludes 0 is marked.
 """
 
 import math
@@ -26,7 +26,7 @@ import os
 
 from attack import final_attack_rows
 from constants import SEA_STATE_SIGMA
-from experiments import data_dir, parser
+from experiments import parser
 from reproduce import ATTACK_SIGMA
 from runs import read_csv, write_csv
 from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs, permutation_p
@@ -127,7 +127,9 @@ def main(results="results"):
               f"p < 0.05 in {p_low}.")
     if at:
         print("\n" + table(at, "wind (attack, sigma 7)"))
-    path = os.path.join(data_dir("claim"), "claim.csv")
+    folder = os.path.join(results, "experiments", "claim")  # results/experiments/claim/ by default
+    os.makedirs(folder, exist_ok=True)
+    path = os.path.join(folder, "claim.csv")
     write_csv(path, KEYS, ev + sw + at)
     print(f"\nwrote {os.path.relpath(path)}")
 
