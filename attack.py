@@ -152,29 +152,30 @@ def expected_winds(method):
     return WINDS if method == "harl-ac" else tuple(w for w in WINDS if w != "learned")
 
 
-def attack_covers(run_dir, steps, sigma, episodes, fresh_steps, out=None):
-    """Whether the run's attack.csv (in ``out``, default the run folder) played every default
-    wind (``expected_winds``) against its checkpoint of ``steps`` env steps at ``sigma`` with at
-    least ``episodes`` each, the fresh agent trained at least ``fresh_steps`` (its
-    attack_progress.csv)."""
+def covering_attack_rows(run_dir, steps, sigma, episodes, fresh_steps, out=None):
+    """The rows of the run's attack.csv (in ``out``, default the run folder) for its checkpoint of
+    ``steps`` env steps at ``sigma``, where they played every default wind (``expected_winds``)
+    with at least ``episodes`` each and the fresh agent trained at least ``fresh_steps`` (its
+    attack_progress.csv); None where they do not. Rows of other checkpoints or sigmas are left out."""
     out = out or run_dir
     progress = os.path.join(out, "attack_progress.csv")
     curve = runs.read_csv(progress) if os.path.exists(progress) else []
-    return (bool(curve) and int(curve[-1]["env_step"]) >= fresh_steps
-            and runs.csv_covers(os.path.join(out, "attack.csv"), steps, lambda r: r["wind"],
-                                expected_winds(runs.read_config(run_dir).method), episodes,
-                                keep=lambda r: float(r["sigma"]) == float(sigma)))
+    if not curve or int(curve[-1]["env_step"]) < fresh_steps:
+        return None
+    return runs.covering_rows(os.path.join(out, "attack.csv"), steps, lambda r: r["wind"],
+                              expected_winds(runs.read_config(run_dir).method), episodes,
+                              keep=lambda r: float(r["sigma"]) == float(sigma))
+
+
+def attack_covers(run_dir, steps, sigma, episodes, fresh_steps, out=None):
+    """Whether ``covering_attack_rows`` finds the attack asked of that checkpoint."""
+    return covering_attack_rows(run_dir, steps, sigma, episodes, fresh_steps, out) is not None
 
 
 def final_attack_rows(run_dir, sigma, episodes=ATTACK_EPISODES, fresh_steps=FRESH_STEPS):
-    """The rows of the run's attack.csv for its final checkpoint (``runs.trained_steps``) at
-    ``sigma``, where they cover what ``attack_covers`` asks; None where they do not. Rows of
-    other checkpoints (a run attacked, then trained further) or sigmas are left out."""
-    steps = runs.trained_steps(run_dir)
-    if not attack_covers(run_dir, steps, sigma, episodes, fresh_steps):
-        return None
-    return [r for r in runs.read_csv(os.path.join(run_dir, "attack.csv"))
-            if r["checkpoint_step"] == str(steps) and float(r["sigma"]) == float(sigma)]
+    """``covering_attack_rows`` of the run's final checkpoint (``runs.trained_steps``): what the
+    summary and the claim count (a run attacked, then trained further, keeps older rows)."""
+    return covering_attack_rows(run_dir, runs.trained_steps(run_dir), sigma, episodes, fresh_steps)
 
 
 def save_fresh_wind(actor, path, **facts):

@@ -209,16 +209,21 @@ def run_dir(out, method, seed):
     return os.path.join(out, f"{method}-seed{seed}")
 
 
-def csv_covers(path, steps, key, wanted, episodes, keep=None):
-    """Whether the CSV at ``path`` (eval.csv, attack.csv, sweep.csv) holds, for the checkpoint of
-    ``steps`` env steps (its ``checkpoint_step`` column), a row of at least ``episodes`` for every
-    key of ``wanted``; ``key(row)`` names a row's condition, ``keep(row)`` (optional) narrows the
-    rows that count. A missing file covers nothing."""
+def covering_rows(path, steps, key, wanted, episodes, keep=None):
+    """The rows of the CSV at ``path`` (eval.csv, attack.csv, sweep.csv) for the checkpoint of
+    ``steps`` env steps (its ``checkpoint_step`` column), narrowed by ``keep(row)`` (optional),
+    where they hold a row of at least ``episodes`` for every key of ``wanted`` (``key(row)``
+    names a row's condition); None where they do not, or the file is missing."""
     if not os.path.exists(path):
-        return False
-    have = {key(r): int(r["episodes"]) for r in read_csv(path)
-            if r.get("checkpoint_step") == str(steps) and (keep is None or keep(r))}
-    return all(have.get(k, 0) >= episodes for k in wanted)
+        return None
+    rows = [r for r in read_csv(path) if r.get("checkpoint_step") == str(steps) and (keep is None or keep(r))]
+    have = {key(r): int(r["episodes"]) for r in rows}
+    return rows if all(have.get(k, 0) >= episodes for k in wanted) else None
+
+
+def csv_covers(path, steps, key, wanted, episodes, keep=None):
+    """Whether the CSV at ``path`` covers the checkpoint of ``steps`` env steps (``covering_rows``)."""
+    return covering_rows(path, steps, key, wanted, episodes, keep) is not None
 
 
 def eval_covers(run, steps, sea_states, episodes):

@@ -91,8 +91,8 @@ def table(rows, first, paper=False):
         line = (f"| {r['key']} | {100 * r['mean_harl_ac']:.1f} ({r['n_harl_ac']}) | {100 * r['mean_dr']:.1f} "
                 f"({r['n_dr']}) | {cell(r)} | {p} |")
         if paper:
-            p = [PAPER_EVAL_SUCCESS[m].get(int(r["key"])) for m in (A, B)]
-            line += f" {p[0]} / {p[1]} |"
+            theirs = [PAPER_EVAL_SUCCESS[m].get(int(r["key"])) for m in (A, B)]
+            line += f" {theirs[0]} / {theirs[1]} |"
         lines.append(line)
     return "\n".join(lines)
 
