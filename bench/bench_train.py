@@ -102,9 +102,9 @@ def reference_happo(shapes, hp, repeats=1, seed=0):
     """Seconds of HAPPO's own arithmetic for the networks of ``shapes`` (as
     ``reference_update``), written straight, without the kit's loop around it: per minibatch
     of a random permutation, an actor's tanh-Gaussian log-probability, probability ratio,
-    clipped surrogate weighted by M and entropy bonus, backward, gradient clipping and Adam;
-    after its epochs one no-grad forward over the whole batch for M; a critic's clipped
-    value loss, backward, clipping and Adam. What the update cannot go below while its
+    clipped surrogate weighted by M (``happo.ppo_clip_objective``) and entropy bonus, backward,
+    gradient clipping and Adam; after its epochs one no-grad forward over the whole batch for
+    M; a critic's clipped value loss (``happo.value_loss``), backward, clipping and Adam. What the update cannot go below while its
     maths stays Appendix B's (``reference_update`` leaves out everything but the networks)."""
     gen = torch.Generator().manual_seed(seed)
     nets = {}
@@ -115,20 +115,19 @@ def reference_happo(shapes, hp, repeats=1, seed=0):
         data = [torch.randn(samples, n_in), torch.randn(samples, n_out).clamp(-1, 1), torch.randn(samples),
                 torch.randn(samples)]  # inputs; actions (critics: targets); old log-prob (old value); advantage
         nets[name] = (net, log_std, params, torch.optim.Adam(params, lr=hp.actor_lr, eps=1e-5, foreach=True), data)
+
     def once():
         for name, (net, log_std, params, opt, (x, a, old, adv)) in nets.items():
             critic, factor = name.startswith("critic"), torch.ones(x.shape[0])
             for _ in range(hp.epochs):
                 for idx in torch.chunk(torch.randperm(x.shape[0], generator=gen), hp.num_minibatches):
-                    if critic:
-                        v = net(x[idx]).squeeze(-1)
-                        v_clip = old[idx] + torch.clamp(v - old[idx], -hp.clip, hp.clip)
-                        loss = torch.max((v - a[idx, 0]) ** 2, (v_clip - a[idx, 0]) ** 2).mean()
+                    if critic:  # the kit's loss functions, the loop around them written straight
+                        loss = happo.value_loss(net(x[idx]).squeeze(-1), old[idx], a[idx, 0], hp.clip)
                     else:
                         d = torch.distributions.Normal(torch.tanh(net(x[idx])), log_std.exp(), validate_args=False)
-                        ratio = torch.exp(d.log_prob(a[idx]).sum(-1) - old[idx])
-                        surr = torch.min(ratio * adv[idx], torch.clamp(ratio, 1 - hp.clip, 1 + hp.clip) * adv[idx])
-                        loss = -((factor[idx] * surr).mean() + hp.entropy_coef * d.entropy().sum(-1).mean())
+                        surr = happo.ppo_clip_objective(d.log_prob(a[idx]).sum(-1), old[idx], adv[idx], hp.clip,
+                                                        factor[idx])
+                        loss = -(surr + hp.entropy_coef * d.entropy().sum(-1).mean())
                     opt.zero_grad()
                     loss.backward()
                     nn.utils.clip_grad_norm_(params, hp.max_grad_norm)
@@ -258,20 +257,16 @@ def reference_rollout(trainer, inputs, steps, repeats=3):
     flat = [(x.repeat(steps, 1), torch.randn(n, actor.log_std.numel()), actor) for x, actor in actors]
     critics = [(torch.randn(n, cdims[k]), team.critic) for k, team in trainer.teams.items()]
 
-    def norm(x, rn):
-        mean, std = rn.stats32()
-        return ((x - mean) / std).clamp(-rn.clip, rn.clip)
-
     def once():
         for _ in range(steps):
             for x, actor in actors:
-                m = torch.tanh(happo.run_mlp(actor.mean_net, norm(x, actor.obs_norm)))
+                m = torch.tanh(happo.run_mlp(actor.mean_net, actor.obs_norm.normalize(x)))
                 m + actor.log_std.exp() * torch.randn_like(m)
         for x, a, actor in flat:
-            m = torch.tanh(happo.run_mlp(actor.mean_net, norm(x, actor.obs_norm)))
+            m = torch.tanh(happo.run_mlp(actor.mean_net, actor.obs_norm.normalize(x)))
             torch.distributions.Normal(m, actor.log_std.exp(), validate_args=False).log_prob(a).sum(-1)
         for x, critic in critics:
-            happo.run_mlp(critic.net, norm(x, critic.obs_norm))
+            happo.run_mlp(critic.net, critic.obs_norm.normalize(x))
     with torch.inference_mode():
         return best_time(once, repeats)
 
