@@ -2,8 +2,8 @@
 circle, and the tree speaks of the kit, not of how it was made."""
 
 import ast
-import importlib
 import csv
+import importlib
 import os
 import re
 import runpy
@@ -22,11 +22,16 @@ def tracked_files():
     return [f for f in out.splitlines() if os.path.exists(os.path.join(ROOT, f))]
 
 
+def doc_text(name):
+    """A tracked text file's contents (utf-8)."""
+    with open(os.path.join(ROOT, name), encoding="utf-8") as f:
+        return f.read()
+
+
 # ----------------------------------------------------------------- documented commands
 def documented_commands(doc):
     """Every line of a fenced code block in ``doc`` that is a ``python ...`` command."""
-    with open(os.path.join(ROOT, doc)) as f:
-        blocks = re.findall(r"^```[^\n]*\n(.*?)^```", f.read(), flags=re.M | re.S)
+    blocks = re.findall(r"^```[^\n]*\n(.*?)^```", doc_text(doc), flags=re.M | re.S)
     return [line.strip() for block in blocks for line in block.splitlines() if line.strip().startswith("python ")]
 
 
@@ -111,7 +116,7 @@ def test_every_link_between_the_docs_resolves():
     #fragment, a heading of that file."""
     broken = []
     for doc in (f for f in tracked_files() if f.endswith(".md")):
-        text = open(os.path.join(ROOT, doc), encoding="utf-8").read()
+        text = doc_text(doc)
         for target in re.findall(r"\]\(([^)\s]+)\)", text):
             if re.match(r"[a-z]+:", target):
                 continue  # a web address
@@ -187,32 +192,29 @@ def test_the_tree_speaks_of_the_kit_not_of_how_it_was_made():
     hits = []
     for f in files:
         try:
-            text = open(os.path.join(ROOT, f), encoding="utf-8").read()
+            text = doc_text(f)
         except (UnicodeDecodeError, IsADirectoryError):
             continue  # a binary file: a PNG, a GIF, a checkpoint
         hits += [f"{f}:{k + 1}" for k, line in enumerate(text.splitlines()) if DIARY.search(line)]
     assert not hits, "the tree speaks of how it was made: " + ", ".join(hits[:10])
 
 
-def committed_summary():
-    """results/summary.csv as summary.summarize returns it (n an int, the numbers floats)."""
-    with open(os.path.join(ROOT, "results", "summary.csv")) as f:
-        rows = list(csv.DictReader(f))
-    numbers = ("median", "mean", "ci_low", "ci_high", "paper")
-    return [{**r, "n": int(r["n"]), **{k: float(r[k]) for k in numbers}} for r in rows]
+def typed_rows(*path, ints=(), floats=()):
+    """The rows of a committed CSV under ROOT, the columns ``ints`` and ``floats`` as numbers
+    (as the code that wrote them held them)."""
+    with open(os.path.join(ROOT, *path)) as f:
+        return [{**r, **{k: int(r[k]) for k in ints}, **{k: float(r[k]) for k in floats}} for r in csv.DictReader(f)]
 
 
 def test_the_headline_tables_are_the_committed_summary():
     """RESULTS.md holds the tables that `reproduce --summarize-only --markdown` makes of
     results/summary.csv, line for line, and README's at-a-glance rows are its success means:
     a summary rewritten by a finished job fails this until the docs follow it."""
-    rows = committed_summary()
-    with open(os.path.join(ROOT, "RESULTS.md")) as f:
-        results = f.read()
+    rows = typed_rows("results", "summary.csv", ints=("n",), floats=("median", "mean", "ci_low", "ci_high", "paper"))
+    results = doc_text("RESULTS.md")
     tables = [line for line in summary.summary_markdown(rows).splitlines() if line.startswith("|")]
     assert tables and [line for line in tables if line not in results] == []
-    with open(os.path.join(ROOT, "README.md")) as f:
-        glance = f.read().split("## Results at a glance", 1)[1].split("\n## ", 1)[0]
+    glance = doc_text("README.md").split("## Results at a glance", 1)[1].split("\n## ", 1)[0]
     names = {"harl-ac": "HARL-AC", "dr": "DR", "baseline-ss4": "Baseline SS4"}
     for method, name in names.items():
         ev = [r for r in rows if r["method"] == method and r["kind"] == "eval" and r["metric"] == "success"]
@@ -224,13 +226,11 @@ def test_the_claims_tables_are_the_committed_claim_csv():
     """RESULTS.md holds the three tables `python -m experiments.claim` prints from the rows it
     wrote to results/experiments/claim/claim.csv (sea states, the robustness grid, the attacks)."""
     claim = importlib.import_module("experiments.claim.__main__")
-    with open(os.path.join(ROOT, "results", "experiments", "claim", "claim.csv")) as f:
-        rows = [{**r, "n_harl_ac": int(r["n_harl_ac"]), "n_dr": int(r["n_dr"]),
-                 **{k: float(r[k]) for k in claim.KEYS[2:] if not k.startswith("n_")}} for r in csv.DictReader(f)]
+    rows = typed_rows("results", "experiments", "claim", "claim.csv", ints=("n_harl_ac", "n_dr"),
+                      floats=[k for k in claim.KEYS[2:] if not k.startswith("n_")])
     part = lambda name: [r for r in rows if r["comparison"] == name]  # noqa: E731
     tables = (claim.table(part("sea state"), "sea state", paper=True), claim.grid(part("sigma x V_max")),
               claim.table(part("attack"), "wind (attack, sigma 7)"))
-    with open(os.path.join(ROOT, "RESULTS.md")) as f:
-        results = f.read()
+    results = doc_text("RESULTS.md")
     lines = [line for t in tables for line in t.splitlines() if line.startswith("|")]
     assert len(lines) >= 20 and [line for line in lines if line not in results] == []
