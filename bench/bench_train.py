@@ -104,8 +104,9 @@ def reference_happo(shapes, hp, repeats=1, seed=0):
     of a random permutation, an actor's tanh-Gaussian log-probability, probability ratio,
     clipped surrogate weighted by M (``happo.ppo_clip_objective``) and entropy bonus, backward,
     gradient clipping and Adam; after its epochs one no-grad forward over the whole batch for
-    M; a critic's clipped value loss (``happo.value_loss``), backward, clipping and Adam. What the update cannot go below while its
-    maths stays Appendix B's (``reference_update`` leaves out everything but the networks)."""
+    M; a critic's clipped value loss (``happo.value_loss``), backward, clipping and Adam. What
+    the update cannot go below while its maths stays Appendix B's (``reference_update`` leaves
+    out everything but the networks)."""
     gen = torch.Generator().manual_seed(seed)
     nets = {}
     for name, (n_in, n_out, samples) in shapes.items():

@@ -10,9 +10,10 @@ import openmp  # noqa: F401  (before anything imports torch)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the repository
 
 
-def data_dir(name):
-    """The folder of an experiment's data: results/experiments/<name>/ (made if missing)."""
-    path = os.path.join(ROOT, "results", "experiments", name)
+def data_dir(name, results=os.path.join(ROOT, "results")):
+    """The folder of an experiment's data: <results>/experiments/<name>/ (made if missing); the
+    repository's results/ unless an experiment reads another reproduction's folder."""
+    path = os.path.join(results, "experiments", name)
     os.makedirs(path, exist_ok=True)
     return path
 

@@ -478,3 +478,12 @@ def test_the_claim_compares_the_methods_runs_and_lays_the_map_out_by_sigma_and_v
     assert lines[0] == "| sigma \\ V_max (m/s) | 13 | 18 |"
     assert lines[2].startswith("| 7 | +0.0 [+0.0, +0.0] | +0.0 [+0.0, +0.0] |")
     assert lines[3].startswith("| 16 | +0.0 [+0.0, +0.0] | **-22.5 [")
+    claim.main(str(tmp_path))  # its rows go under the folder it read
+    written = runs.read_csv(tmp_path / "experiments" / "claim" / "claim.csv")
+    assert [r["key"] for r in written if r["comparison"] == "sea state"] == ["0", "4", "5", "7", "8", "10"]
+
+
+def test_the_claim_without_runs_is_a_one_line_error(tmp_path):
+    claim = importlib.import_module("experiments.claim.__main__")
+    with pytest.raises(SystemExit, match="no evaluated harl-ac or dr runs in .*harlac.py reproduce"):
+        claim.main(str(tmp_path))

@@ -26,7 +26,7 @@ import os
 
 from attack import final_attack_rows
 from constants import SEA_STATE_SIGMA
-from experiments import parser
+from experiments import data_dir, parser
 from reproduce import ATTACK_SIGMA
 from runs import read_csv, write_csv
 from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs, permutation_p
@@ -112,7 +112,10 @@ def grid(rows):
 
 
 def main(results="results"):
-    ev, sw, at = eval_rows(results), sweep_rows(results), attack_rows(results)
+    ev = eval_rows(results)
+    if not any(r["n_harl_ac"] or r["n_dr"] for r in ev):
+        raise SystemExit(f"no evaluated harl-ac or dr runs in {results} (`python harlac.py reproduce` makes them)")
+    sw, at = sweep_rows(results), attack_rows(results)
     print("Success in %, mean over seeds; the difference's 95% interval is a percentile bootstrap over "
           "seeds, in bold where it excludes 0 (with few seeds it is too narrow: with 2 a method it spans "
           "little more than the runs themselves); p: the exact two-sided permutation p-value of the "
@@ -127,9 +130,7 @@ def main(results="results"):
               f"p < 0.05 in {p_low}.")
     if at:
         print("\n" + table(at, "wind (attack, sigma 7)"))
-    folder = os.path.join(results, "experiments", "claim")  # results/experiments/claim/ by default
-    os.makedirs(folder, exist_ok=True)
-    path = os.path.join(folder, "claim.csv")
+    path = os.path.join(data_dir("claim", results), "claim.csv")
     write_csv(path, KEYS, ev + sw + at)
     print(f"\nwrote {os.path.relpath(path)}")
 
