@@ -7,7 +7,11 @@ Per-step terms are scaled by the control step dt (DESIGN 10) so that an episode'
 stays in a sane range; one-off terms (magnet, crash, attrition) are not.
 
 The paper gives each term's name, weight and active condition only; the forms below are the
-ones DESIGN 10 fixes (each marked ``Implementation detail`` where it is our choice).
+ones DESIGN 10 fixes (each marked ``Implementation detail`` where it is our choice). The
+one-off terms are weights times an outcome flag, with no function of their own: Team A's
+``magnet_reward`` (the success step) and the kit's ``crash_penalty``, Team B's
+``wind_crash_bonus`` (any crash) and ``wind_attrition`` (a time-out). Through ``zero_sum`` a
+crash pays the wind twice (``wind_crash_pay``).
 
 | symbol              | code name              | units |
 |---------------------|------------------------|-------|
@@ -134,6 +138,12 @@ def wind_misalignment(drone_up, ee_axis):
 def wind_force_penalty(wind_force):
     """Appendix D, wind_force_penalty: -|F_wind|^2, the wind pays for the force it spends."""
     return -np.sum(wind_force**2, axis=-1)
+
+
+def wind_crash_pay(weights=REWARD_WEIGHTS):
+    """What a crash pays Team B: its own ``wind_crash_bonus`` and Team A's ``crash_penalty``,
+    which reaches r_B through ``zero_sum`` (-r_A): 25 + 25 = 50 with the default weights."""
+    return weights.wind_crash_bonus + weights.zero_sum * weights.crash_penalty
 
 
 def team_rewards(s, dt, weights=REWARD_WEIGHTS):

@@ -138,3 +138,22 @@ def test_team_rewards_sums_and_zero_sum(seed):
         else:
             np.testing.assert_allclose(doubled[k], 2 * terms[k], atol=1e-12)
     assert np.all(terms["crash_penalty"] <= 0.0) and np.all(terms["magnet_reward"] >= 0.0)
+
+
+def test_one_off_terms_and_the_winds_crash_pay():
+    """Each outcome moves the team rewards by its one-off weights alone: a success pays Team A
+    magnet_reward (and the wind -magnet_reward through zero_sum); a crash costs Team A
+    crash_penalty and pays the wind wind_crash_pay = wind_crash_bonus + crash_penalty = 50; a
+    time-out pays the wind wind_attrition."""
+    w = rw.REWARD_WEIGHTS
+    base = random_state(np.random.default_rng(0), n=1)
+    none = {**base, "success": np.array([False]), "crash": np.array([False]), "timeout": np.array([False])}
+    r_a0, r_b0, _ = rw.team_rewards(none, 0.02)
+    moved = {}
+    for outcome in ("success", "crash", "timeout"):
+        r_a, r_b, _ = rw.team_rewards({**none, outcome: np.array([True])}, 0.02)
+        moved[outcome] = (float(r_a[0] - r_a0[0]), float(r_b[0] - r_b0[0]))
+    assert moved["success"] == pytest.approx((w.magnet_reward, -w.zero_sum * w.magnet_reward))
+    assert moved["crash"] == pytest.approx((-w.crash_penalty, rw.wind_crash_pay()))
+    assert rw.wind_crash_pay() == w.wind_crash_bonus + w.crash_penalty == 50.0
+    assert moved["timeout"] == pytest.approx((0.0, w.wind_attrition))
