@@ -8,12 +8,18 @@ mode, no display needed), or shows it in PyBullet's GUI at real time.
 A small green sphere marks the goal (``GOAL_ABOVE_EE_M`` above the flange); it has no
 collision shape, so it changes nothing in the physics.
 
+The GIF's comment says what it shows (``play_condition``: run, checkpoint, sea state, episodes,
+seed); ``play`` does not write over a GIF that shows something else, or says nothing, without
+``--overwrite`` (``refuse_replacing``): a GIF has no rows to keep, and a figure of the docs may
+be one.
+
 | name                | meaning                                         | units |
 |---------------------|-------------------------------------------------|-------|
 | ``FRAME_EVERY``     | control steps per GIF frame (2 -> 25 frames/s)  | steps |
 | ``CAMERA``          | distance, yaw, pitch of the camera              | m, deg, deg |
 """
 
+import os
 import time
 
 import numpy as np
@@ -92,12 +98,37 @@ def play(policy, sea_state, episodes=1, seed=0, gui=False, first_success=False):
     return outcomes, frames
 
 
-def write_gif(path, frames, fps=1.0 / (FRAME_EVERY * CONTROL_DT_S)):
-    """An animated GIF of the frames at real time (25 frames/s for FRAME_EVERY = 2)."""
+def play_condition(run_dir, checkpoint_step, sea_state, episodes, seed, first_success):
+    """What a GIF of ``play`` shows, as its comment says it."""
+    kept = "the first success of " if first_success else ""
+    return (f"harlac.py play: {os.path.normpath(run_dir)}, checkpoint {checkpoint_step}, sea state {sea_state}, "
+            f"{kept}{episodes} episode(s), seed {seed}")
+
+
+def gif_condition(path):
+    """A GIF's comment ("" where it has none)."""
+    from PIL import Image
+
+    with Image.open(path) as image:
+        return image.info.get("comment", b"").decode("utf-8", "replace")
+
+
+def refuse_replacing(path, condition):
+    """FileExistsError (one line naming --gif and --overwrite) where ``path`` is a GIF that does
+    not say it shows ``condition``."""
+    if os.path.exists(path) and (shown := gif_condition(path)) != condition:
+        raise FileExistsError(f"{path} shows {shown.removeprefix('harlac.py play: ') or 'something it does not name'}: "
+                              "give another --gif, or --overwrite to replace it.")
+
+
+def write_gif(path, frames, fps=1.0 / (FRAME_EVERY * CONTROL_DT_S), condition=""):
+    """An animated GIF of the frames at real time (25 frames/s for FRAME_EVERY = 2), its comment
+    ``condition`` (``play_condition``)."""
     from PIL import Image
 
     if not frames:
         raise ValueError("no frames to write: no episode was kept (with --first-success: none succeeded).")
     images = [Image.fromarray(f) for f in frames]
-    images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0)
+    images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0,
+                   comment=condition.encode())
     return path
