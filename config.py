@@ -15,13 +15,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-import catch_env as ce
+import task
 from constants import BASELINE_SEA_STATE, SEA_STATE_SIGMA
-from happo import HAPPOConfig, config_from_json
 
 COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "update_threads", "checkpoint_every",
                 "wind_decision_steps")
 OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale")  # a config.json without them: their defaults
+
+
+def default_happo():
+    """Appendix B's HAPPO settings (``happo.HAPPOConfig()``). happo.py loads torch, which the
+    command line's ``--help`` and flag errors do without: it is imported when a run is made."""
+    from happo import HAPPOConfig
+
+    return HAPPOConfig()
 
 
 @dataclass
@@ -72,11 +79,11 @@ class TrainConfig:
     # An option, 1 by default (Table 1's sigma is the cap, DESIGN 7): the ceiling of the
     # bidirectional sigma rule in stages 2-3 as a multiple of the stage's sigma.
     sigma_cap_scale: float = 1.0
-    happo: HAPPOConfig = field(default_factory=HAPPOConfig)
+    happo: "happo.HAPPOConfig" = field(default_factory=default_happo)
 
     def __post_init__(self):
-        if self.method not in ce.METHODS:
-            raise ValueError(f"--method must be one of {', '.join(ce.METHODS)}; got {self.method!r}.")
+        if self.method not in task.METHODS:
+            raise ValueError(f"--method must be one of {', '.join(task.METHODS)}; got {self.method!r}.")
         for name in COUNT_FIELDS:
             if getattr(self, name) < 1:
                 raise ValueError(f"--{name.replace('_', '-')} must be a positive integer; got {getattr(self, name)}.")
@@ -90,6 +97,8 @@ class TrainConfig:
                              f"({self.wind_decision_steps}): the wind agent learns from the decisions whose held "
                              "steps lie within one rollout.")
         if isinstance(self.happo, dict):
+            from happo import config_from_json
+
             self.happo = config_from_json(self.happo)
         if not self.out:
             self.out = os.path.join("runs", f"{self.method}-seed{self.seed}")
@@ -164,16 +173,16 @@ HELP = {
                            "each episode's start) and holds it in between; 1: every step",
 }
 
-EE_VEL_DIM = ce.ARM_OBS["ee_lin_vel"].stop - ce.ARM_OBS["ee_lin_vel"].start
-TEAM_B_AGENTS = {"wind": (ce.WIND_OBS_DIM, ce.WIND_ACT_DIM)}
+EE_VEL_DIM = task.ARM_OBS["ee_lin_vel"].stop - task.ARM_OBS["ee_lin_vel"].start
+TEAM_B_AGENTS = {"wind": (task.WIND_OBS_DIM, task.WIND_ACT_DIM)}
 BASELINE_STAGE, BASELINE_SIGMA = 3, SEA_STATE_SIGMA[BASELINE_SEA_STATE]  # DESIGN 7: DR wind with waves
 CLOCK_DIM = 2  # CatchEnv.episode_clock: elapsed steps / 250, hold counter / 150
 
 
 def team_a_agents(drone_sees_ee_velocity=False):
     """Team A's actors as name -> (input size, action size)."""
-    drone_in = ce.DRONE_OBS_DIM + (EE_VEL_DIM if drone_sees_ee_velocity else 0)
-    return {"drone": (drone_in, ce.DRONE_ACT_DIM), "arm": (ce.ARM_OBS_DIM, ce.ARM_ACT_DIM)}
+    drone_in = task.DRONE_OBS_DIM + (EE_VEL_DIM if drone_sees_ee_velocity else 0)
+    return {"drone": (drone_in, task.DRONE_ACT_DIM), "arm": (task.ARM_OBS_DIM, task.ARM_ACT_DIM)}
 
 
 def actor_inputs(obs, drone_sees_ee_velocity=False):
@@ -188,14 +197,14 @@ def actor_inputs(obs, drone_sees_ee_velocity=False):
     """
     if not drone_sees_ee_velocity:
         return obs
-    drone = np.concatenate([obs["drone"], obs["arm"][..., ce.ARM_OBS["ee_lin_vel"]]], axis=-1)
+    drone = np.concatenate([obs["drone"], obs["arm"][..., task.ARM_OBS["ee_lin_vel"]]], axis=-1)
     return {**obs, "drone": drone}
 
 
 def critic_dims(critic_sees_clock=False):
     """Input sizes of the team critics: 60 and 19 (Sec. 3.1), each + 2 with the clock."""
     extra = CLOCK_DIM if critic_sees_clock else 0
-    return {"A": ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM + extra, "B": ce.WIND_OBS_DIM + extra}
+    return {"A": task.DRONE_OBS_DIM + task.ARM_OBS_DIM + extra, "B": task.WIND_OBS_DIM + extra}
 
 
 def critic_obs(obs, clock=None):

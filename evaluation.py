@@ -8,7 +8,10 @@ stays at U = 0 and the deck does not move: "waves for sigma > 0".
 
 Each of the N envs plays exactly ceil(episodes / N) episodes and only those count, so that
 short episodes (crashes) are not over-represented by stopping at the first ``episodes``
-endings.
+endings (``counted_episodes``).
+
+``eval`` does not write over an eval.csv of other conditions (``refuse_replacing``): the file
+and its ``eval_exposure.csv`` are one evaluation of one checkpoint.
 
 | symbol               | code name            | units |
 |----------------------|----------------------|-------|
@@ -17,12 +20,14 @@ endings.
 """
 
 import math
+import os
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
 import catch_env as ce
+import runs
 from constants import SEA_STATE_SIGMA
 
 EVAL_STAGE = 3  # Table 2: evaluation in the full task (waves on where the wind blows)
@@ -94,10 +99,33 @@ def play_counted(policy, env, episodes, on_step=None, exposure=None, group=None)
             **{f"crash_{name}": causes[k] / total for k, name in enumerate(ce.CRASH_CAUSES) if k}}
 
 
+def counted_episodes(episodes, num_envs):
+    """The episodes ``play_counted`` counts for ``episodes`` asked of ``num_envs`` envs: a whole
+    number per env (eval.csv's ``episodes``)."""
+    return math.ceil(episodes / num_envs) * num_envs
+
+
+def eval_condition(row):
+    """What an eval.csv row measured (a row of the file or one to be written): the sea state, the
+    episodes counted and the checkpoint evaluated."""
+    return f"sea state {row['sea_state']}, {row['episodes']} episodes, checkpoint {row['checkpoint_step']}"
+
+
+def refuse_replacing(out, sea_states, episodes, checkpoint_step):
+    """FileExistsError (one line naming --out and --overwrite) where OUT/eval.csv holds rows of
+    other conditions than ``sea_states`` at ``episodes`` counted episodes of ``checkpoint_step``,
+    or OUT/eval_exposure.csv other sea states; a file of the same conditions may be written again."""
+    rows = [{"sea_state": s, "episodes": episodes, "checkpoint_step": checkpoint_step} for s in sea_states]
+    for name, condition, wanted in (("eval.csv", eval_condition, [eval_condition(r) for r in rows]),
+                                    ("eval_exposure.csv", lambda r: r["group"], [f"sea state {s}" for s in sea_states])):
+        path = os.path.join(out, name)
+        runs.refuse_replacing(path, runs.other_conditions(path, condition, wanted))
+
+
 def evaluate(policy, sea_states, episodes, num_envs=64, seed=0, progress=True, exposure=None):
     """Evaluate a policy at every sea state; returns one row (dict) per sea state."""
     torch.set_num_threads(1)  # batches of N observations: threads only add overhead
-    quota = math.ceil(episodes / num_envs) * num_envs
+    quota = counted_episodes(episodes, num_envs)
     rows = []
     with tqdm(total=quota * len(sea_states), unit="episode", disable=not progress) as bar:
         for s in sea_states:

@@ -6,6 +6,13 @@ states (``evaluation.py``), ``reproduce`` trains and evaluates every method x se
 (``attack.py``), ``sweep`` evaluates over a grid of sigma x V_max (``sweep.py``), ``figures``
 rebuilds every figure (``figures/make_figures.py``) and ``play`` renders a trained policy
 (``replay.py``). Every command has ``--help``.
+
+Results are never silently replaced: ``eval``, ``sweep`` and ``play`` refuse to write over a
+file of other conditions (other sea states, episodes, grid points, runs, checkpoint; a GIF of
+other flags) without ``--overwrite``, in one line naming ``--out`` (``--gif``) and
+``--overwrite``: each of their files is one measurement of one checkpoint, read whole (``runs.py``
+says why they do not merge). ``attack`` keeps the rows of other winds and checkpoints
+(``attack.py``).
 """
 
 import argparse
@@ -14,64 +21,27 @@ import os
 import sys
 
 import openmp  # noqa: F401  (first of the kit's modules: it must precede torch's import)
-import attack
-import catch_env as ce
-import evaluation
-import replay
-import reproduce
-import runs
-import scripted
-import summary
 import sweep
-from config import COUNT_FIELDS, HELP, TrainConfig, default_update_threads, train_config_from_json
+from flags import add_eval_flags, count, fail, non_negative, show_progress
+from config import COUNT_FIELDS, HELP, TrainConfig, default_update_threads
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
-from exposure import Exposure
-from figures import make_figures
-from train import train
+from task import METHODS
 
-
-def count(text):
-    """argparse type of a count: a whole number >= 1 (argparse names the flag in its error)."""
-    value = int_value(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
-    return value
-
-
-def non_negative(text):
-    """argparse type of a seed: a whole number >= 0."""
-    value = int_value(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
-    return value
-
-
-def fail(prog, message):
-    """End a command on an error that is not a misused flag (a missing, corrupt or ill-formed
-    file): one line on stderr naming it, exit status 1."""
-    print(f"harlac.py {prog}: {message}", file=sys.stderr)
-    raise SystemExit(1)
-
-
-def int_value(text):
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-
+# Only light modules above (NumPy at most): the heavy ones (torch through runs, happo and
+# attack; PyBullet through catch_env; matplotlib through the figures) are imported inside the
+# command that needs them, so that --help and a misused flag answer at once.
 
 def parse_train_args(argv):
     parser = argparse.ArgumentParser(prog="harlac.py train", description="Train HARL-AC, DR or Baseline SS4 "
                                      "(Sec. 3.4-4.2). Every flag defaults to the paper's / the kit's run.")
-    defaults = TrainConfig()
     for f in dataclasses.fields(TrainConfig):
         if f.name == "happo":
             continue
         flag = "--" + f.name.replace("_", "-")
-        kind = type(getattr(defaults, f.name))
+        kind = type(f.default)  # every field but happo has a plain default
         kind = count if f.name in COUNT_FIELDS else non_negative if f.name == "seed" else kind
-        extra = {"choices": ce.METHODS} if f.name == "method" else {}
-        shown = "" if f.name in ("out", "update_threads") else f" (default: {getattr(defaults, f.name)})"
+        extra = {"choices": METHODS} if f.name == "method" else {}
+        shown = "" if f.name in ("out", "update_threads") else f" (default: {f.default})"
         if kind is bool:  # --x / --no-x; not given leaves the default (or the run's)
             parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=None,
                                 help=HELP[f.name] + shown)
@@ -82,12 +52,16 @@ def parse_train_args(argv):
                              "its config.json (only --total-steps may change)")
     parser.add_argument("--overwrite", action="store_true",
                         help="start a fresh run in --out even if it holds one (its files are deleted first)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar (the per-iteration lines stay)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar (the per-iteration lines stay); "
+                        "it is drawn only where stderr is a terminal, so a log written to a file has none")
     args = parser.parse_args(argv)
     if args.resume and args.overwrite:
         parser.error("--resume continues a run and --overwrite deletes it: give one of them.")
     given = {k: v for k, v in vars(args).items() if v is not None and k not in ("resume", "no_progress", "overwrite")}
     if args.resume:
+        import runs
+        from config import train_config_from_json
+
         path = os.path.join(args.resume, "config.json")
         if not os.path.exists(os.path.join(args.resume, "checkpoint.pt")) or not os.path.exists(path):
             parser.error(f"--resume {args.resume}: no config.json and checkpoint.pt there to resume from.")
@@ -104,13 +78,13 @@ def parse_train_args(argv):
         saved.update(given)
         saved["out"] = args.resume  # the folder given, wherever the run was started from
         try:
-            return train_config_from_json(saved, path), True, not args.no_progress, False
+            return train_config_from_json(saved, path), True, show_progress(args), False
         except ValueError as e:
             fail("train", f"--resume: {e}")
     if "update_threads" not in given:
         given["update_threads"] = default_update_threads()
     try:
-        return TrainConfig(**given), False, not args.no_progress, args.overwrite
+        return TrainConfig(**given), False, show_progress(args), args.overwrite
     except ValueError as e:
         parser.error(str(e))
 
@@ -118,6 +92,8 @@ def parse_train_args(argv):
 def train_command(argv):
     """`python harlac.py train`: exit status 0 when the budget is reached, 130 when stopped."""
     cfg, resume, progress, overwrite = parse_train_args(argv)
+    from train import train
+
     print(f"torch threads: the rollout {cfg.torch_threads}, the update {cfg.update_threads} "
           "(--torch-threads, --update-threads)")
     try:
@@ -126,14 +102,6 @@ def train_command(argv):
         print(f"harlac.py train: {e}", file=sys.stderr)
         return 1
     return 130 if trainer.stopped else 0
-
-
-def add_eval_flags(parser):
-    """The flags `eval` and `reproduce` share: episodes per sea state and the sea states."""
-    parser.add_argument("--episodes", type=count, default=1024, help="eval episodes per sea state (default 1024)")
-    parser.add_argument("--sea-states", type=int, nargs="+", default=sorted(SEA_STATE_SIGMA),
-                        choices=sorted(SEA_STATE_SIGMA), metavar="S",
-                        help="sea states to evaluate, of 0 4 5 7 8 10 (default: all)")
 
 
 def eval_command(argv):
@@ -149,10 +117,18 @@ def eval_command(argv):
                         help="the run's learned Team A, or the classical scripted controller")
     parser.add_argument("--out", default=None, help="where eval.csv goes (default: RUN_DIR; for "
                         "--policy scripted without RUN_DIR: results/scripted)")
+    parser.add_argument("--overwrite", action="store_true", help="write over an eval.csv of other sea states, "
+                        "episodes or checkpoint (without it, eval refuses; the same conditions are written again)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    import evaluation
+    import runs
+    from exposure import Exposure
+
     if args.policy == "scripted":
-        policy, out = scripted.scripted_policy, args.out or args.run_dir or os.path.join("results", "scripted")
+        from scripted import scripted_policy
+
+        policy, out = scripted_policy, args.out or args.run_dir or os.path.join("results", "scripted")
     else:
         if not args.run_dir:
             parser.error("RUN_DIR is needed to evaluate a learned policy.")
@@ -161,11 +137,18 @@ def eval_command(argv):
         except (FileNotFoundError, ValueError) as e:
             fail("eval", str(e))
         out = args.out or args.run_dir
+    step = getattr(policy, "env_step", "scripted")  # which policy: reproduce re-evaluates a run trained further
+    if not args.overwrite:
+        try:
+            evaluation.refuse_replacing(out, args.sea_states, evaluation.counted_episodes(args.episodes, args.num_envs),
+                                        step)
+        except FileExistsError as e:
+            fail("eval", str(e))
     exposure = Exposure(CONTROL_DT_S)
     rows = evaluation.evaluate(policy, args.sea_states, args.episodes, args.num_envs, args.seed,
-                               progress=not args.no_progress, exposure=exposure)
-    for r in rows:  # which policy was evaluated: reproduce re-evaluates a run trained further
-        r["checkpoint_step"] = getattr(policy, "env_step", "scripted")
+                               progress=show_progress(args), exposure=exposure)
+    for r in rows:
+        r["checkpoint_step"] = step
     os.makedirs(out, exist_ok=True)
     runs.write_csv(os.path.join(out, "eval.csv"), evaluation.EVAL_KEYS, rows)
     exposure.write_csv(os.path.join(out, "eval_exposure.csv"))
@@ -175,86 +158,10 @@ def eval_command(argv):
 
 
 def reproduce_command(argv):
-    """`python harlac.py reproduce`: Sec. 5 comparison, every method x seed, then summary.csv."""
-    parser = argparse.ArgumentParser(prog="harlac.py reproduce", description="Train, evaluate, attack and sweep "
-                                     "every method x seed (each job ordinary train / eval / attack / sweep commands, "
-                                     "in worker processes), then write OUT/summary.csv and OUT/sweep.csv: median, "
-                                     "mean and 95% CI over seeds (percentile "
-                                     "bootstrap for the rates, Student t for the stage-transition steps) beside the "
-                                     "paper's numbers. Finished jobs are skipped: rerun it to continue, or run the "
-                                     "jobs elsewhere with --list-jobs.")
-    parser.add_argument("--methods", nargs="+", choices=ce.METHODS, default=list(ce.METHODS),
-                        help="methods to train (default: all three)")
-    parser.add_argument("--seeds", type=count, default=5, help="seeds 0..K-1 per method (default 5)")
-    parser.add_argument("--workers", type=count, default=2,
-                        help="jobs run at once; one core each (default 2; --list-jobs leaves it to you)")
-    parser.add_argument("--total-steps", type=count, default=TrainConfig.total_steps,
-                        help=f"training budget per run (default {TrainConfig.total_steps:,}, as `train`)")
-    add_eval_flags(parser)
-    parser.add_argument("--num-envs", type=count, default=TrainConfig.num_envs,
-                        help=f"scenes per run, for new runs and eval (default {TrainConfig.num_envs})")
-    parser.add_argument("--out", default="results", help="folder of the run folders <method>-seed<k> "
-                        "and summary.csv (default results)")
-    parser.add_argument("--critic-sees-clock", action=argparse.BooleanOptionalAction, default=True,
-                        help="the runs' critics read the episode clock, as `train` does by default; "
-                             "--no-critic-sees-clock trains (and accepts) runs with the paper's 60-D and 19-D "
-                             "critics (default: True)")
-    parser.add_argument("--parts", nargs="+", choices=reproduce.PARTS, default=list(reproduce.PARTS),
-                        help="what each job runs, in this order: train, eval at --sea-states, attack of the final "
-                             f"Team A at sigma {reproduce.ATTACK_SIGMA:g}, sweep over sigma x V_max (default: all)")
-    parser.add_argument("--attack-steps", type=count, default=attack.FRESH_STEPS,
-                        help=f"env steps of the attack's fresh wind (default {attack.FRESH_STEPS:,})")
-    parser.add_argument("--attack-episodes", type=count, default=attack.ATTACK_EPISODES,
-                        help=f"attack episodes per wind (default {attack.ATTACK_EPISODES})")
-    parser.add_argument("--sweep-episodes", type=count, default=sweep.SWEEP_EPISODES,
-                        help=f"sweep episodes per grid point (default {sweep.SWEEP_EPISODES})")
-    parser.add_argument("--summarize-only", action="store_true",
-                        help="run nothing; aggregate the run folders that exist into summary.csv (those trained "
-                             "to --total-steps and evaluated with --episodes at --sea-states; the attack rows of "
-                             "those attacked as --parts says) and their sweep.csv files into OUT/sweep.csv")
-    parser.add_argument("--markdown", action="store_true",
-                        help="with --summarize-only: print the summary as Markdown tables (as RESULTS.md shows them)")
-    parser.add_argument("--list-jobs", action="store_true",
-                        help="run nothing; print each job these flags would run as one shell line (train && eval "
-                             "&& attack && sweep of one method x seed, to run from the repository root), e.g. for "
-                             "`parallel` or a SLURM array; finished jobs are not listed and a partly trained one is listed with "
-                             "what it still needs (train --resume), so list again after an interruption; "
-                             "then --summarize-only with the same flags")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
-    if args.markdown and not args.summarize_only:
-        parser.error("--markdown goes with --summarize-only.")
-    if args.list_jobs and args.summarize_only:
-        parser.error("--list-jobs and --summarize-only both run nothing: give one of them.")
-    try:
-        job = reproduce.JobParts(tuple(args.parts), args.attack_steps, args.attack_episodes, args.sweep_episodes)
-    except ValueError as e:
-        parser.error(str(e))
-    if args.list_jobs:
-        try:
-            lines, jobs = reproduce.list_jobs(args.methods, args.seeds, args.total_steps, args.episodes,
-                                              args.sea_states, args.out, args.num_envs, args.critic_sees_clock, job)
-        except ValueError as e:
-            print(f"harlac.py reproduce: {e}", file=sys.stderr)
-            return 1
-        for line in lines:
-            print(line)
-        print(f"{len(lines)} of {jobs} jobs listed ({jobs - len(lines)} finished already); when they are done: "
-              "`python harlac.py reproduce --summarize-only` with the same flags", file=sys.stderr)
-        return 0
-    if args.summarize_only:
-        rows = reproduce.write_summary(args.out, args.methods, args.seeds, args.sea_states, args.total_steps,
-                                       args.episodes, job)
-        print(summary.summary_markdown(rows) if args.markdown else summary.format_summary(rows))
-        return 0
-    try:
-        reproduce.reproduce(args.methods, args.seeds, args.workers, args.total_steps, args.episodes,
-                            args.sea_states, args.out, args.num_envs, progress=not args.no_progress,
-                            critic_sees_clock=args.critic_sees_clock, job=job)
-    except (RuntimeError, ValueError) as e:
-        print(f"harlac.py reproduce: {e}", file=sys.stderr)
-        return 1
-    return 0
+    """`python harlac.py reproduce`: Sec. 5 comparison, every method x seed (``reproduce.command``)."""
+    import reproduce  # it loads torch (through attack.py, whose defaults name two flags)
+
+    return reproduce.command(argv)
 
 
 def figures_command(argv):
@@ -270,6 +177,8 @@ def figures_command(argv):
     parser.add_argument("--attack", nargs="+", default=None, metavar="RUN_DIR",
                         help="run folders whose attack.csv draws attack.png (default: those under --results)")
     args = parser.parse_args(argv)
+    from figures import make_figures
+
     try:
         paths = make_figures.make_all(args.results, args.out, args.sweep, args.attack)
     except make_figures.MissingResults as e:
@@ -293,11 +202,24 @@ def play_command(argv):
     parser.add_argument("--first-success", action="store_true",
                         help="keep only the frames of the first successful episode (of --episodes at most)")
     parser.add_argument("--gui", action="store_true", help="show PyBullet's GUI at real time instead of a GIF")
+    parser.add_argument("--overwrite", action="store_true", help="write over a GIF that shows something else "
+                        "(without it, play refuses; a GIF of the same run and flags is written again)")
     args = parser.parse_args(argv)
+    import replay
+    import runs
+
     try:
         policy = runs.load_policy(args.run_dir)
     except (FileNotFoundError, ValueError) as e:
         fail("play", str(e))
+    gif = args.gif or os.path.join(args.run_dir, "play.gif")
+    condition = replay.play_condition(args.run_dir, policy.env_step, args.sea_state, args.episodes, args.seed,
+                                      args.first_success)
+    if not (args.gui or args.overwrite):
+        try:
+            replay.refuse_replacing(gif, condition)
+        except FileExistsError as e:
+            fail("play", str(e))
     outcomes, frames = replay.play(policy, args.sea_state, args.episodes, args.seed, args.gui, args.first_success)
     for k, (outcome, length) in enumerate(outcomes):
         print(f"episode {k}: {outcome} after {length} steps ({length * CONTROL_DT_S:.2f} s)")
@@ -306,13 +228,16 @@ def play_command(argv):
     if not frames:
         print("no successful episode to keep; try more --episodes or another --seed", file=sys.stderr)
         return 1
-    path = replay.write_gif(args.gif or os.path.join(args.run_dir, "play.gif"), frames)
+    path = replay.write_gif(gif, frames, condition=condition)
     print(f"wrote {path}: {len(frames)} frames")
     return 0
 
 
 def attack_command(argv):
     """`python harlac.py attack RUN_DIR`: how far each wind lowers a frozen Team A -> attack.csv."""
+    import attack  # its defaults name the flags (torch: --help takes a few seconds here)
+    import evaluation
+
     parser = argparse.ArgumentParser(prog="harlac.py attack", description="Play a run's Team A (mean actions) in "
                                      "stage 3 at one sigma against the zero, DR, push-away and push-along-velocity "
                                      "winds, the run's own learned wind and a fresh wind agent trained against it "
@@ -366,15 +291,19 @@ def sweep_command(argv):
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
     parser.add_argument("--out", default=os.path.join("results", "sweep.csv"),
                         help="the CSV to write, row by row (default results/sweep.csv, where `figures` looks)")
+    parser.add_argument("--overwrite", action="store_true", help="write over a CSV of other runs, grid points, "
+                        "episodes or checkpoints (without it, sweep refuses; the same conditions are written again)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     if min(args.sigma) < 0 or min(args.v_max) <= 0:
         parser.error("argument --sigma / --v-max: sigmas must be >= 0 and caps > 0")
-    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     try:
+        if not args.overwrite:
+            sweep.refuse_replacing(args.out, args.run_dirs, args.sigma, args.v_max, args.episodes, args.num_envs)
+        os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
         rows = sweep.sweep(args.run_dirs, args.sigma, args.v_max, args.episodes, args.num_envs, args.seed,
-                           not args.no_progress, args.out)
-    except (FileNotFoundError, ValueError) as e:
+                           show_progress(args), args.out)
+    except (FileExistsError, FileNotFoundError, ValueError) as e:
         fail("sweep", str(e))
     print(f"wrote {args.out}: {len(rows)} rows")
     return 0

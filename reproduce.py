@@ -8,6 +8,7 @@ for other machines. A rerun skips what is finished (the checkpoint has reached t
 budget; eval.csv, attack.csv and sweep.csv cover that checkpoint as asked) and resumes what
 is not, so an interrupted reproduction continues where it stopped. Then ``summary.py``
 aggregates the run folders into ``summary.csv`` and the runs' sweeps into one ``sweep.csv``.
+``command`` is ``harlac.py reproduce`` itself: its flags and what each mode runs.
 
 | job part | command                                   | done when (for the run's final checkpoint) |
 |----------|-------------------------------------------|--------------------------------------------|
@@ -84,7 +85,9 @@ class JobParts:
 def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=64, critic_sees_clock=True,
                  job=JobParts()):
     """The ``harlac.py`` commands still needed for one method x seed (maybe none). A part
-    after ``train`` reruns when the run trains further (its outputs name the checkpoint step)."""
+    after ``train`` reruns when the run trains further (its outputs name the checkpoint step);
+    ``eval`` and ``sweep`` then replace the run's eval.csv and sweep.csv (``--overwrite``: the
+    job's own files, of an older checkpoint or other settings), ``attack`` keeps its rule."""
     run, cmds = run_dir(out, method, seed), []
     check_run_config(run, method, seed, num_envs, critic_sees_clock)
     steps = trained_steps(run)
@@ -97,8 +100,8 @@ def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=
                          "--out", run, "--overwrite", "--no-progress"])  # one core a worker
     trained = not cmds  # the parts below evaluate the checkpoint of total_steps, not today's
     if "eval" in job.parts and not (trained and eval_covers(run, steps, sea_states, episodes)):
-        cmds.append(["eval", run, "--episodes", str(episodes), "--num-envs", str(num_envs), "--no-progress",
-                     "--sea-states", *map(str, sea_states)])
+        cmds.append(["eval", run, "--episodes", str(episodes), "--num-envs", str(num_envs), "--overwrite",
+                     "--no-progress", "--sea-states", *map(str, sea_states)])
     if "attack" in job.parts and not (trained and attack_covers(run, steps, ATTACK_SIGMA, job.attack_episodes,
                                                                 job.attack_steps)):
         cmds.append(["attack", run, "--sigma", str(ATTACK_SIGMA), "--steps", str(job.attack_steps), "--episodes",
@@ -106,7 +109,7 @@ def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=
     if "sweep" in job.parts and not (trained and sweep_covers(run, steps, SWEEP_SIGMAS, SWEEP_V_MAX,
                                                               job.sweep_episodes)):
         cmds.append(["sweep", run, "--episodes", str(job.sweep_episodes), "--num-envs", str(num_envs),
-                     "--out", os.path.join(run, "sweep.csv"), "--no-progress"])
+                     "--out", os.path.join(run, "sweep.csv"), "--overwrite", "--no-progress"])
     return cmds
 
 
@@ -212,3 +215,93 @@ def write_summary(out, methods, seeds, sea_states, total_steps, episodes, job=Jo
     if "sweep" in job.parts:
         merge_sweeps(out, methods, seeds, os.path.join(out, "sweep.csv"))
     return rows
+
+
+# ----------------------------------------------------------------- the command line
+def command(argv):
+    """`python harlac.py reproduce`: Sec. 5 comparison, every method x seed, then summary.csv."""
+    import argparse
+
+    from flags import add_eval_flags, count, show_progress
+    from task import METHODS
+    parser = argparse.ArgumentParser(prog="harlac.py reproduce", description="Train, evaluate, attack and sweep "
+                                     "every method x seed (each job ordinary train / eval / attack / sweep commands, "
+                                     "in worker processes), then write OUT/summary.csv and OUT/sweep.csv: median, "
+                                     "mean and 95% CI over seeds (percentile "
+                                     "bootstrap for the rates, Student t for the stage-transition steps) beside the "
+                                     "paper's numbers. Finished jobs are skipped: rerun it to continue, or run the "
+                                     "jobs elsewhere with --list-jobs.")
+    parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS),
+                        help="methods to train (default: all three)")
+    parser.add_argument("--seeds", type=count, default=5, help="seeds 0..K-1 per method (default 5)")
+    parser.add_argument("--workers", type=count, default=2,
+                        help="jobs run at once; one core each (default 2; --list-jobs leaves it to you)")
+    parser.add_argument("--total-steps", type=count, default=TrainConfig.total_steps,
+                        help=f"training budget per run (default {TrainConfig.total_steps:,}, as `train`)")
+    add_eval_flags(parser)
+    parser.add_argument("--num-envs", type=count, default=TrainConfig.num_envs,
+                        help=f"scenes per run, for new runs and eval (default {TrainConfig.num_envs})")
+    parser.add_argument("--out", default="results", help="folder of the run folders <method>-seed<k> "
+                        "and summary.csv (default results)")
+    parser.add_argument("--critic-sees-clock", action=argparse.BooleanOptionalAction, default=True,
+                        help="the runs' critics read the episode clock, as `train` does by default; "
+                             "--no-critic-sees-clock trains (and accepts) runs with the paper's 60-D and 19-D "
+                             "critics (default: True)")
+    parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(PARTS),
+                        help="what each job runs, in this order: train, eval at --sea-states, attack of the final "
+                             f"Team A at sigma {ATTACK_SIGMA:g}, sweep over sigma x V_max (default: all)")
+    parser.add_argument("--attack-steps", type=count, default=FRESH_STEPS,
+                        help=f"env steps of the attack's fresh wind (default {FRESH_STEPS:,})")
+    parser.add_argument("--attack-episodes", type=count, default=ATTACK_EPISODES,
+                        help=f"attack episodes per wind (default {ATTACK_EPISODES})")
+    parser.add_argument("--sweep-episodes", type=count, default=SWEEP_EPISODES,
+                        help=f"sweep episodes per grid point (default {SWEEP_EPISODES})")
+    parser.add_argument("--summarize-only", action="store_true",
+                        help="run nothing; aggregate the run folders that exist into summary.csv (those trained "
+                             "to --total-steps and evaluated with --episodes at --sea-states; the attack rows of "
+                             "those attacked as --parts says) and their sweep.csv files into OUT/sweep.csv")
+    parser.add_argument("--markdown", action="store_true",
+                        help="with --summarize-only: print the summary as Markdown tables (as RESULTS.md shows them)")
+    parser.add_argument("--list-jobs", action="store_true",
+                        help="run nothing; print each job these flags would run as one shell line (train && eval "
+                             "&& attack && sweep of one method x seed, to run from the repository root), e.g. for "
+                             "`parallel` or a SLURM array; finished jobs are not listed and a partly trained one is listed with "
+                             "what it still needs (train --resume), so list again after an interruption; "
+                             "then --summarize-only with the same flags")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    if args.markdown and not args.summarize_only:
+        parser.error("--markdown goes with --summarize-only.")
+    if args.list_jobs and args.summarize_only:
+        parser.error("--list-jobs and --summarize-only both run nothing: give one of them.")
+    try:
+        job = JobParts(tuple(args.parts), args.attack_steps, args.attack_episodes, args.sweep_episodes)
+    except ValueError as e:
+        parser.error(str(e))
+    if args.list_jobs:
+        try:
+            lines, jobs = list_jobs(args.methods, args.seeds, args.total_steps, args.episodes,
+                                              args.sea_states, args.out, args.num_envs, args.critic_sees_clock, job)
+        except ValueError as e:
+            print(f"harlac.py reproduce: {e}", file=sys.stderr)
+            return 1
+        for line in lines:
+            print(line)
+        print(f"{len(lines)} of {jobs} jobs listed ({jobs - len(lines)} finished already); when they are done: "
+              "`python harlac.py reproduce --summarize-only` with the same flags", file=sys.stderr)
+        return 0
+    if args.summarize_only:
+        import summary
+
+        rows = write_summary(args.out, args.methods, args.seeds, args.sea_states, args.total_steps,
+                                       args.episodes, job)
+        print(summary.summary_markdown(rows) if args.markdown else summary.format_summary(rows))
+        return 0
+    try:
+        reproduce(args.methods, args.seeds, args.workers, args.total_steps, args.episodes,
+                            args.sea_states, args.out, args.num_envs, progress=show_progress(args),
+                            critic_sees_clock=args.critic_sees_clock, job=job)
+    except (RuntimeError, ValueError) as e:
+        print(f"harlac.py reproduce: {e}", file=sys.stderr)
+        return 1
+    return 0

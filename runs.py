@@ -12,6 +12,15 @@ figures read it. What it holds:
 | ``checkpoint.pt``            | ``train``             | while unfinished: everything ``--resume`` needs; once finished: the policy only |
 | ``checkpoint_stage<k>_step<n>.pt`` | ``train``       | the policy as it entered stage k (policy only) |
 | ``eval.csv``, ``eval_exposure.csv`` | ``eval``       | Sec. 4.3 rates per sea state |
+| ``sweep.csv``                | ``sweep``             | rates over the sigma x V_max grid |
+
+Results are never silently replaced: ``eval``, ``sweep`` and ``play`` refuse to write over a
+file that holds results of other conditions than the ones they would write again (other sea
+states, episodes, grid points, runs or checkpoint) unless given ``--overwrite``
+(``other_conditions``, ``refuse_replacing``). They refuse rather than merge because each of
+their files is one measurement of one checkpoint: ``eval_exposure.csv``'s histograms cannot be
+split by checkpoint, and a figure or a summary reading the file counts every row in it.
+
 
 A finished run keeps a policy-only checkpoint (``policy_only``): the actors, critics and
 their normalisers, the curriculum and the counters, without the optimisers' state, which
@@ -73,6 +82,24 @@ def truncate_csv(path, keep):
             writer.writeheader()
             writer.writerows(kept)
     return kept
+
+
+def other_conditions(path, condition, wanted):
+    """The conditions (``condition(row)``, a short text) of the rows of the CSV at ``path`` that
+    are not among ``wanted``: what writing ``wanted`` in its place would lose (none where the file
+    is missing)."""
+    if not os.path.exists(path):
+        return []
+    return sorted({condition(r) for r in read_csv(path)} - set(wanted))
+
+
+def refuse_replacing(path, lost, flag="--out"):
+    """A one-line FileExistsError naming ``flag`` and --overwrite where ``lost`` (of
+    ``other_conditions``) holds anything."""
+    if lost:
+        more = f" and {len(lost) - 1} more" if len(lost) > 1 else ""
+        raise FileExistsError(f"{path} holds results of other conditions ({lost[0]}{more}): give another {flag}, "
+                              "or --overwrite to replace it.")
 
 
 def read_csv(path):

@@ -5,7 +5,12 @@ V_max of 13 m/s the wind sits at that clamp most of the time from sea state 7 on
 states 7, 8 and 10 are nearly one condition. ``python harlac.py sweep RUN_DIR...`` evaluates
 each run's Team A (mean actions) in the evaluation conditions (stage 3, the DR wind, waves on,
 the same seeds for every run) at every (sigma, V_max) of the grid, into ``sweep.csv``; ``python
-harlac.py figures`` draws ``figures/robustness.png`` from it.
+harlac.py figures`` draws ``figures/robustness.png`` from it. A sweep.csv that holds rows of
+other conditions (runs, grid points, episodes or checkpoints) is not written over without
+``--overwrite`` (``refuse_replacing``): ``figures`` and the summary count every row in it.
+
+torch and PyBullet (through ``runs`` and ``evaluation``) are imported where they are used, so
+that the command line reads the grid's defaults below without them.
 
 | symbol   | code name     | units |
 |----------|---------------|-------|
@@ -14,14 +19,9 @@ harlac.py figures`` draws ``figures/robustness.png`` from it.
 """
 
 import dataclasses
-import math
 import os
 
-from tqdm import tqdm
-
-import runs
 from constants import SEA_STATE_SIGMA
-from evaluation import EVAL_STAGE, play_in_stage3
 from wind import WIND
 
 SWEEP_SIGMAS = tuple(SEA_STATE_SIGMA[s] for s in (4, 5, 7, 8, 10))  # 4, 7, 16, 25, 40 m/s
@@ -32,6 +32,8 @@ SWEEP_KEYS = ("run", "method", "seed", "sigma", "v_max", "episodes", "success", 
 
 def wind_with_cap(v_max):
     """The kit's wind constants with stage 3's V_max replaced."""
+    from evaluation import EVAL_STAGE
+
     caps = list(WIND.v_max_mps)
     caps[EVAL_STAGE] = float(v_max)
     return dataclasses.replace(WIND, v_max_mps=tuple(caps))
@@ -39,6 +41,9 @@ def wind_with_cap(v_max):
 
 def sweep_run(run_dir, sigmas, v_maxes, episodes, num_envs=64, seed=0, on_step=None):
     """One run's rows: its Team A at every (sigma, V_max), DR wind, stage 3."""
+    import runs
+    from evaluation import play_in_stage3
+
     cfg, policy = runs.read_config(run_dir), runs.load_policy(run_dir)
     rows = []
     for sigma in sigmas:
@@ -54,16 +59,42 @@ def sweep_run(run_dir, sigmas, v_maxes, episodes, num_envs=64, seed=0, on_step=N
 def sweep_covers(run_dir, steps, sigmas, v_maxes, episodes, path=None):
     """Whether ``path`` (default RUN_DIR/sweep.csv) holds the run's checkpoint of ``steps`` env
     steps at every (sigma, V_max) of the grid with at least ``episodes`` each."""
+    import runs
+
     return runs.csv_covers(path or os.path.join(run_dir, "sweep.csv"), steps,
                            lambda r: (float(r["sigma"]), float(r["v_max"])),
                            [(float(s), float(v)) for s in sigmas for v in v_maxes], episodes)
+
+
+def sweep_condition(row):
+    """What a sweep.csv row measured (a row of the file or one to be written)."""
+    return (f"{os.path.normpath(row['run'])} at sigma {float(row['sigma']):g}, V_max {float(row['v_max']):g}, "
+            f"{row['episodes']} episodes, checkpoint {row['checkpoint_step']}")
+
+
+def refuse_replacing(out_csv, run_dirs, sigmas, v_maxes, episodes, num_envs):
+    """FileExistsError (one line naming --out and --overwrite) where ``out_csv`` holds rows of
+    other conditions than this sweep's; a file of the same conditions may be written again."""
+    import runs
+    from evaluation import counted_episodes
+
+    counted = counted_episodes(episodes, num_envs)
+    wanted = [sweep_condition({"run": run, "sigma": s, "v_max": v, "episodes": counted,
+                               "checkpoint_step": runs.trained_steps(run)})
+              for run in run_dirs for s in sigmas for v in v_maxes]
+    runs.refuse_replacing(out_csv, runs.other_conditions(out_csv, sweep_condition, wanted))
 
 
 def sweep(run_dirs, sigmas=SWEEP_SIGMAS, v_maxes=SWEEP_V_MAX, episodes=SWEEP_EPISODES, num_envs=64, seed=0, progress=True,
           out_csv=None):
     """Every run's rows, in order (``sweep_run``), with one progress bar over all episodes;
     with ``out_csv``, the rows so far are written after each run (a Ctrl-C keeps them)."""
-    quota = math.ceil(episodes / num_envs) * num_envs
+    from tqdm import tqdm
+
+    import runs
+    from evaluation import counted_episodes
+
+    quota = counted_episodes(episodes, num_envs)
     rows = []
     with tqdm(total=quota * len(sigmas) * len(v_maxes) * len(run_dirs), unit="episode", disable=not progress) as bar:
         for run in run_dirs:

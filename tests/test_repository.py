@@ -93,6 +93,25 @@ def test_the_command_line_answers_help_in_a_fresh_process():
     assert done.returncode == 0 and "train" in done.stdout and "reproduce" in done.stdout, done.stderr[-300:]
 
 
+def test_help_and_flag_errors_load_neither_torch_nor_pybullet_nor_matplotlib():
+    """`--help` of the command line and of its subcommands but attack and reproduce (whose flags'
+    defaults live in attack.py, which loads torch), and a misused flag, import none of the heavy
+    modules: they are imported inside the subcommand that needs them."""
+    probe = ("import sys\n"
+             "import harlac\n"
+             "for argv in ([], ['--help'], ['train', '--help'], ['eval', '--help'], ['sweep', '--help'],\n"
+             "             ['play', '--help'], ['figures', '--help'], ['train', '--num-envs', '0'],\n"
+             "             ['eval', 'x', '--sea-states', '6'], ['sweep', 'x', '--sigma', '-1']):\n"
+             "    try:\n"
+             "        harlac.main(argv)\n"
+             "    except SystemExit:\n"
+             "        pass\n"
+             "print(sorted(m for m in ('torch', 'pybullet', 'matplotlib') if m in sys.modules))\n")
+    done = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-300:]
+    assert done.stdout.strip().splitlines()[-1] == "[]"
+
+
 # ----------------------------------------------------------------- links
 def anchors(path):
     """The anchors GitHub gives the headings of a markdown file: lower case, punctuation

@@ -349,7 +349,7 @@ def test_listed_jobs_are_the_jobs_reproduce_runs(tmp_path, monkeypatch, capsys):
     assert list(jobs) == [str(tmp_path / r) for r in ("harl-ac-seed0", "harl-ac-seed1", "dr-seed1")]
     assert listed[1].startswith(f"python harlac.py train --resume {tmp_path / 'harl-ac-seed1'} --total-steps 64")
     assert " && python harlac.py eval " in listed[0] and "--no-critic-sees-clock" in listed[0]
-    assert "--episodes 4 --num-envs 4 --no-progress --sea-states 0 4" in listed[2]
+    assert "--episodes 4 --num-envs 4 --overwrite --no-progress --sea-states 0 4" in listed[2]
 
 
 def test_listed_jobs_of_a_relative_out_run_from_the_repository_root(tmp_path, monkeypatch):
@@ -422,7 +422,7 @@ def test_a_job_attacks_and_sweeps_the_final_team_a_once(tmp_path):
     assert cmds == [["attack", str(run), "--sigma", "7.0", "--steps", "2000000", "--episodes", "512", "--num-envs",
                      "4", "--no-progress"],
                     ["sweep", str(run), "--episodes", "256", "--num-envs", "4", "--out", str(run / "sweep.csv"),
-                     "--no-progress"]]
+                     "--overwrite", "--no-progress"]]
     fake_attack_and_sweep(run, 512, "dr")
     assert reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4) == []
     assert [c[0] for c in reproduce.job_commands(str(tmp_path), "dr", 0, 1024, 4, [0], 4)] == [

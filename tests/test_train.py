@@ -387,7 +387,8 @@ def test_a_new_run_takes_two_update_threads_where_it_may_use_two_cpus(tmp_path, 
 @pytest.mark.parametrize("entry", ["harlac", "experiments.same_rows.__main__"])
 def test_openmp_threads_wait_passively_once_torch_loads(entry):
     """The command line and the experiments set OMP_WAIT_POLICY=PASSIVE before torch is first
-    imported (OpenMP reads it then)."""
+    imported (OpenMP reads it then), whether they import torch themselves or a command does later
+    (the command line imports it inside the subcommands)."""
     probe = ("import os, sys\n"
              "seen = []\n"
              "class Watch:\n"
@@ -396,7 +397,8 @@ def test_openmp_threads_wait_passively_once_torch_loads(entry):
              "            seen.append(os.environ.get('OMP_WAIT_POLICY'))\n"
              "sys.meta_path.insert(0, Watch())\n"
              f"import {entry}\n"
-             "print(seen[0] if seen else 'torch not imported')\n")
+             "import torch\n"
+             "print(seen[0])\n")
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
     done = subprocess.run([sys.executable, "-c", probe], cwd=root, env=env, capture_output=True, text=True,
