@@ -57,3 +57,22 @@ def test_index_covers_every_equation_algorithm_and_table_of_the_paper():
     for ref in ("eq. sea state", "eq. PM spectrum", "eq. EMA", "eq. bidirectional sigma", "Alg. 1", "Table 1",
                 "Table 2", "Table 3", "Table 4", "Fig. 1", "Fig. 2", "Fig. 3"):
         assert ref in papers, f"{ref} has no row in the equation index"
+
+
+def test_the_index_names_every_reward_function_and_term():
+    """Every public function of rewards.py and every weighted term of RewardWeights (the kit's
+    crash_penalty marked as its own) appears in the equation index's code column."""
+    import inspect
+
+    import rewards
+
+    rows = index_rows()
+    named = {n for r in rows for n in re.findall(r"`([\w.]+)`", r[2])}
+    functions = {f"rewards.{name}" for name, f in inspect.getmembers(rewards, inspect.isfunction)
+                 if f.__module__ == "rewards" and not name.startswith("_")}
+    terms = {f"rewards.RewardWeights.{t}" for t in rewards.TEAM_A_TERMS + rewards.TEAM_B_TERMS}
+    terms = {t for t in terms if t.split(".")[-1] not in {n.split(".")[-1] for n in functions}}
+    assert functions <= named, f"not in the index: {sorted(functions - named)}"
+    assert terms <= named, f"not in the index: {sorted(terms - named)}"
+    own = [r for r in rows if "`rewards.RewardWeights.crash_penalty`" in r[2]]
+    assert own and "the kit's own" in own[0][0]
