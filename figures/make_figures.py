@@ -135,13 +135,14 @@ def ci_band(values):
 
 def fig2_training(runs, out):
     """Fig. 2a-c: training success / crash / timeout over env steps, mean and 95% bootstrap
-    CI over seeds, with the mean (line) and 95% Student t CI (band) of each kept stage transition."""
+    CI over seeds, with the mean (line) and 95% Student t CI (band) of each kept stage transition,
+    each labelled in panel (b). Baseline SS4 is not drawn (it has no stages): the title says so."""
     curves = training_curves({m: r for m, r in runs.items() if m in ("harl-ac", "dr")})
     if not curves:
         raise MissingResults("Fig. 2 needs harl-ac or dr run folders.")
-    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 9.6), sharex=True)
     x_max = max(grid[-1] for grid, _ in curves.values()) / 1e6
-    for method, (grid, rates) in curves.items():
+    for i, (method, (grid, rates)) in enumerate(curves.items()):
         x = grid / 1e6
         stats = ci_band(rates)  # (M, 3 metrics, mean/lo/hi)
         trans = [final_transition_steps(read_needed_csv(os.path.join(r, "transitions.csv"), made_by_train(r)))
@@ -152,22 +153,30 @@ def fig2_training(runs, out):
                     label=f"{LABELS[method]}, {len(runs[method])} seed(s); transitions kept by "
                           f"{'/'.join(map(str, kept))} of them")
             ax.fill_between(x, stats[:, j, 1], stats[:, j, 2], color=COLORS[method], alpha=0.2, lw=0)
-            for k in range(3):
-                mean, lo, hi = mean_ci([t[k] for t in trans])
-                if np.isfinite(mean):
-                    ax.axvline(mean / 1e6, color=COLORS[method], lw=1.5)
-                    if np.isfinite(lo):
-                        ax.axvspan(lo / 1e6, hi / 1e6, color=COLORS[method], alpha=0.1, lw=0)
+        for k in range(3):
+            mean, lo, hi = mean_ci([t[k] for t in trans])
+            if not np.isfinite(mean):
+                continue
+            for ax in axes:
+                ax.axvline(mean / 1e6, color=COLORS[method], lw=1.5)
+                if np.isfinite(lo):
+                    ax.axvspan(lo / 1e6, hi / 1e6, color=COLORS[method], alpha=0.1, lw=0)
+            # labels one under another (0->1 of both methods lie near 4 M): where the crash rates are low
+            axes[1].text(mean / 1e6 + 0.08, 0.93 - 0.1 * (3 * i + k), f"{method.upper()} {k}\u2192{k + 1}: "
+                         f"{mean / 1e6:.2f} M", color=COLORS[method], fontsize=8, va="center",
+                         bbox=dict(fc="white", ec=COLORS[method], lw=0.6, pad=1.5))
     for ax, metric, better in zip(axes, METRICS, ("higher", "lower", "lower")):
         ax.set_ylabel(f"{metric} rate\n(last 512 episodes)")
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
-        ax.set_title(f"({'abc'[METRICS.index(metric)]}) training {metric} rate ({better} is better; band 95% "
-                     "bootstrap CI); bars: stage transitions 0->1, 1->2, 2->3 kept by a run (mean, band 95% t CI)",
-                     fontsize=9)
+        ax.set_title(f"({'abc'[METRICS.index(metric)]}) training {metric} rate ({better} is better)", fontsize=9)
     axes[0].legend(fontsize=8, loc="lower right")
     axes[-1].set_xlim(0, x_max)  # a transition's CI band may run past the runs (few seeds): cut at them
     axes[-1].set_xlabel("env steps (millions)")
+    missing = "" if "baseline-ss4" not in runs else (
+        "\nBaseline SS4 is not drawn: it has no curriculum (stage 3 conditions at sea state 4 from the first step)")
+    fig.suptitle("Training curves: mean over seeds, band 95% bootstrap CI\nvertical bars: the stage transitions a run "
+                 "kept (mean, band 95% t CI), labelled in (b)" + missing, fontsize=9)
     fig.tight_layout()
     return save(fig, out, "fig2_training.png")
 
