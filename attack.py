@@ -10,8 +10,18 @@ harlac.py attack RUN_DIR`` measures it: Team A plays its mean actions in stage 3
 | ``dr``                | the two-process DR wind of the evaluation (Sec. 4.1)             |
 | ``push-away``         | action = -3 unit(goal_delta): saturated away from the goal        |
 | ``push-along-velocity`` | action = 3 unit(drone_lin_vel): saturated along the drone's motion |
+| ``corner+++`` ... ``corner---`` | one corner of the action box held (actions +-1 by sign pattern x y z): a constant push |
+| ``worst-corner``      | not played: the corner row that left Team A the least success, named in ``corner`` |
 | ``learned``           | the run's own wind actor at its mean (harl-ac runs only)          |
 | ``fresh``             | a new wind agent trained ``--steps`` against the frozen Team A with the kit's HAPPO, then played at its mean |
+
+A constant corner is what a collapsed wind agent blows (``adversary.py``); a Team A that
+trained against one corner may still be open to another. ``attack_snapshots`` plays the
+winds but the fresh one against each of a run's stage-3 snapshots (``train.py``).
+
+Every row names its checkpoint (``checkpoint_step``) and sigma: a new row replaces only the
+row of the same wind, checkpoint and sigma in attack.csv, and the others are kept
+(``merge_rows``), so an attack of other winds or of a snapshot adds to the file.
 
 The scripted winds act every control step; the learned and fresh agents decide at the rate
 they learn at (``TrainConfig.wind_decision_steps``, the run's unless ``--decision-steps``).
@@ -25,7 +35,6 @@ learner that does not get at least as far as the best of them has not learned to
 | wind action (before the clip to [-1, 1]) | ``push_away``, ``push_along_velocity`` | - |
 """
 
-import dataclasses
 import math
 import os
 import signal
@@ -35,21 +44,28 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+import adversary
 import catch_env as ce
 import runs
-from config import TEAM_B_AGENTS, TrainConfig
+from config import TrainConfig, team_b_agents, team_happo, with_member
 from evaluation import EVAL_STAGE, play_in_stage3
-from happo import Actor, load_fitting
+from happo import load_fitting
+from networks import make_actor
+from progress import adversary_row
 from train import StopRequest, Trainer
 
 ATTACK_STAGE = EVAL_STAGE  # the full task: waves on (Table 1)
 PUSH_GAIN = 3.0  # a scripted wind's raw action: 3 x a unit vector, so its large components saturate
-WINDS = ("zero", "dr", "push-away", "push-along-velocity", "learned", "fresh")
-ATTACK_KEYS = ("method", "wind", "sigma", "decision_steps", "episodes", "success", "crash", "timeout", "capture_time_s",
-               *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), "checkpoint_step")
+WINDS = ("zero", "dr", "push-away", "push-along-velocity", *adversary.CORNERS, "learned", "fresh")
+WORST_CORNER = "worst-corner"  # the row of the corner that left Team A the least success; ``corner`` names it
+SNAPSHOT_WINDS = tuple(w for w in WINDS if w != "fresh")  # along stage 3: no fresh agent per snapshot
+# what the summary, the claim and the attack figure report: the corners by the worst of them
+REPORTED_WINDS = ("zero", "dr", "push-away", "push-along-velocity", WORST_CORNER, "learned", "fresh")
+ATTACK_KEYS = ("method", "wind", "corner", "sigma", "decision_steps", "episodes", "success", "crash", "timeout", "capture_time_s",
+               *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), *adversary.PLAYED_KEYS, "checkpoint_step")
 FRESH_STEPS, ATTACK_EPISODES = 2_000_000, 512  # the defaults of --steps and --episodes
 FRESH_WIND = "fresh_wind.pt"  # the fresh agent's actor, saved beside attack.csv (``--fresh-wind`` replays it)
-ATTACK_PROGRESS_KEYS = ("iteration", "env_step", "success", "crash", "timeout", "episodes", "wind_std",
+ATTACK_PROGRESS_KEYS = ("iteration", "env_step", "success", "crash", "timeout", "episodes", *adversary.DIAGNOSTIC_KEYS,
                         "wind_policy_loss", "wind_entropy", "wind_approx_kl", "value_loss_B", "steps_per_s", "wall_s")
 
 
@@ -73,10 +89,15 @@ def zero_wind(obs):
     return np.zeros((len(obs["wind"]), ce.WIND_ACT_DIM))
 
 
-def actor_wind(actor):
-    """A wind actor played at its mean: obs -> wind action (N, 3)."""
+def actor_wind(actor, members=1):
+    """A wind actor played at its mean: obs -> wind action (N, 3), env i by member i % ``members``
+    of a population; ``wind.means`` keeps every mean it gave, for ``adversary.played_state``."""
     def wind(obs):
-        return actor.sample(torch.as_tensor(obs["wind"], dtype=torch.float32), deterministic=True).numpy()
+        inputs = torch.as_tensor(with_member(obs["wind"], members), dtype=torch.float32)
+        mean = actor.sample(inputs, deterministic=True).numpy()
+        wind.means.append(mean)
+        return mean
+    wind.means = []
     return wind
 
 
@@ -112,8 +133,8 @@ def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress
                       out=os.path.dirname(progress_csv or "") or ".",  # nothing is saved there
                       drone_sees_ee_velocity=run_cfg.drone_sees_ee_velocity,
                       critic_sees_clock=run_cfg.critic_sees_clock, terminal_time_outs=terminal_time_outs,
-                      wind_decision_steps=decision_steps,
-                      happo=dataclasses.replace(run_cfg.happo, **(happo_overrides or {})))
+                      wind_decision_steps=decision_steps, happo=run_cfg.happo,
+                      wind_happo={**run_cfg.wind_happo, **(happo_overrides or {})})
     trainer = Trainer(cfg)
     trainer.teams["A"] = runs.load_team(run_dir, "A", checkpoint)[0]
     trainer.frozen, trainer.curriculum = {"A"}, None
@@ -127,23 +148,46 @@ def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress
     try:
         while trainer.env_step < steps and not (stop and stop.requested):
             t0 = time.perf_counter()
-            _, outcomes, logs, obs = trainer.iterate(obs)
+            batch, outcomes, logs, obs = trainer.iterate(obs)
             window = trainer.window  # the last WINDOW_EPISODES episodes
             rates = np.array([o[:3] for o in window], dtype=float).mean(0) if window else np.full(3, math.nan)
-            wind_actor = trainer.teams["B"].actors["wind"]
             row = {"iteration": trainer.iteration, "env_step": trainer.env_step, "success": rates[0],
                    "crash": rates[1], "timeout": rates[2], "episodes": len(outcomes),
-                   "wind_std": float(wind_actor.std_log().detach().exp().mean()), **logs,
+                   **adversary_row(trainer, batch), **logs,
                    "steps_per_s": cfg.steps_per_iter / (time.perf_counter() - t0), "wall_s": time.perf_counter() - start}
             rows.append(row)
             if progress_csv:
                 runs.append_csv(progress_csv, ATTACK_PROGRESS_KEYS, row)
             bar.update(cfg.steps_per_iter)
-            bar.set_postfix_str(f"Team A success {row['success']:.2f}, wind std {row['wind_std']:.2f}")
+            bar.set_postfix_str(f"Team A success {row['success']:.2f}, wind saturated {row['wind_saturated']:.2f}")
     finally:
         bar.close()
         trainer.env.close()
     return trainer.teams["B"].actors["wind"], rows
+
+
+def row_key(row):
+    """What an attack.csv row measured: (checkpoint step, sigma, wind)."""
+    return int(row["checkpoint_step"]), float(row["sigma"]), row["wind"]
+
+
+def with_worst_corner(rows):
+    """``rows`` without their ``worst-corner`` rows, and with one for each (checkpoint, sigma)
+    whose corners were played: a copy of the corner row that left Team A the least success."""
+    played = [r for r in rows if r["wind"] != WORST_CORNER]
+    out = list(played)
+    for step, sigma in dict.fromkeys(row_key(r)[:2] for r in played):
+        worst = adversary.worst_corner([r for r in played if row_key(r)[:2] == (step, sigma)])
+        if worst is not None:
+            out.append({**worst, "wind": WORST_CORNER, "corner": worst["wind"]})
+    return out
+
+
+def merge_rows(old, new):
+    """attack.csv's rows after an attack: ``old`` (the file's) less those that ``new`` measures
+    again (same checkpoint, sigma and wind), then ``new``, and the worst corners made anew."""
+    again = {row_key(r) for r in new}
+    return with_worst_corner([r for r in old if row_key(r) not in again] + list(new))
 
 
 def expected_winds(method):
@@ -184,9 +228,10 @@ def save_fresh_wind(actor, path, **facts):
 
 
 def load_fresh_wind(path, happo):
-    """(actor, facts) of a ``save_fresh_wind`` file; ``happo``: the run's HAPPOConfig."""
+    """(actor, facts) of a ``save_fresh_wind`` file; ``happo``: Team B's HAPPOConfig of the run
+    (``config.team_happo``)."""
     state = runs.load_checkpoint(path)
-    actor = Actor(*TEAM_B_AGENTS["wind"], happo)
+    actor = make_actor(*team_b_agents(happo.members)["wind"], happo)
     load_fitting(lambda: actor.load_state_dict(state.pop("wind")), path)
     return actor, state
 
@@ -200,6 +245,7 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
     rate). A Ctrl-C stops after the current part, keeping the rows already played."""
     run_cfg = runs.read_config(run_dir)
     run_hold, run_method = run_cfg.wind_decision_steps, run_cfg.method
+    run_cfg_members = team_happo(run_cfg, "B").members  # a population of wind agents if > 1
     fresh_hold = run_hold if decision_steps is None else decision_steps
     checkpoint = checkpoint or os.path.join(run_dir, "checkpoint.pt")
     team_a_policy = runs.load_policy(run_dir, checkpoint=checkpoint)
@@ -211,6 +257,8 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
     out = out or run_dir
     os.makedirs(out, exist_ok=True)
     scripted = {"zero": zero_wind, "dr": "dr", "push-away": push_away, "push-along-velocity": push_along_velocity}
+    path = os.path.join(out, "attack.csv")
+    kept = runs.read_csv(path) if os.path.exists(path) else []
     rows, stop = [], StopRequest()
     previous = signal.signal(signal.SIGINT, stop)
     try:
@@ -219,11 +267,11 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
                 break
             hold = {"learned": run_hold, "fresh": fresh_hold}.get(name, 1)
             if name == "learned":
-                wind = actor_wind(runs.load_team(run_dir, "B", checkpoint)[0].actors["wind"])
+                wind = actor_wind(runs.load_team(run_dir, "B", checkpoint)[0].actors["wind"], run_cfg_members)
             elif name == "fresh" and fresh_wind:
-                actor, facts = load_fresh_wind(fresh_wind, run_cfg.happo)
+                actor, facts = load_fresh_wind(fresh_wind, team_happo(run_cfg, "B"))
                 hold = int(facts["decision_steps"])
-                wind = actor_wind(actor)
+                wind = actor_wind(actor, run_cfg_members)
             elif name == "fresh":
                 actor, _ = train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed,
                                             os.path.join(out, "attack_progress.csv"), progress, stop,
@@ -233,17 +281,38 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
                 save_fresh_wind(actor, os.path.join(out, FRESH_WIND), env_step=steps, seed=seed, sigma=sigma,
                                 decision_steps=fresh_hold, checkpoint=checkpoint,
                                 checkpoint_step=team_a_policy.env_step)
-                wind = actor_wind(actor)
+                wind = actor_wind(actor, run_cfg_members)
+            elif name in adversary.CORNERS:
+                wind = adversary.corner_wind(name)
             else:
                 wind = scripted[name]
             quota = math.ceil(episodes / num_envs) * num_envs
             with tqdm(total=quota, unit="episode", disable=not progress, desc=name) as bar:
                 r = play_wind(team_a_policy, wind, sigma, episodes, num_envs, seed, bar.update, hold)
-            rows.append({"method": run_method, "wind": name, "sigma": sigma, "decision_steps": hold, **r,
-                         "checkpoint_step": team_a_policy.env_step})
-            runs.write_csv(os.path.join(out, "attack.csv"), ATTACK_KEYS, rows)
+            played = adversary.played_state(np.concatenate(wind.means)) if hasattr(wind, "means") else {}
+            rows.append({"method": run_method, "wind": name, "corner": "", "sigma": sigma, "decision_steps": hold,
+                         **r, **played, "checkpoint_step": team_a_policy.env_step})
+            runs.write_csv(path, ATTACK_KEYS, merge_rows(kept, rows))
     finally:
         signal.signal(signal.SIGINT, previous)
     if stop.requested:
         print(f"interrupted: {os.path.join(out, 'attack.csv')} keeps the {len(rows)} wind(s) played")
     return rows, stop.requested
+
+
+def attack_snapshots(run_dir, winds=SNAPSHOT_WINDS, **kw):
+    """``attack`` of each of the run's stage-3 snapshots in turn (``runs.snapshots``), into one
+    attack.csv (a row per snapshot x wind; ``kw``: attack's other arguments). Returns (rows,
+    stopped)."""
+    found = runs.snapshots(run_dir)
+    if not found:
+        raise ValueError(f"{run_dir} has no snapshot_step<n>.pt: a run saves one every snapshot_every env steps "
+                         "of stage 3 (train --snapshot-every)")
+    rows = []
+    for path in found:
+        played, stopped = attack(run_dir, checkpoint=path, winds=winds, **kw)
+        rows += played
+        if stopped:
+            return rows, True
+    return rows, False
+

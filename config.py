@@ -4,7 +4,7 @@ network reads (Sec. 3.1): the actors' inputs and the team critics' inputs.
 | paper (Sec. 3.1)                     | code name                      | size |
 |--------------------------------------|--------------------------------|------|
 | drone actor, arm actor (Team A)      | ``team_a_agents``              | 23 (26), 37 -> 4, 6 |
-| wind actor (Team B)                  | ``TEAM_B_AGENTS``              | 19 -> 3 |
+| wind actor (Team B)                  | ``team_b_agents``              | 19 -> 3 |
 | Team A critic: drone ++ arm obs      | ``critic_obs``, ``critic_dims``| 60 (62 with the clock) |
 | Team B critic: wind obs              | ``critic_obs``, ``critic_dims``| 19 (21 with the clock) |
 """
@@ -19,8 +19,8 @@ import task
 from constants import BASELINE_SEA_STATE, SEA_STATE_SIGMA
 
 COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "update_threads", "checkpoint_every",
-                "wind_decision_steps")
-OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale")  # a config.json without them: their defaults
+                "snapshot_every", "wind_decision_steps")
+OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale", "wind_happo", "snapshot_every")  # a config.json without them: their defaults
 
 
 def default_happo():
@@ -50,6 +50,9 @@ class TrainConfig:
     # (and every ``reproduce`` worker) keeps one.
     update_threads: int = 1
     checkpoint_every: int = 25  # iterations between rolling checkpoints
+    # env steps between stage-3 snapshots (the actors alone, ``runs.actors_only``): one each time
+    # the run's env steps pass a multiple of it in stage 3, for ``attack --snapshots``
+    snapshot_every: int = 2_000_000
     # Implementation detail, off by default (DESIGN 3 keeps the paper's 23-D drone obs): the
     # drone's actor also reads the end effector's linear velocity from the arm's obs, so it
     # can follow a goal the waves move (see ``actor_inputs``).
@@ -79,6 +82,11 @@ class TrainConfig:
     # An option, 1 by default (Table 1's sigma is the cap, DESIGN 7): the ceiling of the
     # bidirectional sigma rule in stages 2-3 as a multiple of the stage's sigma.
     sigma_cap_scale: float = 1.0
+    # An option, empty by default (both teams learn with ``happo``): the HAPPOConfig fields in
+    # which Team B's learning differs from Team A's, e.g. {"distribution": "beta"} for a wind
+    # actor that is a Beta distribution inside the action box (``networks.BetaActor``) or
+    # {"entropy_coef": 0.06} (``team_happo``; ``--wind-happo KEY=VALUE ...``).
+    wind_happo: dict = field(default_factory=dict)
     happo: "happo.HAPPOConfig" = field(default_factory=default_happo)
 
     def __post_init__(self):
@@ -102,10 +110,23 @@ class TrainConfig:
             self.happo = config_from_json(self.happo)
         if not self.out:
             self.out = os.path.join("runs", f"{self.method}-seed{self.seed}")
+        team_happo(self, "B")  # Team B's settings must make a HAPPOConfig
 
     @property
     def steps_per_iter(self):
         return self.num_envs * self.rollout_steps
+
+
+def team_happo(cfg, team):
+    """The HAPPOConfig team ``team`` ("A" or "B") of run ``cfg`` learns with: the run's
+    ``happo``, with ``cfg.wind_happo``'s fields replaced for Team B. An unknown field or a bad
+    value is a ValueError naming ``--wind-happo``."""
+    if team == "A" or not cfg.wind_happo:
+        return cfg.happo
+    try:
+        return dataclasses.replace(cfg.happo, **cfg.wind_happo)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"--wind-happo {cfg.wind_happo}: {str(e).replace('HAPPOConfig.__init__() got ', '')}") from None
 
 
 def train_config_from_json(d, path="config.json"):
@@ -160,6 +181,8 @@ HELP = {
                       "they change the run's floating-point sums (a new run's default: 2 where the process may use "
                       "2 CPUs or more, else 1)",
     "checkpoint_every": "iterations between rolling checkpoints",
+    "snapshot_every": "env steps between stage-3 snapshots of the actors (snapshot_step<n>.pt, for attack "
+                      "--snapshots)",
     "drone_sees_ee_velocity": "an experiment, not the paper's layout: the drone's actor also reads "
                               "the end effector's linear velocity (26-D input instead of 23-D)",
     "critic_sees_clock": "both team critics also read the episode's elapsed time and capture hold "
@@ -169,12 +192,14 @@ HELP = {
                           "--no-terminal-time-outs bootstraps it (the paper's critics always do)",
     "sigma_cap_scale": "harl-ac: the bidirectional sigma rule's ceiling in stages 2-3, as a multiple of "
                        "Table 1's sigma (default 1: Table 1's sigma is the cap)",
+    "wind_happo": "HAPPO settings in which the wind agent (Team B) learns differently from Team A, as KEY=VALUE "
+                  "pairs of HAPPOConfig fields, e.g. distribution=beta (a Beta policy inside the action box; "
+                  "the paper's is a Gaussian whose draws the env clips) or entropy_coef=0.06",
     "wind_decision_steps": "the wind agent takes a new action every this many control steps (and at "
                            "each episode's start) and holds it in between; 1: every step",
 }
 
 EE_VEL_DIM = task.ARM_OBS["ee_lin_vel"].stop - task.ARM_OBS["ee_lin_vel"].start
-TEAM_B_AGENTS = {"wind": (task.WIND_OBS_DIM, task.WIND_ACT_DIM)}
 BASELINE_STAGE, BASELINE_SIGMA = 3, SEA_STATE_SIGMA[BASELINE_SEA_STATE]  # DESIGN 7: DR wind with waves
 CLOCK_DIM = 2  # CatchEnv.episode_clock: elapsed steps / 250, hold counter / 150
 
@@ -185,7 +210,33 @@ def team_a_agents(drone_sees_ee_velocity=False):
     return {"drone": (drone_in, task.DRONE_ACT_DIM), "arm": (task.ARM_OBS_DIM, task.ARM_ACT_DIM)}
 
 
-def actor_inputs(obs, drone_sees_ee_velocity=False):
+def team_b_agents(members=1):
+    """Team B's actor as name -> (input size, action size): the 19-D wind obs, and for a
+    population of ``members`` > 1 wind agents the one-hot member columns (``with_member``)."""
+    return {"wind": (task.WIND_OBS_DIM + (members if members > 1 else 0), task.WIND_ACT_DIM)}
+
+
+def wind_members(cfg):
+    """How many wind agents run ``cfg`` trains: Team B's ``HAPPOConfig.members`` (1: the paper's)."""
+    return team_happo(cfg, "B").members
+
+
+def with_member(wind_obs, members):
+    """The wind obs (..., N, 19) followed by a one-hot of each env's population member, env i
+    played by member i % ``members`` (..., N, 19 + members); as it is for one member.
+
+    Implementation detail (Vinitsky et al. 2020 draw an adversary per episode): a fixed member
+    per env gives each member the same share of every batch, N / members envs, and its own
+    episodes, without a draw to carry through resets and checkpoints.
+    """
+    if members == 1:
+        return wind_obs
+    n = wind_obs.shape[-2]
+    onehot = np.eye(members)[np.arange(n) % members]  # (N, members)
+    return np.concatenate([wind_obs, np.broadcast_to(onehot, (*wind_obs.shape[:-1], members))], axis=-1)
+
+
+def actor_inputs(obs, drone_sees_ee_velocity=False, members=1):
     """What each actor reads: its own obs (DESIGN 3), or, with ``drone_sees_ee_velocity``,
     the drone's 23-D obs followed by the arm's observed end-effector velocity (3).
 
@@ -193,21 +244,23 @@ def actor_inputs(obs, drone_sees_ee_velocity=False):
     and a memoryless actor that sees only the goal's position cannot lead it. The scripted
     controller goes from 36 % to 84 % success at sigma 7 with waves when it tracks the goal's
     velocity (``python -m experiments.goal_velocity``). The critics are unchanged: Team A's
-    already sees the arm's obs.
+    already sees the arm's obs. A population of ``members`` wind agents reads ``with_member``.
     """
+    out = obs if members == 1 else {**obs, "wind": with_member(obs["wind"], members)}
     if not drone_sees_ee_velocity:
-        return obs
+        return out
     drone = np.concatenate([obs["drone"], obs["arm"][..., task.ARM_OBS["ee_lin_vel"]]], axis=-1)
-    return {**obs, "drone": drone}
+    return {**out, "drone": drone}
 
 
-def critic_dims(critic_sees_clock=False):
-    """Input sizes of the team critics: 60 and 19 (Sec. 3.1), each + 2 with the clock."""
+def critic_dims(critic_sees_clock=False, members=1):
+    """Input sizes of the team critics: 60 and 19 (Sec. 3.1), each + 2 with the clock; Team B's
+    + the one-hot member columns of a population."""
     extra = CLOCK_DIM if critic_sees_clock else 0
-    return {"A": task.DRONE_OBS_DIM + task.ARM_OBS_DIM + extra, "B": task.WIND_OBS_DIM + extra}
+    return {"A": task.DRONE_OBS_DIM + task.ARM_OBS_DIM + extra, "B": team_b_agents(members)["wind"][0] + extra}
 
 
-def critic_obs(obs, clock=None):
+def critic_obs(obs, clock=None, members=1):
     """Sec. 3.1: Team A's critic sees drone ++ arm (60-D); Team B's the wind obs (19-D).
 
     Arrays (N, obs) or stacked over a rollout (T, N, obs). With ``clock`` ((..., 2),
@@ -218,8 +271,9 @@ def critic_obs(obs, clock=None):
     any obs. Without them the critic averages over holds, and a step that breaks a long hold
     looks little worse than one that breaks a short one. In the seed-0 runs every timed-out
     episode had been inside the sphere and broken its hold (``python -m experiments.timeouts``).
+    Team B's critic of a population also reads each env's member (``with_member``).
     """
-    out = {"A": np.concatenate([obs["drone"], obs["arm"]], axis=-1), "B": obs["wind"]}
+    out = {"A": np.concatenate([obs["drone"], obs["arm"]], axis=-1), "B": with_member(obs["wind"], members)}
     if clock is None:
         return out
     return {k: np.concatenate([v, clock], axis=-1) for k, v in out.items()}

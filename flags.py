@@ -3,6 +3,7 @@ flags ``eval`` and ``reproduce`` share. Light on purpose (no NumPy): ``harlac.py
 ``reproduce.py`` build their parsers from it before any heavy module loads."""
 
 import argparse
+import json
 import sys
 
 from constants import SEA_STATE_SIGMA
@@ -14,6 +15,18 @@ def count(text):
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
     return value
+
+
+def key_value(text):
+    """argparse type of a KEY=VALUE pair: (key, value), the value read as JSON where it is one
+    (0.06, 3, true) and as a string otherwise (beta)."""
+    key, sep, value = text.partition("=")
+    if not (sep and key and value):
+        raise argparse.ArgumentTypeError(f"must be KEY=VALUE, got {text!r}")
+    try:
+        return key, json.loads(value)
+    except json.JSONDecodeError:
+        return key, value
 
 
 def non_negative(text):

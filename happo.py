@@ -24,9 +24,8 @@ import numpy as np
 import torch
 from torch import nn
 
-
-STD_PARAMS = ("exp", "sigmoid")
-SIGMOID_STD_MAX, SIGMOID_STD_P0 = 0.5, 1.0  # PKU HARL's DiagGaussian: std_y_coef 0.5, std_x_coef 1
+from constants import ACTOR_DISTRIBUTIONS
+from networks import STD_PARAMS, Critic, make_actor
 
 
 @dataclass(frozen=True)
@@ -69,10 +68,30 @@ class HAPPOConfig:
     # 0.5 however the entropy bonus pushes it.
     std_param: str = "exp"
     value_loss_coef: float = 1.0  # clipped value loss (MAPPO style), on normalised returns
+    # An option, "gaussian" by default (the paper's): the actors' distribution. "beta": a Beta
+    # per axis on the action box (``networks.BetaActor``); the std options above are then unused.
+    distribution: str = "gaussian"
+    # An option, 1 by default (the paper's single wind agent): more than 1 makes each actor of the
+    # team a population of that many (``networks.PopulationActor``; Team B's, through
+    # ``TrainConfig.wind_happo``), each env played by member ``env index % members``.
+    members: int = 1
+    # An option, 0 by default: the weight of a penalty on a Gaussian mean's pre-activation u
+    # beyond +-2 (``networks.Actor.mean_excess``). With a tanh-bounded mean, a push towards the
+    # box's edge drives u on without bound while tanh u hardly moves, and the mean then needs
+    # as long to come back as it took to get there; the penalty keeps u where tanh still turns.
+    mean_penalty: float = 0.0
 
     def __post_init__(self):
         if self.std_param not in STD_PARAMS:
             raise ValueError(f"std_param must be one of {', '.join(STD_PARAMS)}; got {self.std_param!r}.")
+        if self.distribution not in ACTOR_DISTRIBUTIONS:
+            raise ValueError(f"distribution must be one of {', '.join(ACTOR_DISTRIBUTIONS)}; got "
+                             f"{self.distribution!r}.")
+        if not (isinstance(self.members, int) and self.members >= 1):
+            raise ValueError(f"members must be a positive integer; got {self.members!r}.")
+        if self.mean_penalty and not (self.distribution == "gaussian" and self.bounded_mean):
+            raise ValueError("mean_penalty acts on a tanh-bounded Gaussian mean (distribution gaussian, "
+                             "bounded_mean True).")
         if self.std_param == "sigmoid" and self.max_log_std is not None:
             raise ValueError("max_log_std caps std = exp(p) only; std_param 'sigmoid' is bounded by itself.")
 
@@ -84,6 +103,9 @@ def config_from_json(d):
     d.setdefault("bounded_mean", False)
     d.setdefault("max_log_std", None)  # likewise: older runs had no cap on the log-std
     d.setdefault("std_param", "exp")  # and every older run had std = exp(p)
+    d.setdefault("distribution", "gaussian")  # and Gaussian actors
+    d.setdefault("members", 1)  # and one agent each
+    d.setdefault("mean_penalty", 0.0)  # and no penalty on the mean's pre-activation
     return HAPPOConfig(**d)
 
 
@@ -95,169 +117,6 @@ def load_fitting(load, path):
     except (RuntimeError, KeyError) as e:
         raise ValueError(f"{path} does not fit this version's networks (was it written by an older version "
                          f"of the kit?): {str(e).splitlines()[0]}") from None
-
-
-class RunningNorm(nn.Module):
-    """Running mean / variance (parallel-batch Welford), kept as buffers so they are saved.
-
-    Used twice (Appendix B): feature normalisation of the inputs of every network, and
-    value normalisation of each critic's return targets.
-    """
-
-    def __init__(self, dim, eps=1e-5, clip=10.0):
-        super().__init__()
-        self.register_buffer("mean", torch.zeros(dim, dtype=torch.float64))
-        self.register_buffer("var", torch.ones(dim, dtype=torch.float64))
-        self.register_buffer("count", torch.tensor(eps, dtype=torch.float64))
-        self.eps, self.clip = eps, clip
-        self._f32 = None  # (mean, std) as float32, made from the buffers when first needed
-
-    @torch.no_grad()
-    def update(self, x):
-        x = x.reshape(-1, self.mean.numel()).double()
-        n, mean, var = x.shape[0], x.mean(0), x.var(0, unbiased=False)
-        delta, total = mean - self.mean, self.count + n
-        self.mean += delta * n / total
-        self.var.copy_((self.var * self.count + var * n + delta**2 * self.count * n / total) / total)
-        self.count.copy_(total)
-        self._f32 = None
-
-    def _load_from_state_dict(self, *args, **kwargs):
-        super()._load_from_state_dict(*args, **kwargs)
-        self._f32 = None
-
-    def stats32(self):
-        """(mean, sqrt(var + eps)) as float32: converted once per change of the statistics, not
-        at every call (a rollout normalises every step, an update every minibatch)."""
-        if self._f32 is None:
-            with torch.inference_mode(False):  # ordinary tensors, even when first asked for in a rollout
-                self._f32 = (self.mean.float(), torch.sqrt(self.var.float() + self.eps))
-        return self._f32
-
-    def normalize(self, x):
-        mean, std = self.stats32()
-        z = (x - mean) / std
-        return z.clamp(-self.clip, self.clip) if self.clip else z
-
-    def denormalize(self, z):
-        mean, std = self.stats32()
-        return z * std + mean
-
-
-def mlp(in_dim, hidden, out_dim, out_gain):
-    """[128, 128] ReLU MLP with orthogonal init: hidden gain sqrt(2), head gain ``out_gain``."""
-    layers, last = [], in_dim
-    for h in hidden:
-        lin = nn.Linear(last, h)
-        nn.init.orthogonal_(lin.weight, np.sqrt(2))
-        nn.init.zeros_(lin.bias)
-        layers += [lin, nn.ReLU()]
-        last = h
-    head = nn.Linear(last, out_dim)
-    nn.init.orthogonal_(head.weight, out_gain)
-    nn.init.zeros_(head.bias)
-    return nn.Sequential(*layers, head)
-
-
-def run_mlp(net, x):
-    """``net(x)`` for an ``mlp``, calling its layers' functions directly: the same arithmetic
-    without a module call per layer, which costs more than a small layer's matmul."""
-    for layer in net:
-        x = nn.functional.linear(x, layer.weight, layer.bias) if isinstance(layer, nn.Linear) else torch.relu(x)
-    return x
-
-
-class Actor(nn.Module):
-    """One agent's policy (no parameter sharing): diagonal Gaussian, state-independent log-std."""
-
-    def __init__(self, obs_dim, act_dim, cfg):
-        super().__init__()
-        self.obs_norm = RunningNorm(obs_dim, clip=10.0 if cfg.feature_norm else 0.0)
-        self.feature_norm = cfg.feature_norm
-        self.bounded_mean = cfg.bounded_mean
-        self.mean_net = mlp(obs_dim, cfg.hidden, act_dim, out_gain=0.01)
-        self.std_param = cfg.std_param
-        p0 = cfg.init_log_std if cfg.std_param == "exp" else SIGMOID_STD_P0
-        self.log_std = nn.Parameter(torch.full((act_dim,), p0))  # p: the log-std for "exp"
-        self.max_log_std = cfg.max_log_std
-
-    def inputs(self, obs):
-        """The network's input for raw observations: normalised (Appendix B), or as they are."""
-        return self.obs_norm.normalize(obs) if self.feature_norm else obs
-
-    def mean(self, obs, normalized=False):
-        """The Gaussian's mean, (B, act), for raw observations (or ``inputs(obs)`` already)."""
-        m = run_mlp(self.mean_net, obs if normalized else self.inputs(obs))
-        return torch.tanh(m) if self.bounded_mean else m
-
-    def std_log(self):
-        """The log-std in force, (act,): for "exp" the parameter, clamped to ``max_log_std`` if
-        set; for "sigmoid" the log of ``std()``."""
-        if self.std_param == "sigmoid":
-            return torch.log(self.std())
-        return self.log_std if self.max_log_std is None else self.log_std.clamp(max=self.max_log_std)
-
-    def std(self):
-        """The std in force, (act,): exp(std_log()), or SIGMOID_STD_MAX sigmoid(p)."""
-        if self.std_param == "sigmoid":
-            return SIGMOID_STD_MAX * torch.sigmoid(self.log_std)
-        return self.std_log().exp()
-
-    def dist(self, obs, normalized=False):
-        # validate_args=False: the mean and std are finite by construction, and the checks
-        # cost a pass over the batch every minibatch (same numbers either way)
-        return torch.distributions.Normal(self.mean(obs, normalized), self.std(), validate_args=False)
-
-    def log_prob(self, obs, act, normalized=False):
-        """Joint log-probability of the action vector (sum over its dimensions), (B,)."""
-        return self.dist(obs, normalized).log_prob(act).sum(-1)
-
-    @torch.inference_mode()
-    def sample(self, obs, deterministic=False):
-        """An action for each row of ``obs``, (B, act): a draw of the policy, or its mean.
-
-        The draw is mean + std * noise with the same noise ``act`` draws, without the
-        log-probability (a rollout computes those afterwards, in one pass, ``Actor.log_prob``).
-        """
-        mean = self.mean(obs)
-        if deterministic:
-            return mean
-        return mean + self.std() * torch.randn_like(mean)
-
-    @torch.no_grad()
-    def act(self, obs, deterministic=False):
-        """A sample of the policy (or its mean) and its log-probability, from the same noise:
-        mean + std * noise, log N(noise) - log std (``sample`` draws the action alone)."""
-        mean = self.mean(obs)
-        noise = torch.zeros_like(mean) if deterministic else torch.randn_like(mean)
-        log_std = self.std_log()
-        a = mean + self.std() * noise
-        logp = (-0.5 * noise**2 - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
-        return a, logp
-
-
-class Critic(nn.Module):
-    """A team's value function; predicts normalised returns, ``value`` gives return units."""
-
-    def __init__(self, obs_dim, cfg):
-        super().__init__()
-        self.obs_norm = RunningNorm(obs_dim, clip=10.0 if cfg.feature_norm else 0.0)
-        self.value_norm = RunningNorm(1, clip=0.0)
-        self.cfg = cfg
-        self.net = mlp(obs_dim, cfg.hidden, 1, out_gain=1.0)
-
-    def inputs(self, obs):
-        """The network's input for raw observations: normalised (Appendix B), or as they are."""
-        return self.obs_norm.normalize(obs) if self.cfg.feature_norm else obs
-
-    def forward(self, obs, normalized=False):
-        """Normalised value prediction, (B,), for raw observations (or ``inputs(obs)``)."""
-        return run_mlp(self.net, obs if normalized else self.inputs(obs)).squeeze(-1)
-
-    @torch.no_grad()
-    def value(self, obs):
-        v = self(obs)
-        return self.value_norm.denormalize(v.unsqueeze(-1)).squeeze(-1) if self.cfg.value_norm else v
 
 
 def gae(rewards, values, next_values, dones, gamma, lam, steps=None):
@@ -306,7 +165,7 @@ class Team:
     def __init__(self, name, agents, critic_dim, cfg):
         """``agents``: dict agent name -> (obs_dim, act_dim)."""
         self.name, self.cfg = name, cfg
-        self.actors = {a: Actor(o, d, cfg) for a, (o, d) in agents.items()}
+        self.actors = {a: make_actor(o, d, cfg) for a, (o, d) in agents.items()}
         self.critic = Critic(critic_dim, cfg)
         self.actor_opts = {a: adam(m, cfg.actor_lr)
                            for a, m in self.actors.items()}
@@ -323,9 +182,11 @@ class Team:
 
     def load_state_dict(self, state):
         """Load the networks, and the optimisers' states where ``state`` holds them (a
-        finished run's policy-only checkpoint does not: ``runs.policy_only``)."""
+        finished run's policy-only checkpoint does not: ``runs.policy_only``), and the critic
+        where it does (a stage-3 snapshot holds the actors alone: ``runs.actors_only``)."""
         for k, m in self.modules().items():
-            m.load_state_dict(state[k])
+            if k != "critic" or "critic" in state:
+                m.load_state_dict(state[k])
         for a, o in self.actor_opts.items():
             if f"opt_{a}" in state:
                 o.load_state_dict(state[f"opt_{a}"])
@@ -372,7 +233,10 @@ def happo_update(team, batch, gen, trainable=None):
                 logp = d.log_prob(act[idx]).sum(-1)
                 surr = ppo_clip_objective(logp, logp_old[idx], adv[idx], cfg.clip, factor[idx])
                 entropy = d.entropy().sum(-1).mean()
-                _step(opt, actor.parameters(), -(surr + cfg.entropy_coef * entropy), cfg.max_grad_norm)
+                loss = -(surr + cfg.entropy_coef * entropy)
+                if cfg.mean_penalty:
+                    loss = loss + cfg.mean_penalty * actor.mean_excess(obs[idx], normalized=True).sum(-1).mean()
+                _step(opt, actor.parameters(), loss, cfg.max_grad_norm)
         with torch.no_grad():
             logp_new = actor.log_prob(obs, act, normalized=True)
             factor = factor * torch.exp(logp_new - logp_old)  # M <- M * pi_new / pi_old

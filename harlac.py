@@ -22,7 +22,7 @@ import sys
 
 import openmp  # noqa: F401  (first of the kit's modules: it must precede torch's import)
 import sweep
-from flags import add_eval_flags, count, fail, non_negative, show_progress
+from flags import add_eval_flags, count, fail, key_value, non_negative, show_progress
 from config import COUNT_FIELDS, HELP, TrainConfig, default_update_threads
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
 from task import METHODS
@@ -38,7 +38,11 @@ def parse_train_args(argv):
         if f.name == "happo":
             continue
         flag = "--" + f.name.replace("_", "-")
-        kind = type(f.default)  # every field but happo has a plain default
+        if f.name == "wind_happo":  # a dict of HAPPOConfig fields, given as KEY=VALUE pairs
+            parser.add_argument(flag, nargs="+", type=key_value, default=None, metavar="KEY=VALUE",
+                                help=HELP[f.name] + " (default: none, the same as Team A's)")
+            continue
+        kind = type(f.default)  # every other field but happo has a plain default
         kind = count if f.name in COUNT_FIELDS else non_negative if f.name == "seed" else kind
         extra = {"choices": METHODS} if f.name == "method" else {}
         shown = "" if f.name in ("out", "update_threads") else f" (default: {f.default})"
@@ -58,6 +62,8 @@ def parse_train_args(argv):
     if args.resume and args.overwrite:
         parser.error("--resume continues a run and --overwrite deletes it: give one of them.")
     given = {k: v for k, v in vars(args).items() if v is not None and k not in ("resume", "no_progress", "overwrite")}
+    if "wind_happo" in given:
+        given["wind_happo"] = dict(given["wind_happo"])
     if args.resume:
         import runs
         from config import train_config_from_json
@@ -252,8 +258,11 @@ def attack_command(argv):
                         help=f"episodes per wind (default {attack.ATTACK_EPISODES})")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the envs and the fresh wind (default 0)")
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
-    parser.add_argument("--winds", nargs="+", choices=attack.WINDS, default=list(attack.WINDS), metavar="W",
-                        help=f"winds to play, of {' '.join(attack.WINDS)} (default: all)")
+    parser.add_argument("--winds", nargs="+", choices=attack.WINDS, default=None, metavar="W",
+                        help=f"winds to play, of {' '.join(attack.WINDS)} (default: all; with --snapshots all but "
+                        "fresh)")
+    parser.add_argument("--snapshots", action="store_true", help="attack each of the run's stage-3 snapshots "
+                        "(snapshot_step<n>.pt) instead of one checkpoint, into one attack.csv")
     parser.add_argument("--decision-steps", type=count, default=None,
                         help="control steps the fresh wind holds each action (default: the run's wind_decision_steps)")
     parser.add_argument("--fresh-wind", default=None, help=f"a fresh agent's {attack.FRESH_WIND} (which attack saves "
@@ -263,10 +272,17 @@ def attack_command(argv):
     args = parser.parse_args(argv)
     if args.sigma is not None and args.sigma < 0:
         parser.error(f"argument --sigma: must be >= 0, got {args.sigma}")
+    if args.snapshots and args.checkpoint:
+        parser.error("argument --snapshots: not allowed with --checkpoint (it attacks every snapshot)")
+    common = dict(steps=args.steps, sigma=args.sigma, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs,
+                  out=args.out, progress=not args.no_progress, decision_steps=args.decision_steps,
+                  fresh_wind=args.fresh_wind)
     try:
-        rows, stopped = attack.attack(args.run_dir, args.checkpoint, args.steps, args.sigma, args.episodes, args.seed,
-                                      args.num_envs, tuple(args.winds), args.out, not args.no_progress,
-                                      args.decision_steps, args.fresh_wind)
+        if args.snapshots:
+            rows, stopped = attack.attack_snapshots(args.run_dir, tuple(args.winds or attack.SNAPSHOT_WINDS), **common)
+        else:
+            rows, stopped = attack.attack(args.run_dir, args.checkpoint, winds=tuple(args.winds or attack.WINDS),
+                                          **common)
     except (FileNotFoundError, ValueError) as e:
         fail("attack", str(e))
     if rows:

@@ -3,6 +3,7 @@ glossary of keys) and how one iteration's row is made from the Trainer's state."
 
 import numpy as np
 
+import adversary
 import catch_env as ce
 
 WINDOW_EPISODES = 512  # outcome rates in the log: the last 512 finished episodes
@@ -12,7 +13,7 @@ TIMING_KEYS = ("wall_s", "steps_per_s")  # the only columns that differ between 
 CRASH_KEYS = tuple(f"crash_{cause}" for cause in ce.CRASH_CAUSES[1:])  # bounds, deck, arm, flip
 PROGRESS_KEYS = (("iteration", "env_step", "stage", "sigma", "r_bar", "success", "crash", "timeout")
                  + CRASH_KEYS + ("episodes",) + tuple(f"r_{t}" for t in ce.rewards.TEAM_A_TERMS + ce.rewards.TEAM_B_TERMS)
-                 + LOSS_KEYS + TIMING_KEYS)
+                 + LOSS_KEYS + adversary.DIAGNOSTIC_KEYS + TIMING_KEYS)
 TRANSITION_KEYS = ("batch", "env_step", "from_stage", "to_stage", "r_bar")
 
 
@@ -41,4 +42,16 @@ def progress_row(trainer, batch, logs, outcomes, iter_s, wall_s):
     row.update({f"r_{k}": v for k, v in batch["terms"].items()})
     row["r_A"] = float(batch["reward"]["A"].mean())
     row.update(logs)
+    row.update(adversary_row(trainer, batch))
     return row
+
+
+def adversary_row(trainer, batch):
+    """The wind agent's diagnostics (``adversary.diagnostics``) over its decisions in the batch
+    (every step where it decides every step); empty where it does not learn (stages 0-1, dr,
+    baseline-ss4)."""
+    if "wind_mean" not in batch:
+        return {}
+    decisions = batch["decides"] if trainer.holds else np.ones(batch["done"].shape, dtype=bool)  # (T, N)
+    return adversary.diagnostics(batch["wind_mean"][decisions], batch["act"]["wind"][decisions],
+                                 trainer.env.wind.constants.v_max(trainer.stage))

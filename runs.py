@@ -11,6 +11,7 @@ figures read it. What it holds:
 | ``exposure.csv``             | ``train``             | Sec. 5.1 exposure histograms per stage |
 | ``checkpoint.pt``            | ``train``             | while unfinished: everything ``--resume`` needs; once finished: the policy only |
 | ``checkpoint_stage<k>_step<n>.pt`` | ``train``       | the policy as it entered stage k (policy only) |
+| ``snapshot_step<n>.pt``      | ``train``             | the actors every ``snapshot_every`` env steps of stage 3 (``actors_only``) |
 | ``eval.csv``, ``eval_exposure.csv`` | ``eval``       | Sec. 4.3 rates per sea state |
 | ``sweep.csv``                | ``sweep``             | rates over the sigma x V_max grid |
 
@@ -21,7 +22,6 @@ states, episodes, grid points, runs or checkpoint) unless given ``--overwrite``
 their files is one measurement of one checkpoint: ``eval_exposure.csv``'s histograms cannot be
 split by checkpoint, and a figure or a summary reading the file counts every row in it.
 
-
 A finished run keeps a policy-only checkpoint (``policy_only``): the actors, critics and
 their normalisers, the curriculum and the counters, without the optimisers' state, which
 is most of a full checkpoint's size and is needed only to continue training.
@@ -29,6 +29,7 @@ is most of a full checkpoint's size and is needed only to continue training.
 
 import csv
 import dataclasses
+import glob
 import json
 import os
 import pickle
@@ -38,17 +39,20 @@ import numpy as np
 import torch
 
 from config import (
-    TEAM_B_AGENTS,
     actor_inputs,
     critic_dims,
     team_a_agents,
+    team_b_agents,
+    team_happo,
     train_config_from_json,
+    wind_members,
 )
 from happo import Team, load_fitting
 
 CSV_DIGITS = 6  # significant digits of the floats in progress.csv and transitions.csv
 RUN_FILES = ("config.json", "progress.csv", "transitions.csv", "exposure.csv", "checkpoint.pt")
 POLICY_ONLY = "policy_only"  # key of a policy-only checkpoint
+ACTORS_ONLY = "actors_only"  # key of a snapshot: the actors alone
 
 
 # ----------------------------------------------------------------- CSV files
@@ -174,6 +178,21 @@ def policy_only(state):
     return {**state, "teams": teams, POLICY_ONLY: True}
 
 
+def actors_only(state):
+    """A checkpoint's state with the teams' actors alone (no critics, no optimisers): a
+    stage-3 snapshot, enough to play or attack the policy as it was then."""
+    teams = {k: {name: v for name, v in team.items() if name.startswith("actor_")}
+             for k, team in state["teams"].items()}
+    return {**{k: state[k] for k in ("stage", "sigma", "iteration", "env_step")}, "teams": teams,
+            POLICY_ONLY: True, ACTORS_ONLY: True}
+
+
+def snapshots(run):
+    """A run's stage-3 snapshot files (``snapshot_step<n>.pt``), by step."""
+    found = glob.glob(os.path.join(run, "snapshot_step*.pt"))
+    return sorted(found, key=lambda p: int(os.path.basename(p)[len("snapshot_step"):-len(".pt")]))
+
+
 def trained_steps(run):
     """Env steps in a run's checkpoint.pt (0 if there is none)."""
     path = os.path.join(run, "checkpoint.pt")
@@ -185,7 +204,7 @@ def prepare_run_folder(out, overwrite):
     a finished run is never appended to or overwritten by accident) unless ``overwrite``,
     which deletes that run's files first."""
     os.makedirs(out, exist_ok=True)
-    old = [f for f in os.listdir(out) if f in RUN_FILES or (f.startswith("checkpoint_stage") and f.endswith(".pt"))]
+    old = [f for f in os.listdir(out) if f in RUN_FILES or (f.startswith(("checkpoint_stage", "snapshot_step")) and f.endswith(".pt"))]
     if old and not overwrite:
         raise ValueError(f"{out} already holds a run ({', '.join(sorted(old))}): continue it with "
                          f"--resume {out}, or start it again with --overwrite.")
@@ -202,8 +221,9 @@ def load_team(run_dir, name, checkpoint=None):
     cfg = read_config(run_dir)
     if name not in state.get("teams", {}):
         raise ValueError(f"{ckpt} has no team {name} (a {cfg.method} run has teams {', '.join(state.get('teams', {})) or 'none'}).")
-    agents = team_a_agents(cfg.drone_sees_ee_velocity) if name == "A" else TEAM_B_AGENTS
-    team = Team(name, agents, critic_dims(cfg.critic_sees_clock)[name], cfg.happo)
+    members = wind_members(cfg)
+    agents = team_a_agents(cfg.drone_sees_ee_velocity) if name == "A" else team_b_agents(members)
+    team = Team(name, agents, critic_dims(cfg.critic_sees_clock, members)[name], team_happo(cfg, name))
     load_fitting(lambda: team.load_state_dict(state["teams"][name]), ckpt)
     return team, cfg, state
 
@@ -216,7 +236,7 @@ def load_policy(run_dir, deterministic=True, checkpoint=None):
     """
     team, cfg, state = load_team(run_dir, "A", checkpoint)
     ee_velocity = cfg.drone_sees_ee_velocity
-    wind_dim = TEAM_B_AGENTS["wind"][1]
+    wind_dim = team_b_agents()["wind"][1]
 
     @torch.no_grad()
     def policy(obs):

@@ -25,7 +25,7 @@ import sys
 
 import numpy as np
 
-from attack import WINDS, final_attack_rows
+from attack import REPORTED_WINDS, final_attack_rows
 from runs import eval_covers, read_csv, run_dir, trained_steps, write_csv
 from sweep import SWEEP_KEYS
 
@@ -246,7 +246,7 @@ def summarize(out, methods, seeds, sea_states, total_steps=None, episodes=1, att
             rows.append(stats_row(m, "train", "final", metric, [float(f[metric]) for f in finals], paper))
         if attack is not None:
             attacked = [rs for rs in (final_attack_rows(r, *attack) for r in runs) if rs is not None]
-            for wind in WINDS:
+            for wind in REPORTED_WINDS:
                 for metric in METRICS:
                     values = [float(a[metric]) for rs in attacked for a in rs if a["wind"] == wind]
                     if values:
@@ -310,7 +310,7 @@ def summary_markdown(rows):
             cells.append(ours + (f"; paper {r['paper'] / 1e6:.0f} M" if np.isfinite(r["paper"]) else ""))
         lines.append(f"| {m} ({final[0]['n']}) | " + " / ".join(pct(r) for r in final)
                      + f" | {paper(final[0])} | " + " | ".join(cells) + " |")
-    winds = [w for w in WINDS if any(r["kind"] == "attack" and r["key"] == w for r in rows)]
+    winds = [w for w in REPORTED_WINDS if any(r["kind"] == "attack" and r["key"] == w for r in rows)]
     if winds:
         lines += ["", "Attack of the final Team A (Team A's success [95% CI], mean over the attacked runs, %):", "",
                   "| method (runs) | " + " | ".join(winds) + " |", "|---|" + "---|" * len(winds)]

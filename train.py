@@ -33,17 +33,22 @@ import runs
 from config import (
     BASELINE_SIGMA,
     BASELINE_STAGE,
-    TEAM_B_AGENTS,
     actor_inputs,
     critic_dims,
     critic_obs,
     team_a_agents,
+    team_b_agents,
+    team_happo,
+    wind_members,
 )
 from curriculum import StageCurriculum, get_stage, sigma_update
 from decisions import held_action_steps
 from exposure import Exposure
 from happo import Team, gae, happo_update, load_fitting
 from progress import PROGRESS_KEYS, TRANSITION_KEYS, WINDOW_EPISODES, mean_terms, progress_row
+
+
+SNAPSHOT_STAGE = 3  # the stage whose actors are snapshotted every ``snapshot_every`` env steps
 
 
 def bootstraps_time_outs(cfg):
@@ -60,6 +65,11 @@ def bootstraps_time_outs(cfg):
     return not (cfg.critic_sees_clock and cfg.terminal_time_outs)
 
 
+def passes_multiple(step, stride, every):
+    """Whether a count that went from ``step - stride`` to ``step`` passed a multiple of ``every``."""
+    return step // every > (step - stride) // every
+
+
 class Trainer:
     """Holds the envs, the teams, the curricula and the run folder of one training run."""
 
@@ -70,10 +80,11 @@ class Trainer:
         self.gen = torch.Generator().manual_seed(cfg.seed)
         self.adversarial = cfg.method == "harl-ac"
         team_a = team_a_agents(cfg.drone_sees_ee_velocity)
-        dims = critic_dims(cfg.critic_sees_clock)
+        self.members = wind_members(cfg) if self.adversarial else 1  # wind agents: a population if > 1
+        dims = critic_dims(cfg.critic_sees_clock, self.members)
         self.teams = {"A": Team("A", team_a, dims["A"], cfg.happo)}
         if self.adversarial:
-            self.teams["B"] = Team("B", TEAM_B_AGENTS, dims["B"], cfg.happo)
+            self.teams["B"] = Team("B", team_b_agents(self.members), dims["B"], team_happo(cfg, "B"))
         self.curriculum = None if cfg.method == "baseline-ss4" else StageCurriculum()
         self.stage = BASELINE_STAGE if self.curriculum is None else self.curriculum.stage
         self.sigma = BASELINE_SIGMA if self.curriculum is None else get_stage(self.stage).sigma
@@ -107,6 +118,9 @@ class Trainer:
             for name, actor in team.actors.items():
                 logp = actor.log_prob(flat(batch["obs"][name]), flat(batch["act"][name]))
                 batch["logp"][name] = logp.numpy().reshape(shape)
+        if "B" in self.teams and get_stage(self.stage).adversary:  # the adversary's state (adversary.py)
+            wind = self.teams["B"].actors["wind"]
+            batch["wind_mean"] = wind.mean(flat(batch["obs"]["wind"])).numpy().reshape(*shape, -1)  # (T, N, 3)
         for k, team in self.teams.items():
             batch["value"][k] = team.critic.value(flat(batch["critic_obs"][k])).numpy().reshape(shape)
             last = team.critic.value(flat(batch["last_critic_obs"][k])).numpy()
@@ -141,7 +155,7 @@ class Trainer:
                 clock_buf.append(self.env.episode_clock())  # the clock of obs: read before the step
             if self.holds:
                 decides.append(self.env.wind.decides())  # whether the wind's action this step is new
-            actions = self.act(actor_inputs(obs, self.cfg.drone_sees_ee_velocity))
+            actions = self.act(actor_inputs(obs, self.cfg.drone_sees_ee_velocity, self.members))
             next_obs, rewards, terminated, truncated, info = self.env.step(actions)
             self.exposure.record(group, info)
             for k, v in obs.items():
@@ -149,7 +163,7 @@ class Trainer:
             for a in agents:
                 act_buf[a].append(actions[a])
             if truncated.any() and bootstrapping:
-                final = critic_obs(info["final_obs"], info["final_clock"] if clocked else None)
+                final = critic_obs(info["final_obs"], info["final_clock"] if clocked else None, self.members)
                 for k in self.teams:
                     final_cobs[k].append(final[k][truncated])
             for k in self.teams:
@@ -163,9 +177,9 @@ class Trainer:
                           int(info["crash_cause"][i])) for i in ended]
             obs = next_obs
         stacked = {k: np.array(v) for k, v in obs_buf.items()}  # (T, N, obs)
-        inputs = actor_inputs(stacked, self.cfg.drone_sees_ee_velocity)
-        cobs = critic_obs(stacked, np.array(clock_buf) if clocked else None)
-        last = critic_obs(obs, self.env.episode_clock() if clocked else None)
+        inputs = actor_inputs(stacked, self.cfg.drone_sees_ee_velocity, self.members)
+        cobs = critic_obs(stacked, np.array(clock_buf) if clocked else None, self.members)
+        last = critic_obs(obs, self.env.episode_clock() if clocked else None, self.members)
         batch = {"obs": {a: inputs[a] for a in agents},
                  "act": {a: np.array(v) for a, v in act_buf.items()},
                  "critic_obs": {k: cobs[k] for k in self.teams},
@@ -282,6 +296,11 @@ class Trainer:
         self.exposure.write_csv(os.path.join(self.cfg.out, "exposure.csv"))
         return path
 
+    def save_snapshot(self):
+        """The actors as they are now (``runs.actors_only``): snapshot_step<n>.pt."""
+        path = os.path.join(self.cfg.out, f"snapshot_step{self.env_step}.pt")
+        return runs.save_checkpoint(runs.actors_only(self.state_dict()), path)
+
     def resume_from(self, path):
         """Restore from a run's checkpoint; one that does not fit is a one-line error."""
         state = runs.load_checkpoint(path)
@@ -309,10 +328,11 @@ class StopRequest:
         self.requested = True
 
 
-def train(cfg, resume=False, progress=True, overwrite=False):
+def train(cfg, resume=False, progress=True, overwrite=False, stop_when=None):
     """Train one run to ``cfg.total_steps``; returns the Trainer. Ctrl-C saves and stops
-    (``trainer.stopped`` is then True), keeping what ``--resume`` needs; a run that reaches
-    its budget keeps a policy-only checkpoint.pt."""
+    (``trainer.stopped`` is then True), keeping what ``--resume`` needs, and so does
+    ``stop_when(trainer)`` turning true after an iteration (an experiment's own end); a run
+    that reaches its budget keeps a policy-only checkpoint.pt."""
 
     if not resume:
         runs.prepare_run_folder(cfg.out, overwrite)
@@ -341,7 +361,7 @@ def train(cfg, resume=False, progress=True, overwrite=False):
     stop = StopRequest()
     previous_handler = signal.signal(signal.SIGINT, stop)
     try:
-        while trainer.env_step < cfg.total_steps and not stop.requested:
+        while trainer.env_step < cfg.total_steps and not stop.requested and not (stop_when and stop_when(trainer)):
             t0 = time.perf_counter()
             batch, outcomes, logs, next_obs = trainer.iterate(obs)
             changes, reset_obs = trainer.advance_curriculum(outcomes)
@@ -354,15 +374,18 @@ def train(cfg, resume=False, progress=True, overwrite=False):
                 trainer.save(f"checkpoint_stage{change['to_stage']}_step{change['env_step']}.pt", policy_only=True)
             if changes or trainer.iteration % cfg.checkpoint_every == 0:
                 trainer.save("checkpoint.pt")
+            if trainer.stage == SNAPSHOT_STAGE and passes_multiple(trainer.env_step, cfg.steps_per_iter,
+                                                                   cfg.snapshot_every):
+                trainer.save_snapshot()
             bar.update(cfg.steps_per_iter)
             bar.set_postfix_str(f"stage {row['stage']} S/C/T {row['success']:.2f}/{row['crash']:.2f}/"
                                 f"{row['timeout']:.2f} sigma {row['sigma']:.2f}")
             bar.write(f"{row['iteration']:>6} {row['env_step']:>11,} {row['stage']:>5} {row['sigma']:>6.2f} "
                       f"{row['r_bar']:>5.2f} {row['success']:>5.2f} {row['crash']:>5.2f} "
                       f"{row['timeout']:>5.2f} {row['r_A']:>7.3f} {row['steps_per_s']:>8,.0f}")
-        trainer.stopped = stop.requested
+        trainer.stopped = trainer.env_step < cfg.total_steps
         trainer.save("checkpoint.pt", policy_only=not trainer.stopped)  # a finished run: the policy only
-        if stop.requested:
+        if trainer.stopped:
             bar.write(f"interrupted: saved the last complete iteration ({trainer.iteration}) to {ckpt}; "
                       f"continue with --resume {cfg.out}")
     except KeyboardInterrupt:

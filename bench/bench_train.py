@@ -55,6 +55,7 @@ from torch import nn  # noqa: E402
 import catch_env as ce  # noqa: E402
 import config  # noqa: E402
 import happo  # noqa: E402
+import networks  # noqa: E402
 import train  # noqa: E402
 from curriculum import get_stage  # noqa: E402
 from happo import HAPPOConfig  # noqa: E402
@@ -168,8 +169,8 @@ def one_round(args):
     with parts.timing(trainer.env, "step", "env"), parts.timing(trainer, "act", "act"), \
             parts.timing(trainer, "evaluate", "evaluate"), parts.timing(trainer.exposure, "record", "exposure"), \
             parts.timing(nn.utils, "clip_grad_norm_", "grad clip"), \
-            parts.timing(happo.RunningNorm, "update", "normalisers"), \
-            parts.timing(happo.Actor, "log_prob", "factor M", when=lambda *a, normalized=False: normalized):
+            parts.timing(networks.RunningNorm, "update", "normalisers"), \
+            parts.timing(networks.Actor, "log_prob", "factor M", when=lambda *a, normalized=False: normalized):
         t_roll, t_upd, samples = [], [], {k: [] for k in trainer.teams}
         for k in range(args.iterations + 1):
             parts.reset()
@@ -241,7 +242,7 @@ def reference_inference(trainer, inputs, steps, repeats=3):
     def once():
         for _ in range(steps):
             for x, net in nets:
-                happo.run_mlp(net, x)
+                networks.run_mlp(net, x)
     with torch.inference_mode():
         return best_time(once, repeats)
 
@@ -261,13 +262,13 @@ def reference_rollout(trainer, inputs, steps, repeats=3):
     def once():
         for _ in range(steps):
             for x, actor in actors:
-                m = torch.tanh(happo.run_mlp(actor.mean_net, actor.obs_norm.normalize(x)))
+                m = torch.tanh(networks.run_mlp(actor.mean_net, actor.obs_norm.normalize(x)))
                 m + actor.log_std.exp() * torch.randn_like(m)
         for x, a, actor in flat:
-            m = torch.tanh(happo.run_mlp(actor.mean_net, actor.obs_norm.normalize(x)))
+            m = torch.tanh(networks.run_mlp(actor.mean_net, actor.obs_norm.normalize(x)))
             torch.distributions.Normal(m, actor.log_std.exp(), validate_args=False).log_prob(a).sum(-1)
         for x, critic in critics:
-            happo.run_mlp(critic.net, critic.obs_norm.normalize(x))
+            networks.run_mlp(critic.net, critic.obs_norm.normalize(x))
     with torch.inference_mode():
         return best_time(once, repeats)
 

@@ -1,16 +1,17 @@
 """How far each wind lowers a frozen Team A, per method: Team A's success against the zero,
-DR, scripted, learned and fresh winds of ``python harlac.py attack`` (Sec. 3.2, 3.5), a bar
-per method (mean over its runs) with a dot per run, from each run's ``attack.csv``:
-``figures/attack.png``."""
+DR, scripted, worst constant corner, learned and fresh winds of ``python harlac.py attack``
+(Sec. 3.2, 3.5) at each run's final checkpoint, a bar per method (mean over its runs) with a
+dot per run, from each run's ``attack.csv``: ``figures/attack.png``."""
 
 import os
 
 import numpy as np
 
+from attack import REPORTED_WINDS
 from figures.common import COLORS, LABELS, MissingResults, plt, read_needed_csv, save
 from runs import read_config
 
-WIND_ORDER = ("zero", "dr", "push-away", "push-along-velocity", "learned", "fresh")
+WIND_ORDER = REPORTED_WINDS
 
 
 def attack_figure(run_dirs, out, name="attack.png"):
@@ -22,6 +23,8 @@ def attack_figure(run_dirs, out, name="attack.png"):
         if not rows:
             raise MissingResults(f"{run}/attack.csv has no rows: run `python harlac.py attack {run}`.")
         method = rows[0].get("method") or read_config(run).method  # an older attack.csv has no method column
+        final = max(int(r["checkpoint_step"]) for r in rows)
+        rows = [r for r in rows if int(r["checkpoint_step"]) == final]  # not the snapshots' attacks
         per_method.setdefault(method, []).append({r["wind"]: 100 * float(r["success"]) for r in rows})
         sigmas |= {float(r["sigma"]) for r in rows}
         steps |= {int(r["checkpoint_step"]) for r in rows}

@@ -16,6 +16,8 @@
 | ``exposure.png``             | Sec. 5.1 (open question) | runs' exposure.csv, eval_exposure.csv   |
 | ``robustness.png``           | Sec. 4.3, beyond sigma   | ``sweep.csv`` (``harlac.py sweep``)     |
 | ``attack.png``               | Sec. 3.2, 3.5            | runs' attack.csv (``harlac.py attack``) |
+| ``adversary_training.png``   | Sec. 3.5                 | runs' progress.csv (the wind's diagnostics) |
+| ``adversary_stage3.png``     | Sec. 3.5                 | runs' attack.csv (``harlac.py attack --snapshots``) |
 
 A run folder is ``<method>-seed<k>`` under ``--results``; every such folder must hold the
 CSVs its figures read, and a missing one is an error that says how it is made. Methods
@@ -36,6 +38,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import exposure as ex  # noqa: E402
 from catch_env import METHODS  # noqa: E402
 from figures.common import COLORS, LABELS, MissingResults, made_by_eval, made_by_train, plt, read_needed_csv, save  # noqa: E402
+from figures.adversary import adversary_stage3, adversary_training  # noqa: E402
 from figures.attack import attack_figure  # noqa: E402
 from figures.robustness import robustness  # noqa: E402
 from figures.equations import eq_deck_motion, eq_dr_wind, eq_dryden, eq_pm_spectrum, eq_sigma_rule, eq_stage_ema  # noqa: E402
@@ -312,6 +315,11 @@ def make_all(results="results", out="figures", sweep_csv=None, attack_runs=None)
     else:
         print(f"no {default_sweep} (`python harlac.py reproduce` sweeps every run into it; or `python harlac.py "
               f"sweep RUN_DIR... --out {default_sweep}`): no robustness.png")
+    for figure in (adversary_training, adversary_stage3):  # drawn where the runs hold what they read
+        try:
+            paths.append(figure(runs, out))
+        except MissingResults as e:
+            print(f"{e}: no {figure.__name__}.png")
     paths += [fig1_flowchart(out), fig2_training(runs, out), fig3_sea_states(runs, results, out)]
     paths += [eq_dryden(out), eq_dr_wind(out), eq_pm_spectrum(out), eq_deck_motion(out), eq_stage_ema(out),
               eq_sigma_rule(out, runs.get("harl-ac")), fig_exposure(runs, out)]

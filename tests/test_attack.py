@@ -7,6 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+import adversary
 import attack
 import catch_env as ce
 import harlac
@@ -64,14 +65,19 @@ def test_attack_end_to_end_writes_every_wind_and_the_fresh_agents_curve(tiny_run
                         "--sigma", "7", "--out", str(out), "--no-progress"])
     assert code == 0
     rows = runs.read_csv(out / "attack.csv")
-    assert [r["wind"] for r in rows] == list(attack.WINDS)
+    assert [r["wind"] for r in rows] == [*attack.WINDS, attack.WORST_CORNER]
+    worst = rows[-1]  # the corner that left the least success, the first such in CORNERS' order
+    corners = [r for r in rows if r["wind"] in adversary.CORNERS]
+    assert worst["corner"] == min(corners, key=lambda r: float(r["success"]))["wind"]
+    assert {k: v for k, v in worst.items() if k not in ("wind", "corner")} == \
+        {k: v for k, v in next(r for r in corners if r["wind"] == worst["corner"]).items() if k not in ("wind", "corner")}
     for r in rows:
         assert int(r["episodes"]) == 4 and float(r["sigma"]) == 7.0
         counts = [round(float(r[k]) * 4) for k in ("success", "crash", "timeout")]
         assert sum(counts) == 4
     curve = runs.read_csv(out / "attack_progress.csv")
     assert [int(r["env_step"]) for r in curve] == [64, 128]  # 4 envs x 16 steps per iteration
-    assert all(float(r["wind_std"]) > 0 for r in curve)
+    assert all(0 <= float(r["wind_saturated"]) <= 1 and float(r["wind_spread"]) >= 0 for r in curve)
     steps = runs.trained_steps(str(tiny_run))
     assert attack.attack_covers(str(tiny_run), steps, 7.0, 4, 128, out=str(out))  # what reproduce asks of it
     replay = tmp_path / "replay"  # the saved fresh agent, played again without training: the same row

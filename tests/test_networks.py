@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import happo
+import networks
 from test_happo import SEEDS, SMALL, make_batch
 
 BATCHES = st.lists(st.integers(1, 40), min_size=1, max_size=6)
@@ -28,7 +29,7 @@ def test_running_norm_is_welford(sizes, dim, loc, scale, seed):
     up to the eps-weighted prior (mean 0, var 1, count 1e-5) the norm starts from."""
     rng = np.random.default_rng(seed)
     batches = [rng.normal(loc, scale, (n, dim)) for n in sizes]
-    norm = happo.RunningNorm(dim)
+    norm = networks.RunningNorm(dim)
     for b in batches:
         norm.update(torch.tensor(b))
     x, eps = np.concatenate(batches), norm.eps
@@ -51,10 +52,10 @@ def test_running_norm_round_trip(dim, loc, scale, seed):
     mu + sigma z, so with clip=0 denormalize(normalize(x)) = x; with clip=c, |z| <= c."""
     rng = np.random.default_rng(seed)
     x = torch.tensor(rng.normal(loc, scale, (30, dim)), dtype=torch.float32)
-    norm = happo.RunningNorm(dim, clip=0.0)
+    norm = networks.RunningNorm(dim, clip=0.0)
     norm.update(x)
     torch.testing.assert_close(norm.denormalize(norm.normalize(x)), x, rtol=1e-4, atol=1e-4 * scale)
-    clipped = happo.RunningNorm(dim, clip=1.0)
+    clipped = networks.RunningNorm(dim, clip=1.0)
     clipped.update(x)
     z = clipped.normalize(x)
     assert float(z.abs().max()) <= 1.0
@@ -67,7 +68,7 @@ def test_critic_statistics_survive_save_and_load():
     and feature statistics; a fresh critic loaded from it gives identical value() outputs."""
     cfg = happo.HAPPOConfig(hidden=(16, 16))
     torch.manual_seed(0)
-    critic = happo.Critic(5, cfg)
+    critic = networks.Critic(5, cfg)
     critic.obs_norm.update(torch.randn(200, 5) * 3.0 + 2.0)
     critic.value_norm.update(torch.randn(200, 1) * 50.0 + 100.0)
     buf = io.BytesIO()
@@ -77,7 +78,7 @@ def test_critic_statistics_survive_save_and_load():
     assert {"obs_norm.mean", "obs_norm.var", "obs_norm.count",
             "value_norm.mean", "value_norm.var", "value_norm.count"} <= set(state)
     torch.manual_seed(1)
-    fresh = happo.Critic(5, cfg)
+    fresh = networks.Critic(5, cfg)
     obs = torch.randn(64, 5) * 3.0 + 2.0
     assert not torch.allclose(fresh.value(obs), critic.value(obs))
     fresh.load_state_dict(state)
@@ -90,7 +91,7 @@ def test_actor_orthogonal_init(obs_dim, act_dim, hidden):
     """DESIGN 9: orthogonal init with hidden gain sqrt(2) (W W^T or W^T W = 2 I on the smaller
     dimension), zero biases, head gain 0.01 so the initial action means are tiny."""
     torch.manual_seed(0)
-    actor = happo.Actor(obs_dim, act_dim, happo.HAPPOConfig(hidden=hidden))
+    actor = networks.Actor(obs_dim, act_dim, happo.HAPPOConfig(hidden=hidden))
     linears = [m for m in actor.mean_net if isinstance(m, torch.nn.Linear)]
     assert len(linears) == len(hidden) + 1
     for lin, gain in zip(linears, [np.sqrt(2)] * len(hidden) + [0.01]):
@@ -114,7 +115,7 @@ def test_actor_mean_is_tanh_of_the_mlp(bounded, scale, seed):
     so it stays inside the action box [-1, 1] however large the MLP output grows; without
     it the mean is the MLP output itself."""
     torch.manual_seed(seed)
-    actor = happo.Actor(4, 3, happo.HAPPOConfig(hidden=(8,), bounded_mean=bounded))
+    actor = networks.Actor(4, 3, happo.HAPPOConfig(hidden=(8,), bounded_mean=bounded))
     with torch.no_grad():
         actor.mean_net[-1].weight.mul_(scale * 100)  # a head that would drive the mean far out
         obs = torch.randn(64, 4, generator=torch.Generator().manual_seed(seed)) * 3
@@ -131,7 +132,7 @@ def test_actor_log_std_and_log_prob(obs_dim, act_dim, init_log_std, seed):
     log-probability is the sum over dimensions of the Normal log-density
     -0.5 ((a - mu) / sigma)^2 - log sigma - 0.5 log(2 pi)."""
     torch.manual_seed(seed)
-    actor = happo.Actor(obs_dim, act_dim, happo.HAPPOConfig(hidden=(8,), init_log_std=init_log_std, max_log_std=None))
+    actor = networks.Actor(obs_dim, act_dim, happo.HAPPOConfig(hidden=(8,), init_log_std=init_log_std, max_log_std=None))
     torch.testing.assert_close(actor.log_std.detach(), torch.full((act_dim,), init_log_std))
     g = torch.Generator().manual_seed(seed)
     obs, act = torch.randn(10, obs_dim, generator=g), torch.randn(10, act_dim, generator=g)
@@ -153,7 +154,7 @@ def test_log_std_is_capped_and_the_entropy_bonus_cannot_push_past_the_cap(log_st
     gradient on the parameter is zero, so the bonus no longer grows it."""
     assume(abs(log_std - cap) > 1e-3)  # not on the cap, where float32 rounding decides the side
     torch.manual_seed(seed)
-    actor = happo.Actor(3, 2, happo.HAPPOConfig(hidden=(8,), max_log_std=cap))
+    actor = networks.Actor(3, 2, happo.HAPPOConfig(hidden=(8,), max_log_std=cap))
     with torch.no_grad():
         actor.log_std.fill_(log_std)
     obs = torch.randn(16, 3, generator=torch.Generator().manual_seed(seed))
@@ -229,7 +230,7 @@ def test_the_sigmoid_std_is_bounded_and_its_log_prob_is_the_gaussians(p):
     starts at 0.5 sigmoid(1) = 0.37, and the actor's log-probability and entropy are those of
     torch.distributions.Normal with that std."""
     cfg = happo.HAPPOConfig(std_param="sigmoid")
-    actor = happo.Actor(5, 3, cfg)
+    actor = networks.Actor(5, 3, cfg)
     assert torch.allclose(actor.std(), torch.full((3,), 0.5 / (1 + np.exp(-1.0))))
     with torch.no_grad():
         actor.log_std.copy_(torch.as_tensor(p))
@@ -246,4 +247,4 @@ def test_the_sigmoid_std_is_bounded_and_its_log_prob_is_the_gaussians(p):
 
 def test_an_unknown_std_param_is_a_clear_error():
     with pytest.raises(ValueError, match="std_param"):
-        happo.Actor(5, 3, happo.HAPPOConfig(std_param="softplus"))
+        networks.Actor(5, 3, happo.HAPPOConfig(std_param="softplus"))

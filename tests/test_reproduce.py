@@ -400,9 +400,9 @@ def test_a_listed_job_runs_from_the_repository_root_and_is_then_summarised(tmp_p
 def fake_attack_and_sweep(run, steps, method, sigma=7.0, episodes=512, fresh_steps=2_000_000, sweep_episodes=256):
     """attack.csv, attack_progress.csv and sweep.csv as `attack` and `sweep` leave them, as far
     as reproduce looks (the winds, sigma, episodes, the fresh agent's last step, the grid)."""
-    write_rows(run / "attack.csv", [{"method": method, "wind": w, "sigma": sigma, "episodes": episodes,
-                                     "success": 0.9, "crash": 0.05, "timeout": 0.05, "checkpoint_step": steps}
-                                    for w in attack.expected_winds(method)])
+    write_rows(run / "attack.csv", attack.with_worst_corner([
+        {"method": method, "wind": w, "corner": "", "sigma": sigma, "episodes": episodes, "success": 0.9,
+         "crash": 0.05, "timeout": 0.05, "checkpoint_step": steps} for w in attack.expected_winds(method)]))
     write_rows(run / "attack_progress.csv", [{"iteration": 1, "env_step": fresh_steps}])
     write_rows(run / "sweep.csv", [{"run": str(run), "method": method, "seed": 0, "sigma": s, "v_max": v,
                                     "episodes": sweep_episodes, "success": 0.5, "crash": 0.5, "timeout": 0.0,
@@ -437,7 +437,7 @@ def test_a_job_attacks_and_sweeps_the_final_team_a_once(tmp_path):
                + [{**r, "sigma": 4.0, "success": 0.2} for r in earlier])
     rows = summary.summarize(str(tmp_path), ["dr"], 1, [0], 512, 4, (7.0, 512, 2_000_000))
     attacked = {r["key"]: r for r in rows if r["kind"] == "attack" and r["metric"] == "success"}
-    assert set(attacked) == set(attack.expected_winds("dr")) and "learned" not in attacked
+    assert set(attacked) == set(attack.REPORTED_WINDS) - {"learned"}  # the corners by the worst of them
     assert {(r["n"], r["mean"]) for r in attacked.values()} == {(1, 0.9)}
     assert attack.final_attack_rows(str(run), 7.0) == [r for r in runs.read_csv(run / "attack.csv")
                                                       if r["checkpoint_step"] == "512" and r["sigma"] == "7.0"]

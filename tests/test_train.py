@@ -160,6 +160,17 @@ def test_ctrl_c_saves_the_last_complete_iteration(tmp_path):
     assert trainer.stopped  # so that `harlac.py train` exits with 130, not 0
 
 
+def test_stop_when_ends_a_run_before_its_budget_keeping_what_resume_needs(tmp_path):
+    """An experiment's own end (``stop_when``) stops after the iteration that meets it, as a
+    Ctrl-C does: a full checkpoint, and ``stopped``; --resume then carries on to the budget."""
+    cfg, _, _, _ = harlac.parse_train_args(TINY + ["--out", str(tmp_path), "--total-steps", "256"])
+    trainer = train.train(cfg, progress=False, stop_when=lambda t: t.env_step >= 128)
+    assert trainer.env_step == 128 and trainer.stopped
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    assert not state.get(runs.POLICY_ONLY) and "opt_drone" in state["teams"]["A"]
+    assert run(tmp_path, "--resume", str(tmp_path)).env_step == 256
+
+
 def test_a_fresh_run_refuses_a_folder_that_holds_a_run(tmp_path, capsys):
     """A finished run is never appended to by accident; --overwrite starts it again."""
     run(tmp_path, "--total-steps", "128")

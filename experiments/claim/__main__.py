@@ -24,7 +24,7 @@ interval and its p-value. A difference whose interval excludes 0 is marked.
 import math
 import os
 
-from attack import final_attack_rows
+from attack import REPORTED_WINDS, final_attack_rows
 from constants import SEA_STATE_SIGMA
 from experiments import data_dir, parser
 from reproduce import ATTACK_SIGMA
@@ -71,7 +71,7 @@ def sweep_rows(results):
 def attack_rows(results):
     per = {m: [rs for rs in (final_attack_rows(r, ATTACK_SIGMA) for r in runs_of(results, m)) if rs is not None]
            for m in (A, B)}
-    winds = list(dict.fromkeys(r["wind"] for rs in per[A] + per[B] for r in rs if r["wind"] != "learned"))
+    winds = [w for w in REPORTED_WINDS if w != "learned" and any(r["wind"] == w for rs in per[A] + per[B] for r in rs)]
     return [compare("attack", w, *[[float(r["success"]) for rs in per[m] for r in rs if r["wind"] == w]
                                   for m in (A, B)]) for w in winds]
 
