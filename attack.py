@@ -173,12 +173,13 @@ def row_key(row):
 
 def with_worst_corner(rows):
     """``rows`` without their ``worst-corner`` rows, and with one for each (checkpoint, sigma)
-    whose corners were played: a copy of the corner row that left Team A the least success."""
+    where all 8 corners were played: a copy of the corner row that left Team A the least success."""
     played = [r for r in rows if r["wind"] != WORST_CORNER]
     out = list(played)
     for step, sigma in dict.fromkeys(row_key(r)[:2] for r in played):
-        worst = adversary.worst_corner([r for r in played if row_key(r)[:2] == (step, sigma)])
-        if worst is not None:
+        corners = [r for r in played if row_key(r)[:2] == (step, sigma) and r["wind"] in adversary.CORNERS]
+        if {r["wind"] for r in corners} == set(adversary.CORNERS):  # the worst of all 8, or none
+            worst = adversary.worst_corner(corners)
             out.append({**worst, "wind": WORST_CORNER, "corner": worst["wind"]})
     return out
 
@@ -196,30 +197,37 @@ def expected_winds(method):
     return WINDS if method == "harl-ac" else tuple(w for w in WINDS if w != "learned")
 
 
-def covering_attack_rows(run_dir, steps, sigma, episodes, fresh_steps, out=None):
+def played_rows(run_dir, steps, sigma, episodes, fresh_steps, out=None):
     """The rows of the run's attack.csv (in ``out``, default the run folder) for its checkpoint of
-    ``steps`` env steps at ``sigma``, where they played every default wind (``expected_winds``)
-    with at least ``episodes`` each and the fresh agent trained at least ``fresh_steps`` (its
-    attack_progress.csv); None where they do not. Rows of other checkpoints or sigmas are left out."""
+    ``steps`` env steps at ``sigma`` that measured what is asked: at least ``episodes``, and
+    for ``fresh`` a fresh agent trained at least ``fresh_steps`` (its attack_progress.csv).
+    Rows of other checkpoints or sigmas, or of fewer episodes, are left out."""
     out = out or run_dir
-    progress = os.path.join(out, "attack_progress.csv")
+    path, progress = os.path.join(out, "attack.csv"), os.path.join(out, "attack_progress.csv")
     curve = runs.read_csv(progress) if os.path.exists(progress) else []
-    if not curve or int(curve[-1]["env_step"]) < fresh_steps:
-        return None
-    return runs.covering_rows(os.path.join(out, "attack.csv"), steps, lambda r: r["wind"],
-                              expected_winds(runs.read_config(run_dir).method), episodes,
-                              keep=lambda r: float(r["sigma"]) == float(sigma))
+    fresh_ok = bool(curve) and int(curve[-1]["env_step"]) >= fresh_steps
+    rows = runs.read_csv(path) if os.path.exists(path) else []
+    return [r for r in rows if r["checkpoint_step"] == str(steps) and float(r["sigma"]) == float(sigma)
+            and int(r["episodes"]) >= episodes and (fresh_ok or r["wind"] != "fresh")]
 
 
-def attack_covers(run_dir, steps, sigma, episodes, fresh_steps, out=None):
-    """Whether ``covering_attack_rows`` finds the attack asked of that checkpoint."""
-    return covering_attack_rows(run_dir, steps, sigma, episodes, fresh_steps, out) is not None
+def missing_winds(run_dir, steps, sigma, episodes, fresh_steps, out=None, method=None):
+    """The default winds of a run of ``method`` (default: its config's; ``expected_winds``) that
+    ``played_rows`` lacks, in ``WINDS``' order: what an attack of that checkpoint still has to play."""
+    have = {r["wind"] for r in played_rows(run_dir, steps, sigma, episodes, fresh_steps, out)}
+    return [w for w in expected_winds(method or runs.read_config(run_dir).method) if w not in have]
+
+
+def attack_covers(run_dir, steps, sigma, episodes, fresh_steps, out=None, method=None):
+    """Whether the run's attack.csv holds every default wind asked of that checkpoint."""
+    return not missing_winds(run_dir, steps, sigma, episodes, fresh_steps, out, method)
 
 
 def final_attack_rows(run_dir, sigma, episodes=ATTACK_EPISODES, fresh_steps=FRESH_STEPS):
-    """``covering_attack_rows`` of the run's final checkpoint (``runs.trained_steps``): what the
-    summary and the claim count (a run attacked, then trained further, keeps older rows)."""
-    return covering_attack_rows(run_dir, runs.trained_steps(run_dir), sigma, episodes, fresh_steps)
+    """``played_rows`` of the run's final checkpoint (``runs.trained_steps``): what the summary
+    and the claim count, wind by wind (a run attacked, then trained further, keeps older rows;
+    a run attacked before a wind existed counts for the winds it played)."""
+    return played_rows(run_dir, runs.trained_steps(run_dir), sigma, episodes, fresh_steps)
 
 
 def save_fresh_wind(actor, path, **facts):

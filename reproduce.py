@@ -14,7 +14,7 @@ aggregates the run folders into ``summary.csv`` and the runs' sweeps into one ``
 |----------|-------------------------------------------|--------------------------------------------|
 | train    | ``train`` (``--resume`` a partial run)    | ``checkpoint.pt`` at ``--total-steps``      |
 | eval     | ``eval RUN --sea-states ...``             | ``runs.eval_covers``                        |
-| attack   | ``attack RUN --sigma 7``                  | ``attack.attack_covers``                    |
+| attack   | ``attack RUN --sigma 7`` (``--winds`` those missing) | ``attack.missing_winds``          |
 | sweep    | ``sweep RUN --out RUN/sweep.csv``         | ``sweep.sweep_covers``                      |
 """
 
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 from tqdm import tqdm
 
-from attack import ATTACK_EPISODES, FRESH_STEPS, attack_covers
+from attack import ATTACK_EPISODES, FRESH_STEPS, expected_winds, missing_winds
 from config import TrainConfig, train_config_from_json
 from curriculum import get_stage
 from runs import config_to_json, eval_covers, read_config_dict, run_dir, trained_steps, write_csv
@@ -102,10 +102,12 @@ def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=
     if "eval" in job.parts and not (trained and eval_covers(run, steps, sea_states, episodes)):
         cmds.append(["eval", run, "--episodes", str(episodes), "--num-envs", str(num_envs), "--overwrite",
                      "--no-progress", "--sea-states", *map(str, sea_states)])
-    if "attack" in job.parts and not (trained and attack_covers(run, steps, ATTACK_SIGMA, job.attack_episodes,
-                                                                job.attack_steps)):
+    missing = (missing_winds(run, steps, ATTACK_SIGMA, job.attack_episodes, job.attack_steps, method=method)
+               if trained else None)
+    if "attack" in job.parts and missing != []:  # every wind, or those the run's attack.csv lacks
+        some = ["--winds", *missing] if missing and set(missing) != set(expected_winds(method)) else []
         cmds.append(["attack", run, "--sigma", str(ATTACK_SIGMA), "--steps", str(job.attack_steps), "--episodes",
-                     str(job.attack_episodes), "--num-envs", str(num_envs), "--no-progress"])
+                     str(job.attack_episodes), "--num-envs", str(num_envs), *some, "--no-progress"])
     if "sweep" in job.parts and not (trained and sweep_covers(run, steps, SWEEP_SIGMAS, SWEEP_V_MAX,
                                                               job.sweep_episodes)):
         cmds.append(["sweep", run, "--episodes", str(job.sweep_episodes), "--num-envs", str(num_envs),

@@ -221,7 +221,7 @@ def summarize(out, methods, seeds, sea_states, total_steps=None, episodes=1, att
     kind ``transition``: key 0->1, 1->2, 2->3, metric env_step (runs that kept the stage);
     kind ``train``: key final, the rates over the last 512 training episodes;
     kind ``attack`` (with ``attack`` = (sigma, episodes, fresh steps), over the runs whose
-    attack.csv covers them, ``attack.attack_covers``): key = the wind, Team A's rates.
+    attack.csv played them, ``attack.final_attack_rows``, wind by wind): key = the wind, Team A's rates.
     ``paper`` is the paper's number in the same units, where it gives one.
     """
     rows = []

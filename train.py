@@ -385,7 +385,7 @@ def train(cfg, resume=False, progress=True, overwrite=False, stop_when=None):
                       f"{row['timeout']:>5.2f} {row['r_A']:>7.3f} {row['steps_per_s']:>8,.0f}")
         trainer.stopped = trainer.env_step < cfg.total_steps
         trainer.save("checkpoint.pt", policy_only=not trainer.stopped)  # a finished run: the policy only
-        if trainer.stopped:
+        if stop.requested:
             bar.write(f"interrupted: saved the last complete iteration ({trainer.iteration}) to {ckpt}; "
                       f"continue with --resume {cfg.out}")
     except KeyboardInterrupt:

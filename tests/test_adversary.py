@@ -83,11 +83,12 @@ def row(wind, success, step=100, sigma=7.0):
 def test_attack_rows_merge_keeping_other_winds_checkpoints_and_sigmas():
     """A new row replaces only its own (checkpoint, sigma, wind); the worst corner is made anew
     for each checkpoint and sigma from the corners present after the merge."""
-    old = attack.with_worst_corner([row("zero", 0.9), row("corner+++", 0.8), row("corner---", 0.7),
-                                    row("zero", 0.5, step=50), row("corner+++", 0.6, sigma=4.0)])
+    corners = [row(name, 0.9 - 0.01 * k) for k, name in enumerate(adversary.CORNERS)]  # corner--- lowest
+    old = attack.with_worst_corner([row("zero", 0.9), *corners, row("zero", 0.5, step=50),
+                                    *[{**r, "sigma": 4.0} for r in corners[:7]]])
     worst = {(r["checkpoint_step"], r["sigma"]): r for r in old if r["wind"] == attack.WORST_CORNER}
-    assert worst[(100, 7.0)]["corner"] == "corner---" and worst[(100, 7.0)]["success"] == 0.7
-    assert (50, 7.0) not in worst and worst[(100, 4.0)]["corner"] == "corner+++"
+    assert worst[(100, 7.0)]["corner"] == "corner---" and worst[(100, 7.0)]["success"] == pytest.approx(0.83)
+    assert set(worst) == {(100, 7.0)}  # 7 corners at sigma 4 make no worst corner
     merged = attack.merge_rows(old, [row("corner---", 0.95), row("corner+-+", 0.75)])
     keys = [attack.row_key(r) for r in merged]
     assert len(keys) == len(set(keys))  # every condition once
@@ -163,7 +164,7 @@ def test_snapshots_hold_the_actors_and_an_attack_covers_each(tmp_path):
     state = runs.load_checkpoint(found[0])
     assert set(state["teams"]["A"]) == {"actor_drone", "actor_arm"} and state["env_step"] == 128
     assert os.path.getsize(found[0]) < 400_000
-    winds = ["zero", "corner+++", "corner--+"]
+    winds = ["zero", *adversary.CORNERS]
     assert harlac.main(["attack", str(out), "--snapshots", "--winds", *winds, "--episodes", "4", "--num-envs", "4",
                         "--sigma", "7", "--no-progress"]) == 0
     rows = runs.read_csv(out / "attack.csv")

@@ -6,7 +6,7 @@ import subprocess
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NOTE = os.path.join(ROOT, "docs", "design.md")
-NUM_SECTIONS = 12
+NUM_SECTIONS = 13
 MIN_CITATIONS = 30  # the kit cites the note about 65 times; fewer means the scan went wrong
 
 # "DESIGN 4", a range "DESIGN 3-4", a pair "DESIGN 4/7"; also "DESIGN.md section 5", "DESIGN.md sec. 2"
@@ -67,5 +67,5 @@ def test_every_design_citation_has_its_section():
     assert not missing, "no such section in docs/design.md:\n" + "\n".join(missing)
 
 
-def test_design_note_sections_are_numbered_1_to_12_in_order():
+def test_design_note_sections_are_numbered_in_order():
     assert note_sections() == list(range(1, NUM_SECTIONS + 1))

@@ -15,6 +15,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import adversary
 import attack
 import config
 import harlac
@@ -425,6 +426,15 @@ def test_a_job_attacks_and_sweeps_the_final_team_a_once(tmp_path):
                      "--overwrite", "--no-progress"]]
     fake_attack_and_sweep(run, 512, "dr")
     assert reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4) == []
+    played = runs.read_csv(run / "attack.csv")  # attacked before the corners existed: only they are played
+    write_rows(run / "attack.csv", [r for r in played if not r["wind"].startswith("corner")
+                                    and r["wind"] != attack.WORST_CORNER])
+    assert reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4) == [
+        ["attack", str(run), "--sigma", "7.0", "--steps", "2000000", "--episodes", "512", "--num-envs", "4",
+         "--winds", *adversary.CORNERS, "--no-progress"]]
+    rows = summary.summarize(str(tmp_path), ["dr"], 1, [0], 512, 4, (7.0, 512, 2_000_000))
+    assert {r["key"] for r in rows if r["kind"] == "attack"} == set(attack.REPORTED_WINDS) - {"learned", "worst-corner"}
+    write_rows(run / "attack.csv", played)
     assert [c[0] for c in reproduce.job_commands(str(tmp_path), "dr", 0, 1024, 4, [0], 4)] == [
         "train", "eval", "attack", "sweep"]
     more = reproduce.JobParts(attack_episodes=1024, sweep_episodes=512)

@@ -97,15 +97,48 @@ def summary_row(run):
             "worst_corner": worst.get("success", ""), "worst_corner_name": worst.get("corner", "")}
 
 
+def plot(folder, out=os.path.join("figures", "adversary_collapse.png")):
+    """The variants' diagnostics against env steps, one line each, from their progress.csv,
+    a tick at each one's entry to stage 3: ``figures/adversary_collapse.png``."""
+    from figures.adversary import PANELS, diagnostic_series
+    from figures.common import plt, save
+
+    names = sorted(n for n in os.listdir(folder) if os.path.exists(os.path.join(folder, n, "progress.csv")))
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
+    for ax, (key, title) in zip(axes.ravel(), PANELS.items()):
+        for i, name in enumerate(names):
+            run = os.path.join(folder, name)
+            steps, values = diagnostic_series(run)
+            line, = ax.plot(steps / 1e6, values[key], lw=1, label=name.rsplit("-seed", 1)[0], color=f"C{i}")
+            entry = stage3_entry(run)
+            if entry is not None:
+                ax.axvline(entry / 1e6, color=line.get_color(), lw=0.6, ls=":")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("env steps (M); dotted: the variant's entry to stage 3")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("the wind agent from one stage-2 start, per variant (python -m experiments.adversary_collapse)",
+                 fontsize=10)
+    fig.tight_layout()
+    return save(fig, os.path.dirname(out), os.path.basename(out))
+
+
 def main():
     cli = parser(__spec__.name, __doc__)
-    cli.add_argument("--start", required=True, help="run folder stopped just after entering stage 2")
+    cli.add_argument("--start", help="run folder stopped just after entering stage 2")
+    cli.add_argument("--plot-only", action="store_true", help="only redraw figures/adversary_collapse.png")
     cli.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     cli.add_argument("--steps", type=int, default=8_000_000, help="env steps at most to train each variant from the "
                      f"start (it ends {STAGE3_STEPS:,} steps into stage 3)")
     cli.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = cli.parse_args()
     folder = data_dir("adversary-collapse")
+    if args.plot_only:
+        print(plot(folder))
+        return 0
+    if not args.start:
+        cli.error("--start is required (unless --plot-only)")
     for variant in args.variants:
         out = os.path.join(folder, f"{variant}-seed{runs.read_config(args.start).seed}")
         if os.path.exists(os.path.join(out, "config.json")):
@@ -122,6 +155,7 @@ def main():
     rows = [summary_row(os.path.join(folder, name)) for name in sorted(os.listdir(folder))
             if os.path.exists(os.path.join(folder, name, "attack.csv"))]
     runs.write_csv(os.path.join(folder, "summary.csv"), SUMMARY_KEYS, rows)
+    print(plot(folder))
     return 0
 
 
