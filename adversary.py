@@ -30,6 +30,15 @@ PLAYED_KEYS = ("wind_saturated", "wind_spread_x", "wind_spread_y", "wind_spread_
 CORNERS = {"corner" + "".join("+" if s > 0 else "-" for s in signs): np.array(signs, dtype=float)
            for signs in itertools.product((1.0, -1.0), repeat=3)}
 
+# The winds ``attack`` plays (attack.py; here, light, for the command line's flags), and its defaults.
+WINDS = ("zero", "dr", "push-away", "push-along-velocity", *CORNERS, "learned", "fresh")
+WORST_CORNER = "worst-corner"  # the row of the corner that left Team A the least success; ``corner`` names it
+SNAPSHOT_WINDS = tuple(w for w in WINDS if w != "fresh")  # along stage 3: no fresh agent per snapshot
+# what the summary, the claim and the attack figure report: the corners by the worst of them
+REPORTED_WINDS = ("zero", "dr", "push-away", "push-along-velocity", WORST_CORNER, "learned", "fresh")
+FRESH_STEPS, ATTACK_EPISODES = 2_000_000, 512  # the defaults of attack's --steps and --episodes
+FRESH_WIND = "fresh_wind.pt"  # the fresh agent's actor, saved beside attack.csv (``--fresh-wind`` replays it)
+
 
 def diagnostics(mean, sampled, v_max):
     """The wind agent's state over a batch of its decisions: ``mean`` (B, 3) its mean actions,

@@ -46,6 +46,7 @@ from tqdm import tqdm
 
 import adversary
 import catch_env as ce
+from adversary import ATTACK_EPISODES, FRESH_STEPS, FRESH_WIND, REPORTED_WINDS, SNAPSHOT_WINDS, WINDS, WORST_CORNER
 import runs
 from config import TrainConfig, team_b_agents, team_happo, with_member
 from evaluation import EVAL_STAGE, play_in_stage3
@@ -56,15 +57,8 @@ from train import StopRequest, Trainer
 
 ATTACK_STAGE = EVAL_STAGE  # the full task: waves on (Table 1)
 PUSH_GAIN = 3.0  # a scripted wind's raw action: 3 x a unit vector, so its large components saturate
-WINDS = ("zero", "dr", "push-away", "push-along-velocity", *adversary.CORNERS, "learned", "fresh")
-WORST_CORNER = "worst-corner"  # the row of the corner that left Team A the least success; ``corner`` names it
-SNAPSHOT_WINDS = tuple(w for w in WINDS if w != "fresh")  # along stage 3: no fresh agent per snapshot
-# what the summary, the claim and the attack figure report: the corners by the worst of them
-REPORTED_WINDS = ("zero", "dr", "push-away", "push-along-velocity", WORST_CORNER, "learned", "fresh")
 ATTACK_KEYS = ("method", "wind", "corner", "sigma", "decision_steps", "episodes", "success", "crash", "timeout", "capture_time_s",
                *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), *adversary.PLAYED_KEYS, "checkpoint_step")
-FRESH_STEPS, ATTACK_EPISODES = 2_000_000, 512  # the defaults of --steps and --episodes
-FRESH_WIND = "fresh_wind.pt"  # the fresh agent's actor, saved beside attack.csv (``--fresh-wind`` replays it)
 ATTACK_PROGRESS_KEYS = ("iteration", "env_step", "success", "crash", "timeout", "episodes", *adversary.DIAGNOSTIC_KEYS,
                         "wind_policy_loss", "wind_entropy", "wind_approx_kl", "value_loss_B", "steps_per_s", "wall_s")
 

@@ -241,8 +241,7 @@ def play_command(argv):
 
 def attack_command(argv):
     """`python harlac.py attack RUN_DIR`: how far each wind lowers a frozen Team A -> attack.csv."""
-    import attack  # its defaults name the flags (torch: --help takes a few seconds here)
-    import evaluation
+    import adversary  # the winds and defaults that name the flags, without torch (attack.py loads it)
 
     parser = argparse.ArgumentParser(prog="harlac.py attack", description="Play a run's Team A (mean actions) in "
                                      "stage 3 at one sigma against the zero, DR, push-away and push-along-velocity "
@@ -251,23 +250,23 @@ def attack_command(argv):
     parser.add_argument("run_dir", help="run folder of `harlac.py train`")
     parser.add_argument("--checkpoint", default=None, help="checkpoint to attack (default RUN_DIR/checkpoint.pt), "
                         "e.g. a checkpoint_stage3_step<n>.pt")
-    parser.add_argument("--steps", type=count, default=attack.FRESH_STEPS,
-                        help=f"env steps to train the fresh wind (default {attack.FRESH_STEPS:,})")
+    parser.add_argument("--steps", type=count, default=adversary.FRESH_STEPS,
+                        help=f"env steps to train the fresh wind (default {adversary.FRESH_STEPS:,})")
     parser.add_argument("--sigma", type=float, default=None, help="Dryden sigma (default: the checkpoint's)")
-    parser.add_argument("--episodes", type=count, default=attack.ATTACK_EPISODES,
-                        help=f"episodes per wind (default {attack.ATTACK_EPISODES})")
+    parser.add_argument("--episodes", type=count, default=adversary.ATTACK_EPISODES,
+                        help=f"episodes per wind (default {adversary.ATTACK_EPISODES})")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the envs and the fresh wind (default 0)")
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
-    parser.add_argument("--winds", nargs="+", choices=attack.WINDS, default=None, metavar="W",
-                        help=f"winds to play, of {' '.join(attack.WINDS)} (default: all; with --snapshots all but "
+    parser.add_argument("--winds", nargs="+", choices=adversary.WINDS, default=None, metavar="W",
+                        help=f"winds to play, of {' '.join(adversary.WINDS)} (default: all; with --snapshots all but "
                         "fresh)")
     parser.add_argument("--snapshots", action="store_true", help="attack each of the run's stage-3 snapshots "
                         "(snapshot_step<n>.pt) instead of one checkpoint, into one attack.csv")
     parser.add_argument("--decision-steps", type=count, default=None,
                         help="control steps the fresh wind holds each action (default: the run's wind_decision_steps)")
-    parser.add_argument("--fresh-wind", default=None, help=f"a fresh agent's {attack.FRESH_WIND} (which attack saves "
-                        "beside attack.csv) to play as `fresh` instead of training one")
-    parser.add_argument("--out", default=None, help=f"where attack.csv and {attack.FRESH_WIND} go (default RUN_DIR)")
+    parser.add_argument("--fresh-wind", default=None, help=f"a fresh agent's {adversary.FRESH_WIND} (which attack "
+                        "saves beside attack.csv) to play as `fresh` instead of training one")
+    parser.add_argument("--out", default=None, help=f"where attack.csv and {adversary.FRESH_WIND} go (default RUN_DIR)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     if args.sigma is not None and args.sigma < 0:
@@ -275,13 +274,16 @@ def attack_command(argv):
     if args.snapshots and args.checkpoint:
         parser.error("argument --snapshots: not allowed with --checkpoint (it attacks every snapshot)")
     common = dict(steps=args.steps, sigma=args.sigma, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs,
-                  out=args.out, progress=not args.no_progress, decision_steps=args.decision_steps,
+                  out=args.out, progress=show_progress(args), decision_steps=args.decision_steps,
                   fresh_wind=args.fresh_wind)
+    import attack
+    import evaluation
     try:
         if args.snapshots:
-            rows, stopped = attack.attack_snapshots(args.run_dir, tuple(args.winds or attack.SNAPSHOT_WINDS), **common)
+            winds = tuple(args.winds or adversary.SNAPSHOT_WINDS)
+            rows, stopped = attack.attack_snapshots(args.run_dir, winds, **common)
         else:
-            rows, stopped = attack.attack(args.run_dir, args.checkpoint, winds=tuple(args.winds or attack.WINDS),
+            rows, stopped = attack.attack(args.run_dir, args.checkpoint, winds=tuple(args.winds or adversary.WINDS),
                                           **common)
     except (FileNotFoundError, ValueError) as e:
         fail("attack", str(e))

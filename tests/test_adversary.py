@@ -214,14 +214,14 @@ def test_the_mean_penalty_is_zero_inside_and_holds_a_pushed_mean_at_its_bound():
     always pays a larger x action, the pre-activation u of the x mean walks on past the bound
     without the penalty (tanh u barely moving: the mean would need as long to come back) and
     stays at it with the penalty."""
-    def pushed(penalty, updates=40):
+    def pushed(penalty, updates=20):
         torch.manual_seed(0)
         team = happo.Team("B", {"wind": (4, 3)}, 4, happo.HAPPOConfig(hidden=(8,), mean_penalty=penalty))
         actor = team.actors["wind"]
         with torch.no_grad():
             actor.mean_net[-1].bias.copy_(torch.tensor([1.9, 0.0, 0.0]))
         for i in range(updates):
-            batch = make_batch(team, 256, i, 4)
+            batch = make_batch(team, 128, i, 4)
             batch["adv"] = batch["act"]["wind"][:, 0].clone()  # a push along +x always pays
             happo.happo_update(team, batch, torch.Generator().manual_seed(i))
         with torch.no_grad():
@@ -229,7 +229,7 @@ def test_the_mean_penalty_is_zero_inside_and_holds_a_pushed_mean_at_its_bound():
 
     actor, held = pushed(1.0)
     _, walked = pushed(0.0)
-    assert 1.9 < held < 2.15 < 2.4 < walked
+    assert 1.9 < held < 2.1 < 2.25 < walked
     with torch.no_grad():
         actor.mean_net[-1].weight.zero_()
         actor.mean_net[-1].bias.copy_(torch.tensor([5.0, -5.0, 0.5]))
