@@ -317,8 +317,9 @@ def summary_markdown(rows):
         for m in methods:
             cells = [by.get((m, "attack", w, "success")) for w in winds]
             n = max((c["n"] for c in cells if c), default=0)
-            if n:
-                lines.append(f"| {m} ({n}) | " + " | ".join(pct(c, True) if c else "-" for c in cells) + " |")
+            if n:  # a wind fewer runs played (a run attacked before it existed) says how many did
+                lines.append(f"| {m} ({n}) | " + " | ".join(
+                    (pct(c, True) + ("" if c["n"] == n else f" (n={c['n']})")) if c else "-" for c in cells) + " |")
     return "\n".join(lines)
 
 

@@ -1,7 +1,7 @@
 """The wind adversary through training and along stage 3 (Sec. 3.5: does it keep attacking?).
 
 ``adversary_training.png``: the wind agent's diagnostics in progress.csv (``adversary.py``)
-against env steps, a thin line per run and the mean over runs per method: the share of its
+against env steps, a thin line per run and the mean over runs per method (where all have values): the share of its
 mean actions at the box's edge, their spread over the states, the share of draws the env clips
 and the speed of the target wind it asks for.
 ``adversary_stage3.png``: Team A's success along stage 3, one attack per snapshot
@@ -26,6 +26,14 @@ STAGE3_LINES = {"learned": ("its own wind", "-"), "zero": ("zero action", ":"), 
                 "best-scripted": ("best scripted", "-.")}
 
 
+def common_grid(steps):
+    """The env steps of every series that lie where all of them have values: the mean over
+    runs is drawn only there, not over fewer runs where some have ended."""
+    low, high = max(s[0] for s in steps), min(s[-1] for s in steps)
+    grid = np.unique(np.concatenate(steps))
+    return grid[(grid >= low) & (grid <= high)]
+
+
 def diagnostic_series(run):
     """(env steps, {key: values}) of a run's iterations that logged the wind's diagnostics."""
     rows = [r for r in read_needed_csv(os.path.join(run, "progress.csv"), f"train {run}") if r.get("wind_saturated")]
@@ -46,8 +54,8 @@ def adversary_training(runs, out, name="adversary_training.png"):
             series = [diagnostic_series(r) for r in rs]
             for steps, values in series:
                 ax.plot(steps / 1e6, values[key], color=COLORS[m], lw=0.5, alpha=0.4)
-            grid = np.unique(np.concatenate([s for s, _ in series]))
-            mean = np.nanmean([np.interp(grid, s, v[key], left=np.nan, right=np.nan) for s, v in series], axis=0)
+            grid = common_grid([s for s, _ in series])
+            mean = np.mean([np.interp(grid, s, v[key]) for s, v in series], axis=0)
             ax.plot(grid / 1e6, mean, color=COLORS[m], lw=1.5, label=f"{LABELS[m]} ({len(rs)})")
         ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
@@ -96,8 +104,8 @@ def adversary_stage3(runs, out, sigma=7.0, name="adversary_stage3.png"):
                 continue
             for steps, values in have:
                 ax.plot(steps / 1e6, values, color="k", ls=style, lw=0.5, alpha=0.35)
-            grid = np.unique(np.concatenate([s for s, _ in have]))
-            mean = np.nanmean([np.interp(grid, s, v, left=np.nan, right=np.nan) for s, v in have], axis=0)
+            grid = common_grid([s for s, _ in have])
+            mean = np.mean([np.interp(grid, s, v) for s, v in have], axis=0)
             ax.plot(grid / 1e6, mean, color=COLORS[m], ls=style, lw=1.6, label=label)
         ax.set_title(f"{LABELS[m]} ({len(series)})", fontsize=9)
         ax.set_xlabel("env steps of the snapshot (M)")

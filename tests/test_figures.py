@@ -163,3 +163,32 @@ def test_attack_png_is_drawn_from_the_runs_attack_csv(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 1 and "attack.csv is missing" in err and "python harlac.py attack" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_the_adversary_figures_draw_the_diagnostics_and_the_snapshot_attacks(tmp_path):
+    """adversary_training.png from progress.csv's wind columns (stages 2-3 only), and
+    adversary_stage3.png from attack.csv rows of two snapshots; without them, one-line
+    MissingResults naming what makes them."""
+    from figures.adversary import adversary_stage3, adversary_training, snapshot_success
+
+    import adversary as adv
+    run = str(tmp_path / "harl-ac-seed0")
+    rows = [{"iteration": i, "env_step": i * 8192, "stage": 2 if i > 5 else 1,
+             **{k: (0.1 * i if i > 5 else "") for k in adv.DIAGNOSTIC_KEYS}} for i in range(1, 11)]
+    write(os.path.join(run, "progress.csv"), rows)
+    winds = ("zero", "push-away", "dr", "learned", "worst-corner")
+    attack_rows = [{"method": "harl-ac", "wind": w, "sigma": 7.0, "success": 0.5 + 0.01 * k + 0.1 * j,
+                    "checkpoint_step": step} for j, step in enumerate((100, 200)) for k, w in enumerate(winds)]
+    write(os.path.join(run, "attack.csv"), attack_rows)
+    lines = snapshot_success(run)
+    np.testing.assert_array_equal(lines["worst-corner"][0], [100, 200])
+    np.testing.assert_allclose(lines["best-scripted"][1], [51.0, 61.0])  # push-away, the lowest scripted
+    out = tmp_path / "figs"
+    assert os.path.getsize(adversary_training({"harl-ac": [run]}, str(out))) > 10_000
+    assert os.path.getsize(adversary_stage3({"harl-ac": [run]}, str(out))) > 10_000
+    bare = str(tmp_path / "dr-seed0")
+    write(os.path.join(bare, "progress.csv"), [{"iteration": 1, "env_step": 8192, "stage": 0}])
+    write(os.path.join(bare, "attack.csv"), attack_rows[:5])  # one checkpoint: no line to draw
+    for figure in (adversary_training, adversary_stage3):
+        with pytest.raises(make_figures.MissingResults, match="harlac.py|train"):
+            figure({"dr": [bare]}, str(out))
