@@ -1,9 +1,10 @@
 """Which wind learner keeps attacking Team A, where the kit's collapses to one constant corner?
 
-Run from the repo root: ``python -m experiments.adversary_collapse --start RUN --variants kit beta
+Run from the repo root: ``python -m experiments.adversary_collapse [--start RUN] --variants kit beta
 [--steps 8000000]``. ``RUN`` is a default run stopped just after it entered stage 2 (its
-checkpoint.pt holds the optimisers' state: start ``python harlac.py train --update-threads 1``
-and press Ctrl-C once transitions.csv shows the entry to stage 2). Team B has not learned
+checkpoint.pt holds the optimisers' state; the committed one, ``stage2-start/`` in the data
+folder, is ``python harlac.py train --update-threads 1`` seed 0 stopped by Ctrl-C at its entry
+to stage 2, 4.46 M steps). Team B has not learned
 before stage 2 in any variant, so every variant starts from the same Team A, curriculum and
 counters, with a fresh wind agent of its own kind, and trains until 2 M steps past its entry to
 stage 3, or ``--steps`` at most, into
@@ -41,6 +42,7 @@ VARIANTS = {"kit": {}, "beta": {"wind_happo": {"distribution": "beta"}},
             "mean-penalty": {"wind_happo": {"mean_penalty": 1.0}}}
 RUN_FILES = ("progress.csv", "transitions.csv", "exposure.csv")
 SIGMA, EPISODES = 7.0, 512
+START = os.path.join("results", "experiments", "adversary-collapse", "stage2-start")  # committed
 STAGE3_STEPS = 2_000_000  # a variant that reaches stage 3 trains this far into it
 SUMMARY_KEYS = ("variant", "seed", "env_step", "stage", "stage3_step", "success", "wind_saturated", "wind_spread",
                 "wind_clipped", "wind_target_mps", "zero", "learned", "worst_corner", "worst_corner_name")
@@ -103,7 +105,7 @@ def plot(folder, out=os.path.join("figures", "adversary_collapse.png")):
     from figures.adversary import PANELS, diagnostic_series
     from figures.common import plt, save
 
-    names = sorted(n for n in os.listdir(folder) if os.path.exists(os.path.join(folder, n, "progress.csv")))
+    names = sorted(n for n in os.listdir(folder) if os.path.exists(os.path.join(folder, n, "attack.csv")))
     fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
     for ax, (key, title) in zip(axes.ravel(), PANELS.items()):
         for i, name in enumerate(names):
@@ -126,7 +128,7 @@ def plot(folder, out=os.path.join("figures", "adversary_collapse.png")):
 
 def main():
     cli = parser(__spec__.name, __doc__)
-    cli.add_argument("--start", help="run folder stopped just after entering stage 2")
+    cli.add_argument("--start", default=START, help=f"run folder stopped just after entering stage 2 (default {START})")
     cli.add_argument("--plot-only", action="store_true", help="only redraw figures/adversary_collapse.png")
     cli.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     cli.add_argument("--steps", type=int, default=8_000_000, help="env steps at most to train each variant from the "
@@ -137,8 +139,6 @@ def main():
     if args.plot_only:
         print(plot(folder))
         return 0
-    if not args.start:
-        cli.error("--start is required (unless --plot-only)")
     for variant in args.variants:
         out = os.path.join(folder, f"{variant}-seed{runs.read_config(args.start).seed}")
         if os.path.exists(os.path.join(out, "config.json")):
