@@ -2,9 +2,10 @@
 sharing), the team critics, and the running normalisers of their inputs and of the returns.
 
 Each actor is a policy over its agent's action box [-1, 1]^d: a diagonal Gaussian
-(``Actor``: the paper's, with a state-independent std) or a Beta distribution per axis
-(``BetaActor``: an option for the wind agent, whose support is the box itself). Both give the
-same interface to the rollout and to the HAPPO update: ``sample``, ``mean``, ``dist`` (an
+(``Actor``: the paper's, with a state-independent std), a Beta distribution per axis
+(``BetaActor``: an option for the wind agent, whose support is the box itself), or a population
+of either (``PopulationActor``: an option, several wind agents). All give the same interface to
+the rollout and to the HAPPO update: ``inputs``, ``obs_norm``, ``sample``, ``mean``, ``dist`` (an
 object with per-axis ``log_prob`` and ``entropy``) and ``log_prob``.
 
 | symbol                         | code name                  | shape    |
@@ -174,6 +175,7 @@ class Actor(nn.Module):
         a = mean + self.std() * noise
         logp = (-0.5 * noise**2 - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
         return a, logp
+
 
 class BoxBeta:
     """A Beta distribution per axis, moved from [0, 1] to the action box [-1, 1]: a = 2 x - 1.
