@@ -11,7 +11,8 @@ the clock on) have their segments added up here.
 
 import os
 
-from experiments import parser
+from experiments import parser  # first: it sets OpenMP's wait policy before torch loads
+from attack import final_attack_rows  # noqa: I001
 from runs import read_csv as read
 
 METHODS, SEEDS = ("harl-ac", "dr", "baseline-ss4"), range(5)
@@ -43,10 +44,10 @@ def main(results="results"):
 
 def attack_cell(run):
     """zero / min(push-away, push-along-velocity) / fresh success in %, or "-" without attack.csv."""
-    path = os.path.join(run, "attack.csv")
-    if not os.path.exists(path):
+    if not os.path.exists(os.path.join(run, "attack.csv")):
         return "-"
-    got = {r["wind"]: 100 * float(r["success"]) for r in read(path)}
+    # the final checkpoint's rows at sigma 7, as the summary counts them (not a snapshot's)
+    got = {r["wind"]: 100 * float(r["success"]) for r in final_attack_rows(run, 7.0)}
     best = min(got.get("push-away", float("nan")), got.get("push-along-velocity", float("nan")))
     return " / ".join(f"{v:.1f}" for v in (got.get("zero", float("nan")), best, got.get("fresh", float("nan"))))
 
