@@ -304,15 +304,24 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
 
 def attack_snapshots(run_dir, winds=SNAPSHOT_WINDS, **kw):
     """``attack`` of each of the run's stage-3 snapshots in turn (``runs.snapshots``), into one
-    attack.csv (a row per snapshot x wind; ``kw``: attack's other arguments). Returns (rows,
-    stopped)."""
+    attack.csv (a row per snapshot x wind; ``kw``: attack's other arguments). A snapshot's winds
+    already in attack.csv at that sigma and number of episodes are not played again, so a
+    stopped attack goes on where it stopped. Returns (rows, stopped)."""
     found = runs.snapshots(run_dir)
     if not found:
         raise ValueError(f"{run_dir} has no snapshot_step<n>.pt: a run saves one every snapshot_every env steps "
                          "of stage 3 (train --snapshot-every)")
     rows = []
     for path in found:
-        played, stopped = attack(run_dir, checkpoint=path, winds=winds, **kw)
+        state = runs.load_checkpoint(path)
+        sigma = state["sigma"] if kw.get("sigma") is None else kw["sigma"]
+        have = {r["wind"] for r in played_rows(run_dir, int(state["env_step"]), sigma,
+                                               kw.get("episodes", ATTACK_EPISODES), 0, kw.get("out"))}
+        todo = tuple(w for w in winds if w not in have)
+        if not todo:
+            print(f"{path}: every wind asked is in attack.csv already")
+            continue
+        played, stopped = attack(run_dir, checkpoint=path, winds=todo, **kw)
         rows += played
         if stopped:
             return rows, True

@@ -175,6 +175,11 @@ def test_snapshots_hold_the_actors_and_an_attack_covers_each(tmp_path):
         worst = next(r for r in mine if r["wind"] == attack.WORST_CORNER)
         corners = {r["wind"]: float(r["success"]) for r in mine if r["wind"].startswith("corner")}
         assert worst["corner"] in corners and float(worst["success"]) == min(corners.values())
+    again, stopped = attack.attack_snapshots(str(out), ["zero", "push-away"], sigma=7, episodes=4, num_envs=4,
+                                             progress=False)
+    assert not stopped and sorted((r["checkpoint_step"], r["wind"]) for r in again) == [
+        (128, "push-away"), (256, "push-away")]  # zero was played: a second attack plays only what is missing
+    assert len(runs.read_csv(out / "attack.csv")) == len(rows) + 2
 
 
 @given(SEEDS, st.sampled_from(["gaussian", "beta"]))
