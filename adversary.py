@@ -14,6 +14,7 @@ give the 8 corners of the box as winds that ``attack`` holds against a frozen Te
 | per-axis std of the mean action over the states, averaged over the 3 axes | ``spread`` | 1 |
 | mean speed of the target wind V_max tanh(clip(a)) of the sampled actions | ``target_mps`` | m/s |
 | per-axis std of the mean action over the states an attack visits | ``wind_spread_x`` ... | 1 |
+| a population's members: each one's average mean action; the spread within a member | ``wind_member_means``, ``wind_member_spread`` | 1 |
 | the 8 corners of the action box, sign patterns of (x, y, z) | ``CORNERS``  | 1     |
 """
 
@@ -25,7 +26,8 @@ from wind import target_wind
 
 SATURATED = 0.95  # a mean action component beyond this is in the box's edge (tanh(1.83) = 0.95)
 DIAGNOSTIC_KEYS = ("wind_clipped", "wind_saturated", "wind_spread", "wind_target_mps")
-PLAYED_KEYS = ("wind_saturated", "wind_spread_x", "wind_spread_y", "wind_spread_z")  # ``played_state``
+PLAYED_KEYS = ("wind_saturated", "wind_spread_x", "wind_spread_y", "wind_spread_z",  # ``played_state``
+               "wind_member_means", "wind_member_spread")
 # The corners of [-1, 1]^3 as held wind actions, named by their signs: "corner+-+" is (+1, -1, +1).
 CORNERS = {"corner" + "".join("+" if s > 0 else "-" for s in signs): np.array(signs, dtype=float)
            for signs in itertools.product((1.0, -1.0), repeat=3)}
@@ -58,14 +60,25 @@ def diagnostics(mean, sampled, v_max):
             "wind_target_mps": float(np.mean(speed))}
 
 
-def played_state(means):
-    """How a wind agent played at its mean over an attack: ``means`` (B, 3) the mean actions it
-    gave at every step. Returns the share of them in the box's edge and the spread of each
-    axis over the states (std; a constant wind has 0 on every axis)."""
+def played_state(means, members=1):
+    """How a wind agent played at its mean over an attack: ``means`` (T, N, 3) the mean actions it
+    gave at each of T steps to N envs (or (B, 3)). Returns the share of them in the box's edge and
+    the spread of each axis over the states (std; a constant wind has 0 on every axis). For a
+    population (``members`` > 1, env i played by member i % members) also each member's average
+    mean action (``wind_member_means``, "x y z | x y z ...": members that each blow their own
+    corner differ in sign) and the spread within a member, per axis and averaged
+    (``wind_member_spread``), which the pooled spread, counting the members' differences, is not."""
     means = np.asarray(means, dtype=float)
-    spread = np.std(means, axis=0)
-    return {"wind_saturated": float(np.mean(np.abs(means) > SATURATED)),
-            **{f"wind_spread_{axis}": float(s) for axis, s in zip("xyz", spread)}}
+    pooled = means.reshape(-1, 3)
+    spread = np.std(pooled, axis=0)
+    row = {"wind_saturated": float(np.mean(np.abs(pooled) > SATURATED)),
+           **{f"wind_spread_{axis}": float(s) for axis, s in zip("xyz", spread)},
+           "wind_member_means": "", "wind_member_spread": ""}
+    if members > 1:
+        own = [means[:, k::members].reshape(-1, 3) for k in range(members)]  # (T * N / K, 3) each
+        row["wind_member_means"] = " | ".join(" ".join(f"{v:+.2f}" for v in m.mean(axis=0)) for m in own)
+        row["wind_member_spread"] = float(np.mean([np.std(m, axis=0) for m in own]))
+    return row
 
 
 def corner_wind(name):

@@ -55,11 +55,25 @@ def test_the_played_state_of_a_constant_wind_and_of_one_that_follows_the_state()
     """Per axis: a constant corner has no spread and is all at the edge; a wind whose x follows
     the state spreads on x only."""
     const = adversary.played_state(np.tile([1.0, 1.0, -1.0], (50, 1)))
-    assert const == {"wind_saturated": 1.0, "wind_spread_x": 0.0, "wind_spread_y": 0.0, "wind_spread_z": 0.0}
+    assert const == {"wind_saturated": 1.0, "wind_spread_x": 0.0, "wind_spread_y": 0.0, "wind_spread_z": 0.0,
+                     "wind_member_means": "", "wind_member_spread": ""}
     x = np.linspace(-0.5, 0.5, 101)
     follows = adversary.played_state(np.stack([x, np.full_like(x, 0.3), np.full_like(x, -0.2)], axis=1))
     assert follows["wind_saturated"] == 0.0 and follows["wind_spread_x"] == pytest.approx(np.std(x))
     assert follows["wind_spread_y"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_population_of_three_constant_corners_spreads_pooled_but_not_within_a_member():
+    """Env i played by member i % 3, each member one constant corner: the pooled spread counts
+    the members' differences, the within-member spread is 0, and each member's mean is its corner."""
+    corners = np.array([[1.0, 1.0, 1.0], [-1.0, 1.0, -1.0], [1.0, -1.0, -1.0]])
+    means = np.tile(corners[np.arange(6) % 3], (40, 1, 1))  # (T=40, N=6, 3)
+    state = adversary.played_state(means, members=3)
+    assert state["wind_member_spread"] == 0.0 and state["wind_saturated"] == 1.0
+    assert state["wind_spread_x"] > 0.9 and state["wind_spread_y"] > 0.9
+    assert state["wind_member_means"] == "+1.00 +1.00 +1.00 | -1.00 +1.00 -1.00 | +1.00 -1.00 -1.00"
+    one = adversary.played_state(means)  # read as one agent: no member columns
+    assert one["wind_member_means"] == "" and one["wind_spread_x"] == state["wind_spread_x"]
 
 
 def test_diagnostics_of_no_decision_are_nan():
@@ -253,3 +267,17 @@ def test_team_b_learns_with_its_own_settings_and_bad_ones_name_the_flag(capsys):
         with pytest.raises(SystemExit):
             harlac.parse_train_args(["--wind-happo", *bad, "--out", "unused"])
         assert "--wind-happo" in capsys.readouterr().err
+
+
+def test_a_population_run_trains_and_its_attack_reports_each_member(tmp_path):
+    """A tiny harl-ac run with ``--wind-happo members=3`` trains end to end; its own wind, played
+    by attack, gives each member's average mean action and the spread within a member."""
+    out = tmp_path / "pop"
+    assert harlac.main(["train", "--method", "harl-ac", "--wind-happo", "members=3", "--num-envs", "6",
+                        "--rollout-steps", "25", "--total-steps", "300", "--out", str(out), "--no-progress"]) == 0
+    assert harlac.main(["attack", str(out), "--winds", "zero", "learned", "--episodes", "6", "--num-envs", "6",
+                        "--sigma", "7", "--no-progress"]) == 0
+    rows = {r["wind"]: r for r in runs.read_csv(out / "attack.csv")}
+    members = rows["learned"]["wind_member_means"].split(" | ")
+    assert len(members) == 3 and all(len(m.split()) == 3 for m in members)
+    assert 0.0 <= float(rows["learned"]["wind_member_spread"]) and rows["zero"]["wind_member_means"] == ""
