@@ -66,8 +66,9 @@ def played_state(means, members=1):
     the spread of each axis over the states (std; a constant wind has 0 on every axis). For a
     population (``members`` > 1, env i played by member i % members) also each member's average
     mean action (``wind_member_means``, "x y z | x y z ...": members that each blow their own
-    corner differ in sign) and the spread within a member, per axis and averaged
-    (``wind_member_spread``), which the pooled spread, counting the members' differences, is not."""
+    corner differ in sign) and the spread within a member, per axis averaged over the members
+    (``wind_member_spread``, "x y z"), which the pooled spread, counting the members'
+    differences, is not."""
     means = np.asarray(means, dtype=float)
     pooled = means.reshape(-1, 3)
     spread = np.std(pooled, axis=0)
@@ -77,7 +78,7 @@ def played_state(means, members=1):
     if members > 1:
         own = [means[:, k::members].reshape(-1, 3) for k in range(members)]  # (T * N / K, 3) each
         row["wind_member_means"] = " | ".join(" ".join(f"{v:+.2f}" for v in m.mean(axis=0)) for m in own)
-        row["wind_member_spread"] = float(np.mean([np.std(m, axis=0) for m in own]))
+        row["wind_member_spread"] = " ".join(f"{v:.3f}" for v in np.mean([np.std(m, axis=0) for m in own], axis=0))
     return row
 
 

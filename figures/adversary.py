@@ -41,8 +41,9 @@ def diagnostic_series(run):
     return steps, {k: np.array([float(r[k]) for r in rows]) for k in DIAGNOSTIC_KEYS}
 
 
-def adversary_training(runs, out, name="adversary_training.png"):
-    """``runs``: {method: [run folder, ...]}; only runs with diagnostics in progress.csv are drawn."""
+def adversary_training(runs, out, name="adversary_training.png", labels=LABELS, colors=COLORS):
+    """``runs``: {method: [run folder, ...]}; only runs with diagnostics in progress.csv are drawn.
+    ``labels``, ``colors``: per key of ``runs`` (default the methods')."""
     drawn = {m: [r for r in rs if len(diagnostic_series(r)[0])] for m, rs in runs.items()}
     drawn = {m: rs for m, rs in drawn.items() if rs}
     if not drawn:
@@ -53,10 +54,10 @@ def adversary_training(runs, out, name="adversary_training.png"):
         for m, rs in drawn.items():
             series = [diagnostic_series(r) for r in rs]
             for steps, values in series:
-                ax.plot(steps / 1e6, values[key], color=COLORS[m], lw=0.5, alpha=0.4)
+                ax.plot(steps / 1e6, values[key], color=colors[m], lw=0.5, alpha=0.4)
             grid = common_grid([s for s, _ in series])
             mean = np.mean([np.interp(grid, s, v[key]) for s, v in series], axis=0)
-            ax.plot(grid / 1e6, mean, color=COLORS[m], lw=1.5, label=f"{LABELS[m]} ({len(rs)})")
+            ax.plot(grid / 1e6, mean, color=colors[m], lw=1.5, label=f"{labels[m]} ({len(rs)})")
         ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
     for ax in axes[1]:
@@ -88,8 +89,9 @@ def snapshot_success(run, sigma=7.0):
     return out
 
 
-def adversary_stage3(runs, out, sigma=7.0, name="adversary_stage3.png"):
-    """``runs``: {method: [run folder, ...]} whose attack.csv holds snapshot attacks at ``sigma``."""
+def adversary_stage3(runs, out, sigma=7.0, name="adversary_stage3.png", labels=LABELS, colors=COLORS):
+    """``runs``: {method: [run folder, ...]} whose attack.csv holds snapshot attacks at ``sigma``;
+    ``labels``, ``colors``: per key of ``runs`` (default the methods')."""
     drawn = {m: [s for s in (snapshot_success(r, sigma) for r in rs) if len(s.get("worst-corner", ((),))[0]) > 1]
              for m, rs in runs.items()}
     drawn = {m: series for m, series in drawn.items() if series}
@@ -106,8 +108,8 @@ def adversary_stage3(runs, out, sigma=7.0, name="adversary_stage3.png"):
                 ax.plot(steps / 1e6, values, color="k", ls=style, lw=0.5, alpha=0.35)
             grid = common_grid([s for s, _ in have])
             mean = np.mean([np.interp(grid, s, v) for s, v in have], axis=0)
-            ax.plot(grid / 1e6, mean, color=COLORS[m], ls=style, lw=1.6, label=label)
-        ax.set_title(f"{LABELS[m]} ({len(series)})", fontsize=9)
+            ax.plot(grid / 1e6, mean, color=colors[m], ls=style, lw=1.6, label=label)
+        ax.set_title(f"{labels[m]} ({len(series)})", fontsize=9)
         ax.set_xlabel("env steps of the snapshot (M)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)

@@ -69,7 +69,7 @@ def test_a_population_of_three_constant_corners_spreads_pooled_but_not_within_a_
     corners = np.array([[1.0, 1.0, 1.0], [-1.0, 1.0, -1.0], [1.0, -1.0, -1.0]])
     means = np.tile(corners[np.arange(6) % 3], (40, 1, 1))  # (T=40, N=6, 3)
     state = adversary.played_state(means, members=3)
-    assert state["wind_member_spread"] == 0.0 and state["wind_saturated"] == 1.0
+    assert state["wind_member_spread"] == "0.000 0.000 0.000" and state["wind_saturated"] == 1.0
     assert state["wind_spread_x"] > 0.9 and state["wind_spread_y"] > 0.9
     assert state["wind_member_means"] == "+1.00 +1.00 +1.00 | -1.00 +1.00 -1.00 | +1.00 -1.00 -1.00"
     one = adversary.played_state(means)  # read as one agent: no member columns
@@ -280,4 +280,4 @@ def test_a_population_run_trains_and_its_attack_reports_each_member(tmp_path):
     rows = {r["wind"]: r for r in runs.read_csv(out / "attack.csv")}
     members = rows["learned"]["wind_member_means"].split(" | ")
     assert len(members) == 3 and all(len(m.split()) == 3 for m in members)
-    assert 0.0 <= float(rows["learned"]["wind_member_spread"]) and rows["zero"]["wind_member_means"] == ""
+    assert len(rows["learned"]["wind_member_spread"].split()) == 3 and rows["zero"]["wind_member_means"] == ""
