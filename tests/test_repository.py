@@ -245,10 +245,10 @@ def test_the_claims_tables_are_the_committed_claim_csv():
     """RESULTS.md holds the three tables `python -m experiments.claim` prints from the rows it
     wrote to results/experiments/claim/claim.csv (sea states, the robustness grid, the attacks)."""
     claim = importlib.import_module("experiments.claim.__main__")
-    rows = typed_rows("results", "experiments", "claim", "claim.csv", ints=("n_harl_ac", "n_dr"),
+    rows = typed_rows("results", "experiments", "claim", "claim.csv", ints=("n_a", "n_b"),
                       floats=[k for k in claim.KEYS[2:] if not k.startswith("n_")])
     part = lambda name: [r for r in rows if r["comparison"] == name]  # noqa: E731
-    tables = (claim.table(part("sea state"), "sea state", paper=True), claim.grid(part("sigma x V_max")),
+    tables = (claim.table(part("sea state"), "sea state", paper=(claim.A, claim.B)), claim.grid(part("sigma x V_max")),
               claim.table(part("attack"), "wind (attack, sigma 7)"))
     results = doc_text("RESULTS.md")
     lines = [line for t in tables for line in t.splitlines() if line.startswith("|")]

@@ -467,30 +467,42 @@ def test_the_claim_compares_the_methods_runs_and_lays_the_map_out_by_sigma_and_v
     the robustness grid puts each cell at its sigma's row and V_max's column."""
     claim = importlib.import_module("experiments.claim.__main__")
     success = {("harl-ac", 0): 0.6, ("harl-ac", 1): 0.8, ("dr", 0): 0.9, ("dr", 1): 0.95}
-    sweep_rows = []
     for (m, s), succ in success.items():
         run = tmp_path / f"{m}-seed{s}"
         write_rows(run / "eval.csv", [{"sea_state": k, "sigma": 0.0, "episodes": 64, "success": succ if k == 10 else 1.0,
                                        "crash": 0.0, "timeout": 0.0, "capture_time_s": 3.0,
                                        "checkpoint_step": 6_000_000} for k in (0, 4, 5, 7, 8, 10)])
         torch.save({"env_step": 6_000_000}, run / "checkpoint.pt")
-        sweep_rows += [{"run": str(run), "method": m, "seed": s, "sigma": sig, "v_max": v, "episodes": 64,
-                        "success": succ if (sig, v) == (16.0, 18.0) else 1.0, "crash": 0.0, "timeout": 0.0,
-                        "checkpoint_step": 6_000_000} for sig in (7.0, 16.0) for v in (13.0, 18.0)]
-    write_rows(tmp_path / "sweep.csv", sweep_rows)
-    ev = {r["key"]: r for r in claim.eval_rows(str(tmp_path))}
+        write_rows(run / "sweep.csv", [{"run": str(run), "method": m, "seed": s, "sigma": sig, "v_max": v, "episodes": 64,
+                                        "success": succ if (sig, v) == (16.0, 18.0) else 1.0, "crash": 0.0,
+                                        "timeout": 0.0, "checkpoint_step": 6_000_000}
+                                       for sig in (7.0, 16.0) for v in (13.0, 18.0)])
+    a, b = claim.side("harl-ac", str(tmp_path)), claim.side("dr", str(tmp_path))
+    assert a == (str(tmp_path), "harl-ac", "HARL-AC") and b[2] == "DR"
+    ev = {r["key"]: r for r in claim.eval_rows(a, b)}
     want = summary.bootstrap_difference_ci([0.6, 0.8], [0.9, 0.95])
     assert (ev["10"]["difference"], ev["10"]["ci_low"], ev["10"]["ci_high"]) == pytest.approx(want)
-    assert ev["10"]["difference"] == pytest.approx(0.7 - 0.925) and ev["10"]["n_harl_ac"] == 2
+    assert ev["10"]["difference"] == pytest.approx(0.7 - 0.925) and ev["10"]["n_a"] == 2
     assert ev["10"]["p_permutation"] == pytest.approx(1 / 3)  # 2 of the 6 splits are as far apart
     assert claim.cell(ev["10"]).startswith("**-22.5 [") and claim.cell(ev["4"]) == "+0.0 [+0.0, +0.0]"
-    lines = claim.grid(claim.sweep_rows(str(tmp_path))).splitlines()
+    lines = claim.grid(claim.sweep_rows(a, b)).splitlines()
     assert lines[0] == "| sigma \\ V_max (m/s) | 13 | 18 |"
     assert lines[2].startswith("| 7 | +0.0 [+0.0, +0.0] | +0.0 [+0.0, +0.0] |")
     assert lines[3].startswith("| 16 | +0.0 [+0.0, +0.0] | **-22.5 [")
     claim.main(str(tmp_path))  # its rows go under the folder it read
     written = runs.read_csv(tmp_path / "experiments" / "claim" / "claim.csv")
     assert [r["key"] for r in written if r["comparison"] == "sea state"] == ["0", "4", "5", "7", "8", "10"]
+    # another side: HARL-AC's runs of another folder against this folder's DR, into a file of its own
+    other = tmp_path / "wind-x"
+    (other / "harl-ac-seed0").mkdir(parents=True)
+    for f in ("eval.csv", "checkpoint.pt", "sweep.csv"):
+        (other / "harl-ac-seed0" / f).write_bytes((tmp_path / "harl-ac-seed1" / f).read_bytes())
+    claim.main(str(tmp_path), a=f"{other}:harl-ac")
+    vs = runs.read_csv(tmp_path / "experiments" / "claim" / "claim-harl-ac-wind-x-vs-dr.csv")
+    ten = next(r for r in vs if r["comparison"] == "sea state" and r["key"] == "10")
+    assert (ten["n_a"], float(ten["mean_a"]), ten["n_b"]) == ("1", 0.8, "2")
+    with pytest.raises(ValueError, match="METHOD must be one of"):
+        claim.side("results:harlac")
 
 
 def test_the_claim_without_runs_is_a_one_line_error(tmp_path):

@@ -1,24 +1,28 @@
 """Is HARL-AC ahead of DR out of distribution, across the robustness map, and against the attacks?
 
 Run from the repo root, after ``python harlac.py reproduce``: ``python -m experiments.claim
-[--results DIR]``. The paper's claim (Sec. 5.2) is that HARL-AC keeps more success than DR
-beyond the training distribution. This compares the two methods' runs (every finished
-``<method>-seed<k>`` folder under DIR) three ways, each as the difference of the means over
-seeds, HARL-AC - DR, with its 95% percentile-bootstrap interval over seeds
+[--results DIR] [--a [FOLDER:]METHOD] [--b [FOLDER:]METHOD]``. The paper's claim (Sec. 5.2) is
+that HARL-AC keeps more success than DR beyond the training distribution. This compares the
+two methods' runs (every finished ``<method>-seed<k>`` folder under DIR; ``--a`` and ``--b``
+name other sides, each a method's runs in a folder of run folders, by default DIR's harl-ac
+and dr) three ways, each as the difference of the means over
+seeds, A - B (HARL-AC - DR), with its 95% percentile-bootstrap interval over seeds
 (``summary.bootstrap_difference_ci``) and the exact permutation p-value of the difference
 (``summary.permutation_p``), which does not under-cover with few seeds as the interval does:
 
 1. the paper's protocol: eval success per sea state (sigma alone rises; V_max 13 m/s),
    beside the paper's numbers;
-2. the robustness map: success at every sigma x V_max of ``DIR/sweep.csv``;
+2. the robustness map: success at every sigma x V_max of the runs' own sweep.csv (which
+   ``reproduce`` merges into DIR/sweep.csv);
 3. the attack: Team A's success against each wind of the runs' ``attack.csv``, where it covers
    what ``reproduce`` asks of it (``attack.final_attack_rows``: the final checkpoint at sigma 7,
    every wind).
 
 Prints the three as Markdown tables (the robustness map as a sigma x V_max grid of the
 differences) and writes every row to ``DIR/experiments/claim/claim.csv`` (under
-``results/`` by default): comparison, key, n and mean of each method, the difference, its
-interval and its p-value. A difference whose interval excludes 0 is marked.
+``results/`` by default; ``claim-<A>-vs-<B>.csv`` for other sides): comparison, key, n and
+mean of each side, the difference, its interval and its p-value. A difference whose interval
+excludes 0 is marked.
 """
 
 import math
@@ -31,49 +35,58 @@ from reproduce import ATTACK_SIGMA
 from runs import read_csv, write_csv
 from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs, permutation_p
 
-A, B = "harl-ac", "dr"
+A, B = "harl-ac", "dr"  # the default sides' methods
+METHOD_LABELS = {"harl-ac": "HARL-AC", "dr": "DR", "baseline-ss4": "Baseline SS4"}
 SEA_STATES = tuple(SEA_STATE_SIGMA)  # 0, 4, 5, 7, 8, 10
-KEYS = ("comparison", "key", "n_harl_ac", "mean_harl_ac", "n_dr", "mean_dr", "difference", "ci_low", "ci_high",
-        "p_permutation")
+KEYS = ("comparison", "key", "n_a", "mean_a", "n_b", "mean_b", "difference", "ci_low", "ci_high", "p_permutation")
 
 
-def runs_of(results, method):
-    """The method's trained and evaluated run folders (``summary.complete_runs``, 5 seeds)."""
-    return complete_runs(results, method, 5, SEA_STATES)[0]
+def side(text, results="results"):
+    """A side of the comparison, ``[FOLDER:]METHOD``: (folder of run folders, method, label);
+    FOLDER defaults to ``results``, and a side in another folder is labelled by it."""
+    folder, _, method = text.rpartition(":")
+    if method not in METHOD_LABELS:
+        raise ValueError(f"{text!r}: METHOD must be one of {', '.join(METHOD_LABELS)}")
+    folder = folder or results
+    same = os.path.normpath(folder) == os.path.normpath(results)
+    return folder, method, METHOD_LABELS[method] + ("" if same else f" ({os.path.basename(os.path.normpath(folder))})")
+
+
+def runs_of(s):
+    """The side's trained and evaluated run folders (``summary.complete_runs``, seeds 0-4)."""
+    return complete_runs(s[0], s[1], 5, SEA_STATES)[0]
 
 
 def compare(comparison, key, a, b):
-    """One row: HARL-AC's values ``a`` against DR's ``b`` (a value per run)."""
+    """One row: side A's values ``a`` against side B's ``b`` (a value per run)."""
     d, lo, hi = bootstrap_difference_ci(a, b)
     mean = lambda x: sum(x) / len(x) if x else math.nan  # noqa: E731
-    return {"comparison": comparison, "key": key, "n_harl_ac": len(a), "mean_harl_ac": mean(a), "n_dr": len(b),
-            "mean_dr": mean(b), "difference": d, "ci_low": lo, "ci_high": hi, "p_permutation": permutation_p(a, b)}
+    return {"comparison": comparison, "key": key, "n_a": len(a), "mean_a": mean(a), "n_b": len(b),
+            "mean_b": mean(b), "difference": d, "ci_low": lo, "ci_high": hi, "p_permutation": permutation_p(a, b)}
 
 
-def eval_rows(results):
-    per = {m: [read_csv(os.path.join(r, "eval.csv")) for r in runs_of(results, m)] for m in (A, B)}
-    return [compare("sea state", str(s), *[[float(r["success"]) for e in per[m] for r in e if int(r["sea_state"]) == s]
-                                          for m in (A, B)]) for s in SEA_STATES]
+def eval_rows(a, b):
+    per = [[read_csv(os.path.join(r, "eval.csv")) for r in runs_of(s)] for s in (a, b)]
+    return [compare("sea state", str(k), *[[float(r["success"]) for e in p for r in e if int(r["sea_state"]) == k]
+                                          for p in per]) for k in SEA_STATES]
 
 
-def sweep_rows(results):
-    path = os.path.join(results, "sweep.csv")
-    if not os.path.exists(path):
-        print(f"no {path} (`python harlac.py reproduce` sweeps every run into it): no robustness comparison")
+def sweep_rows(a, b):
+    per = [[r for run in runs_of(s) if os.path.exists(os.path.join(run, "sweep.csv"))
+            for r in read_csv(os.path.join(run, "sweep.csv"))] for s in (a, b)]
+    if not per[0] or not per[1]:
+        print("no sweep.csv in the runs of both sides (`python harlac.py sweep RUN`): no robustness comparison")
         return []
-    rows = read_csv(path)
-    cells = sorted({(float(r["sigma"]), float(r["v_max"])) for r in rows})
-    value = lambda m, c: [float(r["success"]) for r in rows  # noqa: E731
-                          if r["method"] == m and (float(r["sigma"]), float(r["v_max"])) == c]
-    return [compare("sigma x V_max", f"{s:g} x {v:g}", value(A, (s, v)), value(B, (s, v))) for s, v in cells]
+    cells = sorted({(float(r["sigma"]), float(r["v_max"])) for p in per for r in p})
+    value = lambda p, c: [float(r["success"]) for r in p if (float(r["sigma"]), float(r["v_max"])) == c]  # noqa: E731
+    return [compare("sigma x V_max", f"{s:g} x {v:g}", value(per[0], (s, v)), value(per[1], (s, v))) for s, v in cells]
 
 
-def attack_rows(results):
-    per = {m: [rs for rs in (final_attack_rows(r, ATTACK_SIGMA) for r in runs_of(results, m)) if rs is not None]
-           for m in (A, B)}
-    winds = [w for w in REPORTED_WINDS if w != "learned" and any(r["wind"] == w for rs in per[A] + per[B] for r in rs)]
-    return [compare("attack", w, *[[float(r["success"]) for rs in per[m] for r in rs if r["wind"] == w]
-                                  for m in (A, B)]) for w in winds]
+def attack_rows(a, b):
+    per = [[rs for rs in (final_attack_rows(r, ATTACK_SIGMA) for r in runs_of(s)) if rs is not None] for s in (a, b)]
+    winds = [w for w in REPORTED_WINDS if w != "learned" and any(r["wind"] == w for rs in per[0] + per[1] for r in rs)]
+    return [compare("attack", w, *[[float(r["success"]) for rs in p for r in rs if r["wind"] == w] for p in per])
+            for w in winds]
 
 
 def cell(r):
@@ -83,22 +96,25 @@ def cell(r):
     return f"**{text}**" if excludes else text
 
 
-def table(rows, first, paper=False):
-    head = f"| {first} | HARL-AC (runs) | DR (runs) | HARL-AC - DR [95% CI] | p |" + (" paper: HARL-AC / DR |" if paper else "")
+def table(rows, first, paper=(), labels=("HARL-AC", "DR")):
+    """A Markdown table of comparison rows; ``paper``: the two methods whose paper numbers to add."""
+    la, lb = labels
+    head = f"| {first} | {la} (runs) | {lb} (runs) | {la} - {lb} [95% CI] | p |" + (
+        f" paper: {la} / {lb} |" if paper else "")
     lines = [head, "|---" * (6 if paper else 5) + "|"]
     for r in rows:
         p = f"{r['p_permutation']:.3f}" if math.isfinite(r["p_permutation"]) else "-"
-        line = (f"| {r['key']} | {100 * r['mean_harl_ac']:.1f} ({r['n_harl_ac']}) | {100 * r['mean_dr']:.1f} "
-                f"({r['n_dr']}) | {cell(r)} | {p} |")
+        line = (f"| {r['key']} | {100 * r['mean_a']:.1f} ({r['n_a']}) | {100 * r['mean_b']:.1f} "
+                f"({r['n_b']}) | {cell(r)} | {p} |")
         if paper:
-            theirs = [PAPER_EVAL_SUCCESS[m].get(int(r["key"])) for m in (A, B)]
+            theirs = [PAPER_EVAL_SUCCESS[m].get(int(r["key"])) for m in paper]  # paper: the two methods
             line += f" {theirs[0]} / {theirs[1]} |"
         lines.append(line)
     return "\n".join(lines)
 
 
-def grid(rows):
-    """The robustness rows as a sigma x V_max grid of HARL-AC - DR [95% CI] (rows: sigma)."""
+def grid(rows, labels=("HARL-AC", "DR")):
+    """The robustness rows as a sigma x V_max grid of A - B [95% CI] (rows: sigma)."""
     key = lambda r: tuple(float(x) for x in r["key"].split(" x "))  # noqa: E731
     sigmas = sorted({key(r)[0] for r in rows})
     v_maxes = sorted({key(r)[1] for r in rows})
@@ -106,36 +122,49 @@ def grid(rows):
     lines = ["| sigma \\ V_max (m/s) | " + " | ".join(f"{v:g}" for v in v_maxes) + " |", "|---" * (len(v_maxes) + 1) + "|"]
     for s in sigmas:
         lines.append(f"| {s:g} | " + " | ".join(cell(at[(s, v)]) if (s, v) in at else "" for v in v_maxes) + " |")
-    n = {(r["n_harl_ac"], r["n_dr"]) for r in rows}
-    return "\n".join(lines) + "\n\nHARL-AC - DR, success in points; runs (HARL-AC, DR): " + ", ".join(
-        f"{a}, {b}" for a, b in sorted(n)) + "."
+    n = {(r["n_a"], r["n_b"]) for r in rows}
+    return "\n".join(lines) + f"\n\n{labels[0]} - {labels[1]}, success in points; runs ({labels[0]}, {labels[1]}): " + \
+        ", ".join(f"{a}, {b}" for a, b in sorted(n)) + "."
 
 
-def main(results="results"):
-    ev = eval_rows(results)
-    if not any(r["n_harl_ac"] or r["n_dr"] for r in ev):
-        raise SystemExit(f"no evaluated harl-ac or dr runs in {results} (`python harlac.py reproduce` makes them)")
-    sw, at = sweep_rows(results), attack_rows(results)
+def slug(label):
+    return "".join(c if c.isalnum() else "-" for c in label.lower()).strip("-").replace("--", "-")
+
+
+def main(results="results", a=None, b=None):
+    a, b = side(a or A, results), side(b or B, results)
+    labels = (a[2], b[2])
+    ev = eval_rows(a, b)
+    if not any(r["n_a"] or r["n_b"] for r in ev):
+        raise SystemExit(f"no evaluated {a[1]} or {b[1]} runs in {a[0]}, {b[0]} (`python harlac.py reproduce` makes them)")
+    sw, at = sweep_rows(a, b), attack_rows(a, b)
     print("Success in %, mean over seeds; the difference's 95% interval is a percentile bootstrap over "
           "seeds, in bold where it excludes 0 (with few seeds it is too narrow: with 2 a method it spans "
           "little more than the runs themselves); p: the exact two-sided permutation p-value of the "
           "difference (summary.permutation_p; its floor is 2 / C(n_a + n_b, n_a), 0.008 for 5 runs against 5).\n")
-    print(table(ev, "sea state", paper=True))
+    print(table(ev, "sea state", paper=(a[1], b[1]), labels=labels))
     if sw:
-        print("\n" + grid(sw))
+        print("\n" + grid(sw, labels))
         ahead = sum(r["ci_low"] > 0 for r in sw)
         behind = sum(r["ci_high"] < 0 for r in sw)
         p_low = sum(r["p_permutation"] < 0.05 for r in sw)
-        print(f"\nOf {len(sw)} cells: HARL-AC ahead (interval above 0) in {ahead}, behind in {behind}; "
+        print(f"\nOf {len(sw)} cells: {labels[0]} ahead (interval above 0) in {ahead}, behind in {behind}; "
               f"p < 0.05 in {p_low}.")
     if at:
-        print("\n" + table(at, "wind (attack, sigma 7)"))
-    path = os.path.join(data_dir("claim", results), "claim.csv")
+        print("\n" + table(at, "wind (attack, sigma 7)", labels=labels))
+    name = "claim.csv" if (a[:2], b[:2]) == ((results, A), (results, B)) else f"claim-{slug(a[2])}-vs-{slug(b[2])}.csv"
+    path = os.path.join(data_dir("claim", results), name)
     write_csv(path, KEYS, ev + sw + at)
     print(f"\nwrote {os.path.relpath(path)}")
 
 
 if __name__ == "__main__":
     cli = parser(__spec__.name, __doc__)
-    cli.add_argument("--results", default="results", help="folder of the run folders and sweep.csv (default results)")
-    main(cli.parse_args().results)
+    cli.add_argument("--results", default="results", help="folder of the run folders (default results)")
+    cli.add_argument("--a", metavar="[FOLDER:]METHOD", help=f"side A (default {A} in --results)")
+    cli.add_argument("--b", metavar="[FOLDER:]METHOD", help=f"side B (default {B} in --results)")
+    args = cli.parse_args()
+    try:
+        main(args.results, args.a, args.b)
+    except ValueError as e:
+        cli.error(f"argument --a/--b: {e}")
