@@ -212,6 +212,20 @@ def missing_winds(run_dir, steps, sigma, episodes, fresh_steps, out=None, method
     return [w for w in expected_winds(method or runs.read_config(run_dir).method) if w not in have]
 
 
+def missing_snapshot_winds(run_dir, sigma, episodes, method=None):
+    """{snapshot env step: the winds ``attack --snapshots`` still has to play against it} for each
+    of the run's stage-3 snapshots that lacks some (every wind but fresh; no ``learned`` where
+    the run has no wind agent)."""
+    winds = [w for w in expected_winds(method or runs.read_config(run_dir).method) if w in SNAPSHOT_WINDS]
+    missing = {}
+    for path in runs.snapshots(run_dir):
+        step = runs.snapshot_step(path)
+        have = {r["wind"] for r in played_rows(run_dir, step, sigma, episodes, 0)}
+        if [w for w in winds if w not in have]:
+            missing[step] = [w for w in winds if w not in have]
+    return missing
+
+
 def attack_covers(run_dir, steps, sigma, episodes, fresh_steps, out=None, method=None):
     """Whether the run's attack.csv holds every default wind asked of that checkpoint."""
     return not missing_winds(run_dir, steps, sigma, episodes, fresh_steps, out, method)
@@ -309,8 +323,8 @@ def attack_snapshots(run_dir, winds=SNAPSHOT_WINDS, **kw):
     stopped attack goes on where it stopped. Returns (rows, stopped)."""
     found = runs.snapshots(run_dir)
     if not found:
-        raise ValueError(f"{run_dir} has no snapshot_step<n>.pt: a run saves one every snapshot_every env steps "
-                         "of stage 3 (train --snapshot-every)")
+        print(f"{run_dir} has no snapshot_step<n>.pt, nothing to attack: a run saves one every snapshot_every env "
+              "steps of stage 3 (train --snapshot-every)")
     rows = []
     for path in found:
         state = runs.load_checkpoint(path)

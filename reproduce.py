@@ -14,7 +14,8 @@ aggregates the run folders into ``summary.csv`` and the runs' sweeps into one ``
 |----------|-------------------------------------------|--------------------------------------------|
 | train    | ``train`` (``--resume`` a partial run)    | ``checkpoint.pt`` at ``--total-steps``      |
 | eval     | ``eval RUN --sea-states ...``             | ``runs.eval_covers``                        |
-| attack   | ``attack RUN --sigma 7`` (``--winds`` those missing) | ``attack.missing_winds``          |
+| attack   | ``attack RUN --snapshots --sigma 7``, each stage-3 snapshot | ``attack.missing_snapshot_winds`` |
+|          | ``attack RUN --sigma 7`` (``--winds`` those missing; a final checkpoint that is a snapshot too only lacks ``fresh``) | ``attack.missing_winds`` |
 | sweep    | ``sweep RUN --out RUN/sweep.csv``         | ``sweep.sweep_covers``                      |
 """
 
@@ -30,7 +31,7 @@ from dataclasses import dataclass
 
 from tqdm import tqdm
 
-from attack import ATTACK_EPISODES, FRESH_STEPS, expected_winds, missing_winds
+from attack import ATTACK_EPISODES, FRESH_STEPS, expected_winds, missing_snapshot_winds, missing_winds
 from config import TrainConfig, train_config_from_json
 from curriculum import get_stage
 from runs import config_to_json, eval_covers, read_config_dict, run_dir, trained_steps, write_csv
@@ -104,6 +105,12 @@ def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=
                      "--no-progress", "--sea-states", *map(str, sea_states)])
     missing = (missing_winds(run, steps, ATTACK_SIGMA, job.attack_episodes, job.attack_steps, method=method)
                if trained else None)
+    snapshots = missing_snapshot_winds(run, ATTACK_SIGMA, job.attack_episodes, method) if trained else {}
+    if "attack" in job.parts and (snapshots or not trained):  # each stage-3 snapshot, the winds it lacks
+        cmds.append(["attack", run, "--snapshots", "--sigma", str(ATTACK_SIGMA), "--episodes", str(job.attack_episodes),
+                     "--num-envs", str(num_envs), "--no-progress"])
+    if missing and steps in snapshots:  # the final checkpoint is a snapshot too: those winds are played there
+        missing = [w for w in missing if w not in snapshots[steps]]
     if "attack" in job.parts and missing != []:  # every wind, or those the run's attack.csv lacks
         some = ["--winds", *missing] if missing and set(missing) != set(expected_winds(method)) else []
         cmds.append(["attack", run, "--sigma", str(ATTACK_SIGMA), "--steps", str(job.attack_steps), "--episodes",

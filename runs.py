@@ -190,7 +190,12 @@ def actors_only(state):
 def snapshots(run):
     """A run's stage-3 snapshot files (``snapshot_step<n>.pt``), by step."""
     found = glob.glob(os.path.join(run, "snapshot_step*.pt"))
-    return sorted(found, key=lambda p: int(os.path.basename(p)[len("snapshot_step"):-len(".pt")]))
+    return sorted(found, key=snapshot_step)
+
+
+def snapshot_step(path):
+    """The env step of a ``snapshot_step<n>.pt`` file: n."""
+    return int(os.path.basename(path)[len("snapshot_step"):-len(".pt")])
 
 
 def trained_steps(run):

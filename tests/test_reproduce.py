@@ -435,8 +435,9 @@ def test_a_job_attacks_and_sweeps_the_final_team_a_once(tmp_path):
     rows = summary.summarize(str(tmp_path), ["dr"], 1, [0], 512, 4, (7.0, 512, 2_000_000))
     assert {r["key"] for r in rows if r["kind"] == "attack"} == set(attack.REPORTED_WINDS) - {"learned", "worst-corner"}
     write_rows(run / "attack.csv", played)
-    assert [c[0] for c in reproduce.job_commands(str(tmp_path), "dr", 0, 1024, 4, [0], 4)] == [
-        "train", "eval", "attack", "sweep"]
+    assert [c[:3] for c in reproduce.job_commands(str(tmp_path), "dr", 0, 1024, 4, [0], 4)][1:] == [
+        ["eval", str(run), "--episodes"], ["attack", str(run), "--snapshots"], ["attack", str(run), "--sigma"],
+        ["sweep", str(run), "--episodes"]]  # trained further: its snapshots (if any) and its final checkpoint
     more = reproduce.JobParts(attack_episodes=1024, sweep_episodes=512)
     assert [c[0] for c in reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4, job=more)] == [
         "attack", "sweep"]
@@ -453,6 +454,31 @@ def test_a_job_attacks_and_sweeps_the_final_team_a_once(tmp_path):
                                                       if r["checkpoint_step"] == "512" and r["sigma"] == "7.0"]
     assert summary.merge_sweeps(str(tmp_path), ["dr", "harl-ac"], 2, str(tmp_path / "sweep.csv")) == 1
     assert len(runs.read_csv(tmp_path / "sweep.csv")) == len(sweep.SWEEP_SIGMAS) * len(sweep.SWEEP_V_MAX)
+
+
+def test_a_job_attacks_each_snapshot_once_and_the_final_one_only_with_a_fresh_wind(tmp_path):
+    """A run with stage-3 snapshots: the job attacks those that lack winds (``attack --snapshots``
+    plays only what is missing); the final checkpoint, a snapshot too, then needs only ``fresh``;
+    when every snapshot is covered the job has nothing left to attack."""
+    run = tmp_path / "harl-ac-seed0"
+    run.mkdir()
+    (run / "config.json").write_text(runs.config_to_json(config.TrainConfig(method="harl-ac", seed=0, num_envs=4,
+                                                                            out=str(run))))
+    fake_finished_run(run, 512, [0], 4)
+    fake_attack_and_sweep(run, 512, "harl-ac")
+    assert reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4) == []
+    for step in (256, 512):
+        torch.save({"env_step": step}, run / f"snapshot_step{step}.pt")
+    assert attack.missing_snapshot_winds(str(run), 7.0, 512) == {256: list(attack.SNAPSHOT_WINDS)}
+    snapshot_cmd = ["attack", str(run), "--snapshots", "--sigma", "7.0", "--episodes", "512", "--num-envs", "4",
+                    "--no-progress"]
+    assert reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4) == [snapshot_cmd]
+    final = runs.read_csv(run / "attack.csv")
+    write_rows(run / "attack.csv", [r for r in final if r["wind"] != "zero"])  # the final snapshot lacks zero
+    assert attack.missing_snapshot_winds(str(run), 7.0, 512)[512] == ["zero"]
+    assert reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4) == [snapshot_cmd]
+    write_rows(run / "attack.csv", final + [{**r, "checkpoint_step": 256} for r in final])
+    assert reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4) == []
 
 
 def test_parts_without_train_are_a_flag_error(tmp_path, capsys):
