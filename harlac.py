@@ -165,7 +165,7 @@ def eval_command(argv):
 
 def reproduce_command(argv):
     """`python harlac.py reproduce`: Sec. 5 comparison, every method x seed (``reproduce.command``)."""
-    import reproduce  # it loads torch (through attack.py, whose defaults name two flags)
+    import reproduce  # its planning reads CSV files; torch loads where a checkpoint is read
 
     return reproduce.command(argv)
 

@@ -14,8 +14,8 @@ aggregates the run folders into ``summary.csv`` and the runs' sweeps into one ``
 |----------|-------------------------------------------|--------------------------------------------|
 | train    | ``train`` (``--resume`` a partial run)    | ``checkpoint.pt`` at ``--total-steps``      |
 | eval     | ``eval RUN --sea-states ...``             | ``runs.eval_covers``                        |
-| attack   | ``attack RUN --snapshots --sigma 7``, each stage-3 snapshot | ``attack.missing_snapshot_winds`` |
-|          | ``attack RUN --sigma 7`` (``--winds`` those missing; a final checkpoint that is a snapshot too only lacks ``fresh``) | ``attack.missing_winds`` |
+| attack   | ``attack RUN --snapshots --sigma 7``, each stage-3 snapshot | ``attack_rows.missing_snapshot_winds`` |
+|          | ``attack RUN --sigma 7`` (``--winds`` those missing; a final checkpoint that is a snapshot too only lacks ``fresh``) | ``attack_rows.missing_winds`` |
 | sweep    | ``sweep RUN --out RUN/sweep.csv``         | ``sweep.sweep_covers``                      |
 """
 
@@ -31,7 +31,8 @@ from dataclasses import dataclass
 
 from tqdm import tqdm
 
-from attack import ATTACK_EPISODES, FRESH_STEPS, expected_winds, missing_snapshot_winds, missing_winds
+from adversary import ATTACK_EPISODES, FRESH_STEPS
+from attack_rows import expected_winds, missing_snapshot_winds, missing_winds
 from config import TrainConfig, train_config_from_json
 from curriculum import get_stage
 from runs import config_to_json, eval_covers, read_config_dict, run_dir, trained_steps, write_csv

@@ -36,7 +36,6 @@ import pickle
 import zipfile
 
 import numpy as np
-import torch
 
 from config import (
     actor_inputs,
@@ -47,7 +46,6 @@ from config import (
     train_config_from_json,
     wind_members,
 )
-from happo import Team, load_fitting
 
 CSV_DIGITS = 6  # significant digits of the floats in progress.csv and transitions.csv
 RUN_FILES = ("config.json", "progress.csv", "transitions.csv", "exposure.csv", "checkpoint.pt")
@@ -152,6 +150,8 @@ def read_config(run_dir):
 # ----------------------------------------------------------------- checkpoints
 def save_checkpoint(state, path):
     """Write a checkpoint atomically: a temporary file, then a rename."""
+    import torch  # here, not at the top: the commands' --help and reproduce's planning of CSV files need no torch
+
     torch.save(state, path + ".tmp")
     os.replace(path + ".tmp", path)
     return path
@@ -161,6 +161,8 @@ def load_checkpoint(path):
     """The dict in a checkpoint; a missing, truncated or corrupt file is a one-line error."""
     if not os.path.exists(path):
         raise FileNotFoundError(f"{path} is missing: is its folder a run folder of `harlac.py train`?")
+    import torch
+
     try:
         state = torch.load(path, weights_only=True)
     except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, ValueError) as e:
@@ -221,6 +223,8 @@ def prepare_run_folder(out, overwrite):
 def load_team(run_dir, name, checkpoint=None):
     """Team ``name`` ("A" or "B") of a run folder's checkpoint (default: its checkpoint.pt),
     built as its config.json says (actor inputs, critic sizes); returns (team, config, state)."""
+    from happo import Team, load_fitting
+
     ckpt = checkpoint or os.path.join(run_dir, "checkpoint.pt")
     state = load_checkpoint(ckpt)
     cfg = read_config(run_dir)
@@ -239,6 +243,8 @@ def load_policy(run_dir, deterministic=True, checkpoint=None):
     The actions are the actors' means (evaluation), or with ``deterministic=False`` draws
     from their Gaussians, as in training. The wind action is zero.
     """
+    import torch
+
     team, cfg, state = load_team(run_dir, "A", checkpoint)
     ee_velocity = cfg.drone_sees_ee_velocity
     wind_dim = team_b_agents()["wind"][1]

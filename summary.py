@@ -25,7 +25,8 @@ import sys
 
 import numpy as np
 
-from attack import REPORTED_WINDS, final_attack_rows
+from adversary import REPORTED_WINDS
+from attack_rows import final_attack_rows
 from runs import eval_covers, read_csv, run_dir, trained_steps, write_csv
 from sweep import SWEEP_KEYS
 
@@ -221,7 +222,7 @@ def summarize(out, methods, seeds, sea_states, total_steps=None, episodes=1, att
     kind ``transition``: key 0->1, 1->2, 2->3, metric env_step (runs that kept the stage);
     kind ``train``: key final, the rates over the last 512 training episodes;
     kind ``attack`` (with ``attack`` = (sigma, episodes, fresh steps), over the runs whose
-    attack.csv played them, ``attack.final_attack_rows``, wind by wind): key = the wind, Team A's rates.
+    attack.csv played them, ``attack_rows.final_attack_rows``, wind by wind): key = the wind, Team A's rates.
     ``paper`` is the paper's number in the same units, where it gives one.
     """
     rows = []

@@ -9,8 +9,7 @@ paid before the command line imported its heavy modules inside the subcommands (
 PyBullet, matplotlib: ``HEAVY``). The last column is each command's time over the heavy
 imports': below 1, what the light start saves.
 
-``attack --help`` and ``reproduce --help`` still load torch: their flags' defaults live in
-``attack.py``, which imports it.
+Every subcommand's ``--help`` loads none of them (``tests/test_repository.py`` checks it).
 """
 
 import argparse

@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 
-from attack import REPORTED_WINDS
+from adversary import REPORTED_WINDS
 from figures.common import COLORS, LABELS, MissingResults, plt, read_needed_csv, save
 from runs import read_config
 

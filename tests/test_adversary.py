@@ -14,6 +14,7 @@ from hypothesis.extra.numpy import arrays
 
 import adversary
 import attack
+import attack_rows
 import harlac
 import happo
 import networks
@@ -98,15 +99,15 @@ def test_attack_rows_merge_keeping_other_winds_checkpoints_and_sigmas():
     """A new row replaces only its own (checkpoint, sigma, wind); the worst corner is made anew
     for each checkpoint and sigma from the corners present after the merge."""
     corners = [row(name, 0.9 - 0.01 * k) for k, name in enumerate(adversary.CORNERS)]  # corner--- lowest
-    old = attack.with_worst_corner([row("zero", 0.9), *corners, row("zero", 0.5, step=50),
+    old = attack_rows.with_worst_corner([row("zero", 0.9), *corners, row("zero", 0.5, step=50),
                                     *[{**r, "sigma": 4.0} for r in corners[:7]]])
     worst = {(r["checkpoint_step"], r["sigma"]): r for r in old if r["wind"] == attack.WORST_CORNER}
     assert worst[(100, 7.0)]["corner"] == "corner---" and worst[(100, 7.0)]["success"] == pytest.approx(0.83)
     assert set(worst) == {(100, 7.0)}  # 7 corners at sigma 4 make no worst corner
-    merged = attack.merge_rows(old, [row("corner---", 0.95), row("corner+-+", 0.75)])
-    keys = [attack.row_key(r) for r in merged]
+    merged = attack_rows.merge_rows(old, [row("corner---", 0.95), row("corner+-+", 0.75)])
+    keys = [attack_rows.row_key(r) for r in merged]
     assert len(keys) == len(set(keys))  # every condition once
-    by = {attack.row_key(r): r for r in merged}
+    by = {attack_rows.row_key(r): r for r in merged}
     assert by[(100, 7.0, "corner---")]["success"] == 0.95 and by[(100, 7.0, "zero")]["success"] == 0.9
     assert by[(50, 7.0, "zero")]["success"] == 0.5
     assert by[(100, 7.0, attack.WORST_CORNER)]["corner"] == "corner+-+"

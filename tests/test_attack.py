@@ -9,6 +9,7 @@ from hypothesis.extra.numpy import arrays
 
 import adversary
 import attack
+import attack_rows
 import catch_env as ce
 import harlac
 import runs
@@ -79,7 +80,7 @@ def test_attack_end_to_end_writes_every_wind_and_the_fresh_agents_curve(tiny_run
     assert [int(r["env_step"]) for r in curve] == [64, 128]  # 4 envs x 16 steps per iteration
     assert all(0 <= float(r["wind_saturated"]) <= 1 and float(r["wind_spread"]) >= 0 for r in curve)
     steps = runs.trained_steps(str(tiny_run))
-    assert attack.attack_covers(str(tiny_run), steps, 7.0, 4, 128, out=str(out))  # what reproduce asks of it
+    assert attack_rows.attack_covers(str(tiny_run), steps, 7.0, 4, 128, out=str(out))  # what reproduce asks of it
     replay = tmp_path / "replay"  # the saved fresh agent, played again without training: the same row
     assert harlac.main(["attack", str(tiny_run), "--fresh-wind", str(out / attack.FRESH_WIND), "--winds", "fresh",
                         "--episodes", "4", "--num-envs", "4", "--sigma", "7", "--out", str(replay),
@@ -87,7 +88,7 @@ def test_attack_end_to_end_writes_every_wind_and_the_fresh_agents_curve(tiny_run
     assert runs.read_csv(replay / "attack.csv") == [r for r in rows if r["wind"] == "fresh"]
     assert not (replay / "attack_progress.csv").exists()
     for asked in [(steps + 1, 7.0, 4, 128), (steps, 4.0, 4, 128), (steps, 7.0, 5, 128), (steps, 7.0, 4, 192)]:
-        assert not attack.attack_covers(str(tiny_run), *asked, out=str(out))
+        assert not attack_rows.attack_covers(str(tiny_run), *asked, out=str(out))
 
 
 def test_attack_of_a_run_without_a_wind_agent_leaves_out_the_learned_row(tmp_path, capsys):

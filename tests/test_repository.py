@@ -94,13 +94,13 @@ def test_the_command_line_answers_help_in_a_fresh_process():
 
 
 def test_help_and_flag_errors_load_neither_torch_nor_pybullet_nor_matplotlib():
-    """`--help` of the command line and of its subcommands but attack and reproduce (whose flags'
-    defaults live in attack.py, which loads torch), and a misused flag, import none of the heavy
-    modules: they are imported inside the subcommand that needs them."""
+    """`--help` of the command line and of every subcommand, and a misused flag, import none of
+    the heavy modules: they are imported inside the subcommand that needs them."""
     probe = ("import sys\n"
              "import harlac\n"
              "for argv in ([], ['--help'], ['train', '--help'], ['eval', '--help'], ['sweep', '--help'],\n"
-             "             ['play', '--help'], ['figures', '--help'], ['train', '--num-envs', '0'],\n"
+             "             ['play', '--help'], ['figures', '--help'], ['attack', '--help'], ['reproduce', '--help'],\n"
+             "             ['train', '--num-envs', '0'],\n"
              "             ['eval', 'x', '--sea-states', '6'], ['sweep', 'x', '--sigma', '-1']):\n"
              "    try:\n"
              "        harlac.main(argv)\n"

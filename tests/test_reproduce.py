@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 
 import adversary
 import attack
+import attack_rows
 import config
 import harlac
 import reproduce
@@ -401,9 +402,9 @@ def test_a_listed_job_runs_from_the_repository_root_and_is_then_summarised(tmp_p
 def fake_attack_and_sweep(run, steps, method, sigma=7.0, episodes=512, fresh_steps=2_000_000, sweep_episodes=256):
     """attack.csv, attack_progress.csv and sweep.csv as `attack` and `sweep` leave them, as far
     as reproduce looks (the winds, sigma, episodes, the fresh agent's last step, the grid)."""
-    write_rows(run / "attack.csv", attack.with_worst_corner([
+    write_rows(run / "attack.csv", attack_rows.with_worst_corner([
         {"method": method, "wind": w, "corner": "", "sigma": sigma, "episodes": episodes, "success": 0.9,
-         "crash": 0.05, "timeout": 0.05, "checkpoint_step": steps} for w in attack.expected_winds(method)]))
+         "crash": 0.05, "timeout": 0.05, "checkpoint_step": steps} for w in attack_rows.expected_winds(method)]))
     write_rows(run / "attack_progress.csv", [{"iteration": 1, "env_step": fresh_steps}])
     write_rows(run / "sweep.csv", [{"run": str(run), "method": method, "seed": 0, "sigma": s, "v_max": v,
                                     "episodes": sweep_episodes, "success": 0.5, "crash": 0.5, "timeout": 0.0,
@@ -450,7 +451,7 @@ def test_a_job_attacks_and_sweeps_the_final_team_a_once(tmp_path):
     attacked = {r["key"]: r for r in rows if r["kind"] == "attack" and r["metric"] == "success"}
     assert set(attacked) == set(attack.REPORTED_WINDS) - {"learned"}  # the corners by the worst of them
     assert {(r["n"], r["mean"]) for r in attacked.values()} == {(1, 0.9)}
-    assert attack.final_attack_rows(str(run), 7.0) == [r for r in runs.read_csv(run / "attack.csv")
+    assert attack_rows.final_attack_rows(str(run), 7.0) == [r for r in runs.read_csv(run / "attack.csv")
                                                       if r["checkpoint_step"] == "512" and r["sigma"] == "7.0"]
     assert summary.merge_sweeps(str(tmp_path), ["dr", "harl-ac"], 2, str(tmp_path / "sweep.csv")) == 1
     assert len(runs.read_csv(tmp_path / "sweep.csv")) == len(sweep.SWEEP_SIGMAS) * len(sweep.SWEEP_V_MAX)
@@ -469,13 +470,13 @@ def test_a_job_attacks_each_snapshot_once_and_the_final_one_only_with_a_fresh_wi
     assert reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4) == []
     for step in (256, 512):
         torch.save({"env_step": step}, run / f"snapshot_step{step}.pt")
-    assert attack.missing_snapshot_winds(str(run), 7.0, 512) == {256: list(attack.SNAPSHOT_WINDS)}
+    assert attack_rows.missing_snapshot_winds(str(run), 7.0, 512) == {256: list(attack.SNAPSHOT_WINDS)}
     snapshot_cmd = ["attack", str(run), "--snapshots", "--sigma", "7.0", "--episodes", "512", "--num-envs", "4",
                     "--no-progress"]
     assert reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4) == [snapshot_cmd]
     final = runs.read_csv(run / "attack.csv")
     write_rows(run / "attack.csv", [r for r in final if r["wind"] != "zero"])  # the final snapshot lacks zero
-    assert attack.missing_snapshot_winds(str(run), 7.0, 512)[512] == ["zero"]
+    assert attack_rows.missing_snapshot_winds(str(run), 7.0, 512)[512] == ["zero"]
     assert reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4) == [snapshot_cmd]
     write_rows(run / "attack.csv", final + [{**r, "checkpoint_step": 256} for r in final])
     assert reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4) == []

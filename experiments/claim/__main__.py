@@ -15,7 +15,7 @@ seeds, A - B (HARL-AC - DR), with its 95% percentile-bootstrap interval over see
 2. the robustness map: success at every sigma x V_max of the runs' own sweep.csv (which
    ``reproduce`` merges into DIR/sweep.csv);
 3. the attack: Team A's success against each wind of the runs' ``attack.csv``, where it covers
-   what ``reproduce`` asks of it (``attack.final_attack_rows``: the final checkpoint at sigma 7,
+   what ``reproduce`` asks of it (``attack_rows.final_attack_rows``: the final checkpoint at sigma 7,
    every wind).
 
 Prints the three as Markdown tables (the robustness map as a sigma x V_max grid of the
@@ -28,7 +28,8 @@ excludes 0 is marked.
 import math
 import os
 
-from attack import REPORTED_WINDS, final_attack_rows
+from adversary import REPORTED_WINDS
+from attack_rows import final_attack_rows
 from constants import SEA_STATE_SIGMA
 from experiments import data_dir, parser
 from reproduce import ATTACK_SIGMA

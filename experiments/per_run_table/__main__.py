@@ -12,7 +12,7 @@ the clock on) have their segments added up here.
 import os
 
 from experiments import parser  # first: it sets OpenMP's wait policy before torch loads
-from attack import final_attack_rows  # noqa: I001
+from attack_rows import final_attack_rows  # noqa: I001
 from runs import read_csv as read
 
 METHODS, SEEDS = ("harl-ac", "dr", "baseline-ss4"), range(5)

@@ -31,7 +31,7 @@ import os
 import statistics
 
 from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
-from attack import final_attack_rows  # noqa: I001
+from attack_rows import final_attack_rows  # noqa: I001
 from experiments.per_run_table.__main__ import wall_minutes
 from figures.adversary import adversary_stage3, adversary_training
 import runs
