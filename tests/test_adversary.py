@@ -282,3 +282,20 @@ def test_a_population_run_trains_and_its_attack_reports_each_member(tmp_path):
     members = rows["learned"]["wind_member_means"].split(" | ")
     assert len(members) == 3 and all(len(m.split()) == 3 for m in members)
     assert len(rows["learned"]["wind_member_spread"].split()) == 3 and rows["zero"]["wind_member_means"] == ""
+
+
+def test_wind_candidates_tells_a_varying_wind_from_one_constant():
+    """experiments.wind_candidates' test of one attack row of the own wind: a spread of 0.2 on
+    two axes varies with the states; a population's members apart by 0.5 on some axis each
+    blow their own direction; one corner, or members that blow the same one, do neither."""
+    import importlib
+    candidates = importlib.import_module("experiments.wind_candidates.__main__")
+    one = {"wind_spread_x": 0.25, "wind_spread_y": 0.21, "wind_spread_z": 0.0, "wind_member_means": ""}
+    assert candidates.varying(one) == (True, "states")
+    assert candidates.varying({**one, "wind_spread_y": 0.19}) == (False, "")
+    apart = {**one, "wind_member_means": "+1.00 +1.00 +1.00 | -1.00 +1.00 +1.00 | +1.00 +0.40 +1.00",
+             "wind_member_spread": "0.010 0.000 0.020"}  # the pooled spread counts the members: not read
+    assert candidates.varying(apart) == (True, "members")
+    same = {**apart, "wind_member_means": "+1.00 +1.00 +1.00 | +0.90 +1.00 +1.00 | +1.00 +0.60 +1.00"}
+    assert candidates.varying(same) == (False, "")
+    assert candidates.varying({**same, "wind_member_spread": "0.300 0.000 0.200"}) == (True, "states")
