@@ -110,11 +110,14 @@ def read_csv(path):
 
 
 def write_csv(path, keys, rows):
-    """Write rows (dicts) as CSV with the columns ``keys``: eval.csv, summary.csv."""
-    with open(path, "w", newline="") as f:
+    """Write rows (dicts) as CSV with the columns ``keys``: eval.csv, summary.csv. Atomically (a
+    temporary file, then a rename), so that a process stopped while it writes leaves the old
+    file whole."""
+    with open(path + ".tmp", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=keys)
         writer.writeheader()
         writer.writerows(rows)
+    os.replace(path + ".tmp", path)
 
 
 # ----------------------------------------------------------------- config.json
