@@ -48,20 +48,38 @@ ATTACK_SIGMA = get_stage(3).sigma
 
 
 # ----------------------------------------------------------------- run folders
-def check_run_config(run, method, seed, num_envs, critic_sees_clock=True):
-    """A run folder that exists must hold the run asked for (same config but the budget)."""
+def check_run_config(run, method, seed, num_envs, critic_sees_clock=True, wind_happo=None):
+    """A run folder that exists must hold the run asked for (same config but the budget);
+    ``wind_happo``: harl-ac's Team B settings as (key, value) pairs (None: the default)."""
     path = os.path.join(run, "config.json")
     if not os.path.exists(path):
         return
     # resolved as train --resume reads it: an older file's missing keys get their old meaning
-    saved = json.loads(config_to_json(train_config_from_json(read_config_dict(run), path)))
-    want = json.loads(config_to_json(TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run,
-                                                 critic_sees_clock=critic_sees_clock)))
+    configs = [train_config_from_json(read_config_dict(run), path),
+               TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run, critic_sees_clock=critic_sees_clock,
+                           wind_happo=wind_flag_dict(method, wind_happo))]
+    for cfg in configs:  # Team B's settings as far as they differ from Team A's: {} and members=1 are one agent
+        cfg.wind_happo = {k: v for k, v in cfg.wind_happo.items() if getattr(cfg.happo, k, None) != v}
+    saved, want = (json.loads(config_to_json(cfg)) for cfg in configs)
     differ = sorted(k for k in want if k not in ("out", "total_steps") and saved.get(k) != want[k])
     if differ:
         raise ValueError(f"{run} holds a run with another config ({', '.join(differ)} differ from a default "
-                         f"`train --method {method} --seed {seed} --num-envs {num_envs} {clock_flag(critic_sees_clock)}`): "
-                         "move it away or give reproduce another --out.")
+                         f"`train --method {method} --seed {seed} --num-envs {num_envs} {clock_flag(critic_sees_clock)}"
+                         f"{' '.join(['', *wind_flags(method, wind_happo)])}`): move it away or give reproduce another "
+                         "--out" + (" (a run of another wind learner: --wind-happo gives its settings, members=1 the "
+                                    "paper's single wind agent)" if "wind_happo" in differ else "") + ".")
+
+
+def wind_flag_dict(method, wind_happo):
+    """TrainConfig.wind_happo for a job: the pairs given (harl-ac only), else the method's default."""
+    return dict(wind_happo) if wind_happo is not None and method == "harl-ac" else None
+
+
+def wind_flags(method, wind_happo):
+    """train's ``--wind-happo KEY=VALUE ...`` for a job, or nothing."""
+    pairs = wind_flag_dict(method, wind_happo)
+    return ["--wind-happo", *(f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in pairs.items())] \
+        if pairs else []
 
 
 def clock_flag(critic_sees_clock):
@@ -77,6 +95,7 @@ class JobParts:
     attack_steps: int = FRESH_STEPS
     attack_episodes: int = ATTACK_EPISODES
     sweep_episodes: int = SWEEP_EPISODES
+    wind_happo: tuple = None  # harl-ac's Team B settings as (key, value) pairs (None: train's default)
 
     def __post_init__(self):
         if "train" not in self.parts:
@@ -91,14 +110,15 @@ def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=
     ``eval`` and ``sweep`` then replace the run's eval.csv and sweep.csv (``--overwrite``: the
     job's own files, of an older checkpoint or other settings), ``attack`` keeps its rule."""
     run, cmds = run_dir(out, method, seed), []
-    check_run_config(run, method, seed, num_envs, critic_sees_clock)
+    check_run_config(run, method, seed, num_envs, critic_sees_clock, job.wind_happo)
     steps = trained_steps(run)
     if steps < total_steps:
         if steps:
             cmds.append(["train", "--resume", run, "--total-steps", str(total_steps), "--no-progress"])
         else:  # nothing trained worth keeping (at most a few iterations before a first checkpoint)
             cmds.append(["train", "--method", method, "--seed", str(seed), "--total-steps", str(total_steps),
-                         "--num-envs", str(num_envs), clock_flag(critic_sees_clock), "--update-threads", "1",
+                         "--num-envs", str(num_envs), clock_flag(critic_sees_clock), *wind_flags(method, job.wind_happo),
+                         "--update-threads", "1",
                          "--out", run, "--overwrite", "--no-progress"])  # one core a worker
     trained = not cmds  # the parts below evaluate the checkpoint of total_steps, not today's
     if "eval" in job.parts and not (trained and eval_covers(run, steps, sea_states, episodes)):
@@ -232,7 +252,7 @@ def command(argv):
     """`python harlac.py reproduce`: Sec. 5 comparison, every method x seed, then summary.csv."""
     import argparse
 
-    from flags import add_eval_flags, count, show_progress
+    from flags import add_eval_flags, count, key_value, show_progress
     from task import METHODS
     parser = argparse.ArgumentParser(prog="harlac.py reproduce", description="Train, evaluate, attack and sweep "
                                      "every method x seed (each job ordinary train / eval / attack / sweep commands, "
@@ -257,6 +277,9 @@ def command(argv):
                         help="the runs' critics read the episode clock, as `train` does by default; "
                              "--no-critic-sees-clock trains (and accepts) runs with the paper's 60-D and 19-D "
                              "critics (default: True)")
+    parser.add_argument("--wind-happo", nargs="+", type=key_value, default=None, metavar="KEY=VALUE",
+                        help="harl-ac's wind agents' settings, as `train --wind-happo` (default: train's, members=3); "
+                             "members=1 trains (and accepts) the paper's single wind agent")
     parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(PARTS),
                         help="what each job runs, in this order: train, eval at --sea-states, attack of the final "
                              f"Team A at sigma {ATTACK_SIGMA:g}, sweep over sigma x V_max (default: all)")
@@ -285,7 +308,8 @@ def command(argv):
     if args.list_jobs and args.summarize_only:
         parser.error("--list-jobs and --summarize-only both run nothing: give one of them.")
     try:
-        job = JobParts(tuple(args.parts), args.attack_steps, args.attack_episodes, args.sweep_episodes)
+        job = JobParts(tuple(args.parts), args.attack_steps, args.attack_episodes, args.sweep_episodes,
+                       None if args.wind_happo is None else tuple(args.wind_happo))
     except ValueError as e:
         parser.error(str(e))
     if args.list_jobs:
