@@ -48,7 +48,7 @@ import adversary
 import catch_env as ce
 from adversary import ATTACK_EPISODES, FRESH_STEPS, FRESH_WIND, REPORTED_WINDS, SNAPSHOT_WINDS, WINDS, WORST_CORNER
 import runs
-from attack_rows import merge_rows, played_rows
+from attack_rows import merge_rows, missing_snapshot_winds
 from config import TrainConfig, team_b_agents, team_happo, with_member
 from evaluation import EVAL_STAGE, play_in_stage3
 from happo import load_fitting
@@ -248,13 +248,11 @@ def attack_snapshots(run_dir, winds=SNAPSHOT_WINDS, **kw):
     if not found:
         print(f"{run_dir} has no snapshot_step<n>.pt, nothing to attack: a run saves one every snapshot_every env "
               "steps of stage 3 (train --snapshot-every)")
+    missing = missing_snapshot_winds(run_dir, kw.get("sigma"), kw.get("episodes", ATTACK_EPISODES), winds=winds,
+                                     out=kw.get("out"))
     rows = []
     for path in found:
-        state = runs.load_checkpoint(path)
-        sigma = state["sigma"] if kw.get("sigma") is None else kw["sigma"]
-        have = {r["wind"] for r in played_rows(run_dir, int(state["env_step"]), sigma,
-                                               kw.get("episodes", ATTACK_EPISODES), 0, kw.get("out"))}
-        todo = tuple(w for w in winds if w not in have)
+        todo = tuple(missing.get(runs.snapshot_step(path), ()))
         if not todo:
             print(f"{path}: every wind asked is in attack.csv already")
             continue

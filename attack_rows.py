@@ -67,15 +67,17 @@ def missing_winds(run_dir, steps, sigma, episodes, fresh_steps, out=None, method
     return [w for w in expected_winds(method or runs.read_config(run_dir).method) if w not in have]
 
 
-def missing_snapshot_winds(run_dir, sigma, episodes, method=None):
+def missing_snapshot_winds(run_dir, sigma, episodes, method=None, winds=None, out=None):
     """{snapshot env step: the winds ``attack --snapshots`` still has to play against it} for each
-    of the run's stage-3 snapshots that lacks some (every wind but fresh; no ``learned`` where
-    the run has no wind agent)."""
-    winds = [w for w in expected_winds(method or runs.read_config(run_dir).method) if w in SNAPSHOT_WINDS]
+    of the run's stage-3 snapshots that lacks some: of ``winds`` (default every wind but fresh; no
+    ``learned`` where the run has no wind agent), at ``sigma`` (None: each snapshot's own)."""
+    if winds is None:
+        winds = [w for w in expected_winds(method or runs.read_config(run_dir).method) if w in SNAPSHOT_WINDS]
     missing = {}
     for path in runs.snapshots(run_dir):
         step = runs.snapshot_step(path)
-        have = {r["wind"] for r in played_rows(run_dir, step, sigma, episodes, 0)}
+        at = runs.load_checkpoint(path)["sigma"] if sigma is None else sigma
+        have = {r["wind"] for r in played_rows(run_dir, step, at, episodes, 0, out)}
         if [w for w in winds if w not in have]:
             missing[step] = [w for w in winds if w not in have]
     return missing
