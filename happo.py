@@ -80,6 +80,13 @@ class HAPPOConfig:
     # box's edge drives u on without bound while tanh u hardly moves, and the mean then needs
     # as long to come back as it took to get there; the penalty keeps u where tanh still turns.
     mean_penalty: float = 0.0
+    # An option, 0 by default: for a population (members > 1), the weight of a penalty on members
+    # whose means come closer than ``member_gap`` (Euclidean, in the action box) at a state:
+    # sum over pairs of max(0, gap - |mean_j - mean k|) (``networks.MemberDist.crowding``). Members
+    # that learn alone can find the same best reply, two of three blowing one corner; the
+    # penalty keeps them apart, so the population stays several adversaries.
+    crowding_coef: float = 0.0
+    member_gap: float = 1.0
 
     def __post_init__(self):
         if self.std_param not in STD_PARAMS:
@@ -92,6 +99,8 @@ class HAPPOConfig:
         if self.mean_penalty and not (self.distribution == "gaussian" and self.bounded_mean):
             raise ValueError("mean_penalty acts on a tanh-bounded Gaussian mean (distribution gaussian, "
                              "bounded_mean True).")
+        if self.crowding_coef and self.members < 2:
+            raise ValueError("crowding_coef keeps a population's members apart: it needs members of at least 2.")
         if self.std_param == "sigmoid" and self.max_log_std is not None:
             raise ValueError("max_log_std caps std = exp(p) only; std_param 'sigmoid' is bounded by itself.")
 
@@ -106,6 +115,8 @@ def config_from_json(d):
     d.setdefault("distribution", "gaussian")  # and Gaussian actors
     d.setdefault("members", 1)  # and one agent each
     d.setdefault("mean_penalty", 0.0)  # and no penalty on the mean's pre-activation
+    d.setdefault("crowding_coef", 0.0)  # and no penalty on members that crowd together
+    d.setdefault("member_gap", 1.0)
     return HAPPOConfig(**d)
 
 
@@ -236,6 +247,8 @@ def happo_update(team, batch, gen, trainable=None):
                 loss = -(surr + cfg.entropy_coef * entropy)
                 if cfg.mean_penalty:
                     loss = loss + cfg.mean_penalty * actor.mean_excess(obs[idx], normalized=True).sum(-1).mean()
+                if cfg.crowding_coef:
+                    loss = loss + cfg.crowding_coef * d.crowding(cfg.member_gap).mean()
                 _step(opt, actor.parameters(), loss, cfg.max_grad_norm)
         with torch.no_grad():
             logp_new = actor.log_prob(obs, act, normalized=True)

@@ -275,6 +275,17 @@ class MemberDist:
     def sample(self):
         return self._pick([d.sample() for d in self.dists])
 
+    def crowding(self, gap):
+        """(B,): at each row's state, the sum over member pairs j < k of max(0, gap - |m_j - m_k|),
+        m the members' means (all members are evaluated on every row); 0 when all are gap apart."""
+        means = [d.mean for d in self.dists]
+        total = torch.zeros(means[0].shape[:-1])
+        for j in range(len(means)):
+            for k in range(j + 1, len(means)):
+                apart = ((means[j] - means[k]) ** 2).sum(-1).add(1e-12).sqrt()
+                total = total + torch.relu(gap - apart)
+        return total
+
 
 class PopulationActor(DistActor):
     """K agents in one actor (a population of adversaries, Vinitsky et al. 2020): each row of a
@@ -292,7 +303,7 @@ class PopulationActor(DistActor):
         self.k = cfg.members
         self.obs_norm = RunningNorm(obs_dim, clip=10.0 if cfg.feature_norm else 0.0)
         self.feature_norm = cfg.feature_norm
-        one = dataclasses.replace(cfg, members=1, feature_norm=False)  # normalised here, once
+        one = dataclasses.replace(cfg, members=1, feature_norm=False, crowding_coef=0.0)  # normalised here, once
         self.members = nn.ModuleList(make_actor(obs_dim - self.k, act_dim, one) for _ in range(self.k))
 
     def inputs(self, obs):

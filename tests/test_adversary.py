@@ -256,6 +256,52 @@ def test_the_mean_penalty_is_zero_inside_and_holds_a_pushed_mean_at_its_bound():
         np.testing.assert_allclose(actor.mean_excess(torch.randn(8, 4)), np.tile([9.0, 9.0, 0.0], (8, 1)), atol=1e-4)
 
 
+def test_crowding_sums_each_pairs_shortfall_from_the_gap():
+    """Members whose means sit at 0, 0.15 and 0.75 on x (tanh of a bias, weights 0): with a gap
+    of 1 the pairs pay 0.85 + 0.25 + 0.4, with a gap of 2 1.85 + 1.25 + 1.4, with 0.5 nothing
+    but the first pair's 0.35."""
+    pop = networks.make_actor(4 + 3, 3, happo.HAPPOConfig(hidden=(8,), members=3))
+    with torch.no_grad():
+        for member, x in zip(pop.members, (0.0, 0.15, 0.75)):
+            member.mean_net[-1].weight.zero_()
+            member.mean_net[-1].bias.copy_(torch.tensor([float(np.arctanh(x)), 0.0, 0.0]))
+    obs = torch.as_tensor(with_member(np.random.default_rng(0).normal(size=(5, 4)), 3), dtype=torch.float32)
+    d = pop.dist(obs)
+    np.testing.assert_allclose(d.crowding(1.0).detach(), np.full(5, 1.5), atol=1e-5)
+    np.testing.assert_allclose(d.crowding(2.0).detach(), np.full(5, 4.5), atol=1e-5)
+    np.testing.assert_allclose(d.crowding(0.5).detach(), np.full(5, 0.35), atol=1e-5)
+
+
+@pytest.mark.parametrize("coef", [0.0, 1.0])
+def test_crowding_coef_parts_members_that_start_as_one(coef):
+    """Three members with the same weights but for a nudge of 1e-3 on the head's bias, updated on
+    advantages of 0 (the surrogate pays nothing): without the crowding penalty they stay within
+    0.01 of one mean; with it, every pair parts to the gap (1) at all of the batch's states. A
+    single agent cannot be given the penalty."""
+    torch.manual_seed(0)
+    cfg = happo.HAPPOConfig(hidden=(8,), members=3, crowding_coef=coef, actor_lr=2e-3)
+    team = happo.Team("B", {"wind": (4 + 3, 3)}, 4, cfg)
+    pop = team.actors["wind"]
+    with torch.no_grad():
+        for m in pop.members[1:]:
+            m.load_state_dict(pop.members[0].state_dict())
+            m.mean_net[-1].bias.add_(1e-3 * torch.randn(3))  # exactly one mean would have no gradient to part
+    g = torch.Generator().manual_seed(1)
+    obs = torch.as_tensor(with_member(torch.randn(96, 4, generator=g).numpy(), 3), dtype=torch.float32)
+    act = pop.sample(obs)
+    batch = dict(obs={"wind": obs}, act={"wind": act}, logp={"wind": pop.log_prob(obs, act).detach()},
+                 critic_obs=torch.randn(96, 4, generator=g), adv=torch.zeros(96), ret=torch.randn(96, generator=g),
+                 v_old=torch.randn(96, generator=g))
+    for i in range(30):
+        happo.happo_update(team, batch, torch.Generator().manual_seed(i))
+    with torch.no_grad():
+        means = [m.mean(obs[:, :4]) for m in pop.members]
+        closest = min(float(((means[j] - means[k]) ** 2).sum(-1).sqrt().min()) for j in range(3) for k in range(j + 1, 3))
+    assert (closest > 0.95) if coef else (closest < 0.01)
+    with pytest.raises(ValueError, match="members"):
+        happo.HAPPOConfig(crowding_coef=1.0)
+
+
 def test_team_b_learns_with_its_own_settings_and_bad_ones_name_the_flag(capsys):
     """``--wind-happo KEY=VALUE``: Team B's HAPPOConfig differs in those fields only; Team A
     keeps the run's; an unknown field or a bad value is a one-line error naming the flag."""
