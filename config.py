@@ -20,6 +20,7 @@ from constants import BASELINE_SEA_STATE, SEA_STATE_SIGMA
 
 COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "update_threads", "checkpoint_every",
                 "snapshot_every", "wind_decision_steps")
+WIND_HAPPO = {"members": 3}  # the kit's HARL-AC: Team B a population of 3 wind agents (DESIGN 13)
 OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale", "wind_happo", "snapshot_every")  # a config.json without them: their defaults
 
 
@@ -82,11 +83,14 @@ class TrainConfig:
     # An option, 1 by default (Table 1's sigma is the cap, DESIGN 7): the ceiling of the
     # bidirectional sigma rule in stages 2-3 as a multiple of the stage's sigma.
     sigma_cap_scale: float = 1.0
-    # An option, empty by default (both teams learn with ``happo``): the HAPPOConfig fields in
-    # which Team B's learning differs from Team A's, e.g. {"distribution": "beta"} for a wind
-    # actor that is a Beta distribution inside the action box (``networks.BetaActor``) or
-    # {"entropy_coef": 0.06} (``team_happo``; ``--wind-happo KEY=VALUE ...``).
-    wind_happo: dict = field(default_factory=dict)
+    # The HAPPOConfig fields in which Team B's learning differs from Team A's (``team_happo``;
+    # ``--wind-happo KEY=VALUE ...``, which replaces them all). Implementation detail (DESIGN 13):
+    # the kit's HARL-AC trains a population of 3 wind agents, ``WIND_HAPPO``, where the paper
+    # has one, which collapses to a constant corner push; {"members": 1} (or {}) is the paper's
+    # single agent. Other fields: {"distribution": "beta"} for a Beta distribution inside the
+    # action box (``networks.BetaActor``), {"entropy_coef": 0.06} ... DR and Baseline SS4 have
+    # no wind agent: {} (None: the method's default).
+    wind_happo: dict = None
     happo: "happo.HAPPOConfig" = field(default_factory=default_happo)
 
     def __post_init__(self):
@@ -104,6 +108,8 @@ class TrainConfig:
             raise ValueError(f"--rollout-steps ({self.rollout_steps}) must be at least --wind-decision-steps "
                              f"({self.wind_decision_steps}): the wind agent learns from the decisions whose held "
                              "steps lie within one rollout.")
+        if self.wind_happo is None:
+            self.wind_happo = dict(WIND_HAPPO) if self.method == "harl-ac" else {}
         if isinstance(self.happo, dict):
             from happo import config_from_json
 
@@ -135,9 +141,9 @@ def train_config_from_json(d, path="config.json"):
 
     A key that an older run's file lacks takes the meaning it had when that run was trained,
     which is not always today's default: runs without ``critic_sees_clock`` had the paper's
-    critics.
+    critics, runs without ``wind_happo`` the paper's single wind agent.
     """
-    d = {"critic_sees_clock": False, "terminal_time_outs": False, "wind_decision_steps": 1, **d}
+    d = {"critic_sees_clock": False, "terminal_time_outs": False, "wind_decision_steps": 1, "wind_happo": {}, **d}
     defaults = TrainConfig()
     known = {f.name for f in dataclasses.fields(TrainConfig)}
     unknown = sorted(set(d) - known)
@@ -192,9 +198,11 @@ HELP = {
                           "--no-terminal-time-outs bootstraps it (the paper's critics always do)",
     "sigma_cap_scale": "harl-ac: the bidirectional sigma rule's ceiling in stages 2-3, as a multiple of "
                        "Table 1's sigma (default 1: Table 1's sigma is the cap)",
-    "wind_happo": "HAPPO settings in which the wind agent (Team B) learns differently from Team A, as KEY=VALUE "
-                  "pairs of HAPPOConfig fields, e.g. distribution=beta (a Beta policy inside the action box; "
-                  "the paper's is a Gaussian whose draws the env clips) or entropy_coef=0.06",
+    "wind_happo": "harl-ac: HAPPO settings in which the wind agents (Team B) learn differently from Team A, as "
+                  "KEY=VALUE pairs of HAPPOConfig fields, replacing the default members=3 (a population of 3 "
+                  "wind agents, env i played by member i mod 3); members=1 is the paper's single wind agent; "
+                  "e.g. also distribution=beta (a Beta policy inside the action box; the paper's is a Gaussian "
+                  "whose draws the env clips) or entropy_coef=0.06",
     "wind_decision_steps": "the wind agent takes a new action every this many control steps (and at "
                            "each episode's start) and holds it in between; 1: every step",
 }

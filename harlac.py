@@ -23,7 +23,7 @@ import sys
 import openmp  # noqa: F401  (first of the kit's modules: it must precede torch's import)
 import sweep
 from flags import add_eval_flags, count, fail, key_value, non_negative, show_progress
-from config import COUNT_FIELDS, HELP, TrainConfig, default_update_threads
+from config import COUNT_FIELDS, HELP, WIND_HAPPO, TrainConfig, default_update_threads
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
 from task import METHODS
 
@@ -40,7 +40,7 @@ def parse_train_args(argv):
         flag = "--" + f.name.replace("_", "-")
         if f.name == "wind_happo":  # a dict of HAPPOConfig fields, given as KEY=VALUE pairs
             parser.add_argument(flag, nargs="+", type=key_value, default=None, metavar="KEY=VALUE",
-                                help=HELP[f.name] + " (default: none, the same as Team A's)")
+                                help=HELP[f.name] + f" (default: {' '.join(f'{k}={v}' for k, v in WIND_HAPPO.items())})")
             continue
         kind = type(f.default)  # every other field but happo has a plain default
         kind = count if f.name in COUNT_FIELDS else non_negative if f.name == "seed" else kind

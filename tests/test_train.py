@@ -269,7 +269,7 @@ def test_critic_sees_clock_trains_resumes_and_evaluates(tmp_path):
     assert c["A"].shape == (2, 62) and c["B"].shape == (2, 21) and (c["A"][:, 60:] == 0.5).all()
     assert config.critic_dims(True) == {"A": 62, "B": 21} and config.critic_dims() == {"A": 60, "B": 19}
 
-    run(tmp_path, "--total-steps", "128", "--critic-sees-clock")
+    run(tmp_path, "--total-steps", "128", "--critic-sees-clock", "--wind-happo", "members=1")  # one wind agent
     with open(tmp_path / "config.json") as f:
         assert json.load(f)["critic_sees_clock"] is True
     cfg, resume, _, _ = harlac.parse_train_args(["--resume", str(tmp_path), "--total-steps", "192"])
@@ -298,7 +298,7 @@ def test_the_paper_critics_by_flag_and_for_runs_older_than_the_clock(tmp_path):
     """--no-critic-sees-clock trains the paper's 60-D / 19-D critics; a config.json written
     before the switch existed (no key) means those critics, for --resume and eval alike."""
 
-    run(tmp_path, "--total-steps", "64", "--no-critic-sees-clock")
+    run(tmp_path, "--total-steps", "64", "--no-critic-sees-clock", "--wind-happo", "members=1")  # the paper's
     path = tmp_path / "config.json"
     with open(path) as f:
         saved = json.load(f)
@@ -321,7 +321,7 @@ def test_a_time_out_bootstraps_only_where_the_critic_does_not_see_time(tmp_path,
     that reads the clock learns the time-limited task, where the last step is terminal (0),
     unless the run bootstraps its time-outs (terminal_time_outs off)."""
     cfg = config.TrainConfig(num_envs=2, rollout_steps=2, total_steps=4, out=str(tmp_path), critic_sees_clock=clock,
-                             wind_decision_steps=1,
+                             wind_decision_steps=1, wind_happo={"members": 1},  # one wind agent: 19-D inputs
                              terminal_time_outs=terminal)
     trainer = train.Trainer(cfg)
     trainer.env.close()
