@@ -20,7 +20,7 @@ from constants import BASELINE_SEA_STATE, SEA_STATE_SIGMA
 
 COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "update_threads", "checkpoint_every",
                 "snapshot_every", "wind_decision_steps")
-WIND_HAPPO = {"members": 3}  # the kit's HARL-AC: Team B a population of 3 wind agents (DESIGN 13)
+WIND_HAPPO = {"members": 3, "crowding_coef": 1.0}  # the kit's HARL-AC: Team B 3 wind agents kept apart (DESIGN 13)
 OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale", "wind_happo", "snapshot_every")  # a config.json without them: their defaults
 
 
@@ -85,9 +85,9 @@ class TrainConfig:
     sigma_cap_scale: float = 1.0
     # The HAPPOConfig fields in which Team B's learning differs from Team A's (``team_happo``;
     # ``--wind-happo KEY=VALUE ...``, which replaces them all). Implementation detail (DESIGN 13):
-    # the kit's HARL-AC trains a population of 3 wind agents, ``WIND_HAPPO``, where the paper
-    # has one, which collapses to a constant corner push; {"members": 1} (or {}) is the paper's
-    # single agent. Other fields: {"distribution": "beta"} for a Beta distribution inside the
+    # the kit's HARL-AC trains a population of 3 wind agents kept apart by a crowding penalty,
+    # ``WIND_HAPPO``, where the paper has one, which collapses to a constant corner push;
+    # {"members": 1} (or {}) is the paper's single agent. Other fields: {"distribution": "beta"} for a Beta distribution inside the
     # action box (``networks.BetaActor``), {"entropy_coef": 0.06} ... DR and Baseline SS4 have
     # no wind agent: {} (None: the method's default).
     wind_happo: dict = None
@@ -199,8 +199,8 @@ HELP = {
     "sigma_cap_scale": "harl-ac: the bidirectional sigma rule's ceiling in stages 2-3, as a multiple of "
                        "Table 1's sigma (default 1: Table 1's sigma is the cap)",
     "wind_happo": "harl-ac: HAPPO settings in which the wind agents (Team B) learn differently from Team A, as "
-                  "KEY=VALUE pairs of HAPPOConfig fields, replacing the default members=3 (a population of 3 "
-                  "wind agents, env i played by member i mod 3); members=1 is the paper's single wind agent; "
+                  "KEY=VALUE pairs of HAPPOConfig fields, replacing the default (a population of 3 wind agents, "
+                  "env i played by member i mod 3, whose means a crowding penalty keeps apart); members=1 is the paper's single wind agent; "
                   "e.g. also distribution=beta (a Beta policy inside the action box; the paper's is a Gaussian "
                   "whose draws the env clips) or entropy_coef=0.06",
     "wind_decision_steps": "the wind agent takes a new action every this many control steps (and at "

@@ -57,8 +57,7 @@ def check_run_config(run, method, seed, num_envs, critic_sees_clock=True, wind_h
     # resolved as train --resume reads it: an older file's missing keys get their old meaning
     configs = [train_config_from_json(read_config_dict(run), path),
                TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run, critic_sees_clock=critic_sees_clock,
-                           **({} if wind_flag_dict(method, wind_happo) is None
-                              else {"wind_happo": wind_flag_dict(method, wind_happo)}))]
+                           wind_happo=wind_flag_dict(method, wind_happo))]
     for cfg in configs:  # Team B's settings as far as they differ from Team A's: {} and members=1 are one agent
         cfg.wind_happo = {k: v for k, v in cfg.wind_happo.items() if getattr(cfg.happo, k, None) != v}
     saved, want = (json.loads(config_to_json(cfg)) for cfg in configs)

@@ -539,27 +539,22 @@ def test_the_claim_without_runs_is_a_one_line_error(tmp_path):
         claim.main(str(tmp_path))
 
 
-def test_a_run_of_another_wind_learner_is_another_config_unless_asked_for(tmp_path):
-    """A harl-ac run of three wind agents (``--wind-happo members=3``) is refused by a default
-    job, naming --wind-happo, and accepted by ``JobParts(wind_happo=...)`` with the same
-    settings, which new runs train with; a run whose config.json predates ``wind_happo`` holds
-    the single agent, which no setting and ``members=1`` both mean."""
+def test_a_run_of_the_single_wind_agent_is_another_config_unless_asked_for(tmp_path):
+    """A harl-ac run whose config.json predates ``wind_happo`` holds the paper's single wind
+    agent: a default job refuses it, naming --wind-happo; ``--wind-happo members=1`` accepts it
+    (members=1 and no setting are one agent) and trains new runs with the flag."""
     run = tmp_path / "harl-ac-seed0"
     run.mkdir()
-    (run / "config.json").write_text(runs.config_to_json(config.TrainConfig(
-        method="harl-ac", seed=0, num_envs=4, out=str(run), wind_happo={"members": 3})))
+    saved = json.loads(runs.config_to_json(config.TrainConfig(method="harl-ac", seed=0, num_envs=4, out=str(run))))
+    assert saved["wind_happo"] == config.WIND_HAPPO == {"members": 3, "crowding_coef": 1.0}
+    del saved["wind_happo"]  # as the runs trained before the key have it
+    (run / "config.json").write_text(json.dumps(saved))
     fake_finished_run(run, 512, [0], 4)
     fake_attack_and_sweep(run, 512, "harl-ac")
     with pytest.raises(ValueError, match="wind_happo differ.*--wind-happo gives its settings"):
         reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4)
-    three = reproduce.JobParts(wind_happo=(("members", 3),))
-    assert reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4, job=three) == []
-    fresh = reproduce.job_commands(str(tmp_path), "harl-ac", 1, 512, 4, [0], 4, job=three)[0]
-    assert fresh[:2] == ["train", "--method"] and fresh[fresh.index("--wind-happo") + 1] == "members=3"
-    assert "--wind-happo" not in reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4, job=three)[0]
-    saved = json.loads(runs.config_to_json(config.TrainConfig(method="harl-ac", seed=0, num_envs=4, out=str(run))))
-    del saved["wind_happo"]  # as the runs trained before the key have it
-    (run / "config.json").write_text(json.dumps(saved))
     single = reproduce.JobParts(wind_happo=(("members", 1),))
-    assert reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4) == []
     assert reproduce.job_commands(str(tmp_path), "harl-ac", 0, 512, 4, [0], 4, job=single) == []
+    fresh = reproduce.job_commands(str(tmp_path), "harl-ac", 1, 512, 4, [0], 4, job=single)[0]
+    assert fresh[:2] == ["train", "--method"] and fresh[fresh.index("--wind-happo") + 1] == "members=1"
+    assert "--wind-happo" not in reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4, job=single)[0]
