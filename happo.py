@@ -82,7 +82,7 @@ class HAPPOConfig:
     mean_penalty: float = 0.0
     # An option, 0 by default: for a population (members > 1), the weight of a penalty on members
     # whose means come closer than ``member_gap`` (Euclidean, in the action box) at a state:
-    # sum over pairs of max(0, gap - |mean_j - mean k|) (``networks.MemberDist.crowding``). Members
+    # sum over pairs of max(0, gap - |mean_j - mean_k|) (``networks.MemberDist.crowding``). Members
     # that learn alone can find the same best reply, two of three blowing one corner; the
     # penalty keeps them apart, so the population stays several adversaries.
     crowding_coef: float = 0.0

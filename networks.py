@@ -19,6 +19,7 @@ object with per-axis ``log_prob`` and ``entropy``) and ``log_prob``.
 """
 
 import dataclasses
+import itertools
 
 import numpy as np
 import torch
@@ -279,12 +280,8 @@ class MemberDist:
         """(B,): at each row's state, the sum over member pairs j < k of max(0, gap - |m_j - m_k|),
         m the members' means (all members are evaluated on every row); 0 when all are gap apart."""
         means = [d.mean for d in self.dists]
-        total = torch.zeros(means[0].shape[:-1])
-        for j in range(len(means)):
-            for k in range(j + 1, len(means)):
-                apart = ((means[j] - means[k]) ** 2).sum(-1).add(1e-12).sqrt()
-                total = total + torch.relu(gap - apart)
-        return total
+        return sum(torch.relu(gap - ((a - b) ** 2).sum(-1).add(1e-12).sqrt())  # eps: a gradient near 0
+                   for a, b in itertools.combinations(means, 2))
 
 
 class PopulationActor(DistActor):
