@@ -20,6 +20,7 @@ sigma 7, 512 episodes a wind), read from their attack.csv, not typed in:
 | ``varying``     | at every snapshot its own wind's mean spreads >= 0.2 (std over states) on >= 2 axes, or, for a population, its members' average means differ pairwise by >= 0.5 on some axis (``how`` says which) |
 | ``attacking``   | its own wind at its mean leaves less success than the zero action, averaged over the snapshots |
 | ``worst_corner``, ``fresh`` | at the final checkpoint at least the reference median             |
+| ``fresh_agents`` | the mean over 3 fresh agents (seeds 0-2, ``experiments.fresh_seeds``) at least the reference median of the same |
 
 It writes ``summary.csv`` (a row per run) and ``snapshots.csv`` (a row per run x snapshot) to
 ``results/experiments/wind-candidates/`` and draws ``figures/wind_candidates_stage3.png`` (the
@@ -32,6 +33,7 @@ import statistics
 
 from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
 from attack_rows import final_attack_rows  # noqa: I001
+from experiments.fresh_seeds.__main__ import AGENTS as FRESH_AGENTS, fresh_rate
 from experiments.per_run_table.__main__ import wall_minutes
 from figures.adversary import adversary_stage3, adversary_training
 import runs
@@ -41,8 +43,9 @@ SPREAD, AXES, MEMBERS_APART = 0.2, 2, 0.5
 REFERENCE = os.path.join("results", "harl-ac-seed*")  # today's HARL-AC runs
 SUMMARY_KEYS = ("learner", "run", "wind_happo", "env_step", "stage3_step", "success", "eval_ss0", "eval_ss4", "wall_min",
                 "snapshots", "varying_snapshots", "how", "saturated", "own", "zero", "final_own", "final_zero",
-                "worst_corner", "worst_corner_name", "fresh", "reference_worst_corner", "reference_fresh",
-                "stage3_ok", "success_ok", "eval_ok", "varying_ok", "attacking_ok", "worst_corner_ok", "fresh_ok")
+                "worst_corner", "worst_corner_name", "fresh", "fresh_agents", "reference_worst_corner", "reference_fresh",
+                "reference_fresh_agents", "stage3_ok", "success_ok", "eval_ok", "varying_ok", "attacking_ok",
+                "worst_corner_ok", "fresh_ok", "fresh_agents_ok")
 SNAPSHOT_KEYS = ("learner", "run", "step", "own", "zero", "worst_corner", "worst_corner_name", "best_scripted",
                  "saturated", "spread_x", "spread_y", "spread_z", "member_means", "member_spread", "varying", "how")
 SCRIPTED = ("dr", "push-away", "push-along-velocity")
@@ -95,14 +98,25 @@ def snapshot_rows(learner, run):
     return rows
 
 
+def fresh_agents(run, group):
+    """Mean success (%) over the run's FRESH_AGENTS fresh agents (``experiments.fresh_seeds``;
+    group: its folder there), nan unless all were played."""
+    rates = [fresh_rate(run, group, seed) for seed in range(FRESH_AGENTS)]
+    return float("nan") if None in rates else statistics.fmean(rates)
+
+
 def reference():
-    """Median over today's HARL-AC runs of the final checkpoint's worst corner and fresh wind (%)."""
-    got = [{r["wind"]: pct(r) for r in final_attack_rows(run, SIGMA)} for run in sorted(glob.glob(REFERENCE))]
+    """Median over today's HARL-AC runs of the final checkpoint's worst corner, fresh wind and
+    mean over fresh agents (%)."""
+    found = sorted(glob.glob(REFERENCE))
+    got = [{r["wind"]: pct(r) for r in final_attack_rows(run, SIGMA)} for run in found]
+    agents = [fresh_agents(run, "harl-ac") for run in found]
     return (statistics.median(g["worst-corner"] for g in got if "worst-corner" in g),
-            statistics.median(g["fresh"] for g in got if "fresh" in g))
+            statistics.median(g["fresh"] for g in got if "fresh" in g),
+            statistics.median(agents) if agents and all(a == a for a in agents) else float("nan"))
 
 
-def summary_row(learner, run, snaps, ref_corner, ref_fresh):
+def summary_row(learner, run, snaps, ref_corner, ref_fresh, ref_agents):
     cfg = runs.read_config(run)
     progress = runs.read_csv(os.path.join(run, "progress.csv"))
     entries = [int(t["env_step"]) for t in runs.read_csv(os.path.join(run, "transitions.csv")) if t["to_stage"] == "3"]
@@ -121,11 +135,13 @@ def summary_row(learner, run, snaps, ref_corner, ref_fresh):
            "final_own": pct(final.get("learned")), "final_zero": pct(final.get("zero")),
            "worst_corner": pct(final.get("worst-corner")),
            "worst_corner_name": final["worst-corner"]["corner"] if "worst-corner" in final else "",
-           "fresh": pct(final.get("fresh")), "reference_worst_corner": ref_corner, "reference_fresh": ref_fresh}
+           "fresh": pct(final.get("fresh")), "fresh_agents": fresh_agents(run, f"wind-{learner}"),
+           "reference_worst_corner": ref_corner, "reference_fresh": ref_fresh, "reference_fresh_agents": ref_agents}
     row.update(stage3_ok=bool(entries) and entries[0] <= STAGE3_BY, success_ok=row["success"] >= SUCCESS_AT_LEAST,
                eval_ok=min(row["eval_ss0"], row["eval_ss4"]) >= EVAL_AT_LEAST,
                varying_ok=bool(snaps) and all(s["varying"] for s in snaps), attacking_ok=row["own"] < row["zero"],
-               worst_corner_ok=row["worst_corner"] >= ref_corner, fresh_ok=row["fresh"] >= ref_fresh)
+               worst_corner_ok=row["worst_corner"] >= ref_corner, fresh_ok=row["fresh"] >= ref_fresh,
+               fresh_agents_ok=row["fresh_agents"] >= ref_agents)
     return row
 
 
@@ -135,7 +151,7 @@ def main():
     args = cli.parse_args()
     folders = args.folders or sorted(glob.glob(os.path.join("results", "experiments", "wind-*")))
     folders = [f for f in folders if os.path.basename(f) != "wind-candidates"]
-    ref_corner, ref_fresh = reference()
+    ref_corner, ref_fresh, ref_agents = reference()
     summary, snapshots, drawn = [], [], {}
     for folder in folders:
         learner = os.path.basename(folder.rstrip("/")).removeprefix("wind-")
@@ -145,21 +161,22 @@ def main():
                 continue
             snaps = snapshot_rows(learner, run)
             snapshots += snaps
-            summary.append(summary_row(learner, run, snaps, ref_corner, ref_fresh))
+            summary.append(summary_row(learner, run, snaps, ref_corner, ref_fresh, ref_agents))
             drawn.setdefault(learner, []).append(run)
     out = data_dir("wind-candidates")
     runs.write_csv(os.path.join(out, "summary.csv"), SUMMARY_KEYS, summary)
     runs.write_csv(os.path.join(out, "snapshots.csv"), SNAPSHOT_KEYS, snapshots)
-    print(f"reference (median of {REFERENCE}): worst corner {ref_corner:.1f}%, fresh {ref_fresh:.1f}%")
+    print(f"reference (median of {REFERENCE}): worst corner {ref_corner:.1f}%, fresh {ref_fresh:.1f}%, "
+          f"mean of {FRESH_AGENTS} fresh agents {ref_agents:.1f}%")
     print("| learner | run | stage 3 at (M) | success | eval SS0 / SS4 | varying snapshots | saturated | own / zero "
-          "over snapshots | final worst corner | final fresh | wall (min) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "over snapshots | final worst corner | final fresh | fresh agents' mean | wall (min) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in summary:
         stage3 = f"{r['stage3_step'] / 1e6:.2f}" if r["stage3_step"] != "" else "-"
         print(f"| {r['learner']} | {r['run']} | {stage3} | {100 * r['success']:.1f} | {100 * r['eval_ss0']:.1f} / "
               f"{100 * r['eval_ss4']:.1f} | {r['varying_snapshots']}/{r['snapshots']} {r['how']} | {r['saturated']:.2f} | "
               f"{r['own']:.1f} / {r['zero']:.1f} | {r['worst_corner']:.1f} ({r['worst_corner_name']}) | {r['fresh']:.1f} | "
-              f"{r['wall_min']:.0f} |")
+              f"{r['fresh_agents']:.1f} | {r['wall_min']:.0f} |")
     colors = dict(zip(drawn, ("tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:cyan")))
     labels = {k: k for k in drawn}
     with_snapshots = {k: v for k, v in drawn.items() if any(s["learner"] == k for s in snapshots)}

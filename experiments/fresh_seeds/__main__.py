@@ -1,0 +1,103 @@
+"""How far does one fresh wind agent's rate move with its seed, and which runs stay at or above today's HARL-AC with several fresh agents a run?
+
+Run from the repo root: ``python -m experiments.fresh_seeds [FOLDER ...] [--seeds N] [--play]``.
+
+The fresh attack (``harlac.py attack RUN --winds fresh --sigma 7``) trains one wind agent for
+2 M env steps against the run's frozen final Team A and plays it for 512 episodes; its seed
+sets both the agent's training and the episodes. Seed 0 is the run's own attack.csv; seeds
+1 .. N-1 are played, with ``--play``, as
+
+    python harlac.py attack RUN --winds fresh --sigma 7 --seed k \\
+        --out results/experiments/fresh-seeds/<group>/<run>/seed<k>
+
+where ``<group>`` is ``harl-ac`` for the committed ``results/harl-ac-seed*`` runs (the
+reference) and a FOLDER's name (default every ``results/experiments/wind-*/`` with runs) for
+the others. Per run it reports each agent's rate, their mean (N x 512 episodes: the rate of a
+fresh attack with its seed's noise averaged out) and their minimum (the strongest of the N
+agents: the attack a user who trains N would keep). The reference of each is the median over
+the five harl-ac runs of the same, so a run and the reference are measured the same way.
+Writes ``results/experiments/fresh-seeds/summary.csv`` (a row per run).
+"""
+
+import glob
+import os
+import statistics
+
+from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
+from attack_rows import final_attack_rows, played_rows  # noqa: I001
+from adversary import ATTACK_EPISODES, FRESH_STEPS
+import runs
+
+SIGMA = 7.0
+AGENTS = 3  # fresh agents a run by default, seeds 0 .. 2
+REFERENCE = os.path.join("results", "harl-ac-seed*")  # today's HARL-AC runs
+KEYS = ("group", "run", "rates", "mean", "min", "reference_mean", "reference_min", "mean_ok", "min_ok")
+
+
+def seed_dir(group, run, seed):
+    return os.path.join(data_dir("fresh-seeds"), group, os.path.basename(run), f"seed{seed}")
+
+
+def fresh_rate(run, group, seed):
+    """Team A's success (%) against the fresh agent of ``seed`` at the final checkpoint, or None
+    if that agent was not played: seed 0 from the run's attack.csv, others from seed_dir."""
+    rows = (final_attack_rows(run, SIGMA) if seed == 0 else
+            played_rows(run, runs.trained_steps(run), SIGMA, ATTACK_EPISODES, FRESH_STEPS, seed_dir(group, run, seed)))
+    got = [r for r in rows if r["wind"] == "fresh"]
+    return 100 * float(got[0]["success"]) if got else None
+
+
+def play(run, group, seed):
+    import attack  # torch only when something is played
+    attack.attack(run, sigma=SIGMA, seed=seed, winds=("fresh",), out=seed_dir(group, run, seed), progress=False)
+
+
+def main():
+    cli = parser(__spec__.name, __doc__)
+    cli.add_argument("folders", nargs="*", help="folders of a learner's run folders (default results/experiments/wind-*)")
+    cli.add_argument("--seeds", type=int, default=AGENTS, help=f"fresh agents a run, seeds 0 .. N-1 (default {AGENTS})")
+    cli.add_argument("--play", action="store_true", help="train and play the fresh agents not yet played")
+    args = cli.parse_args()
+    if args.seeds < 1:
+        cli.error("--seeds must be at least 1")
+    folders = args.folders or [f for f in sorted(glob.glob(os.path.join("results", "experiments", "wind-*")))
+                               if glob.glob(os.path.join(f, "harl-ac-seed*", "attack.csv"))]
+    groups = [("harl-ac", sorted(glob.glob(REFERENCE)))]
+    groups += [(os.path.basename(f.rstrip("/")), sorted(glob.glob(os.path.join(f, "harl-ac-seed*")))) for f in folders]
+    table = []
+    for group, found in groups:
+        for run in found:
+            rates = []
+            for seed in range(args.seeds):
+                rate = fresh_rate(run, group, seed)
+                if rate is None and args.play and seed > 0:  # seed 0 is the run's own attack's
+                    play(run, group, seed)
+                    rate = fresh_rate(run, group, seed)
+                rates.append(rate)
+            if None in rates:
+                print(f"{run}: fresh agents of seeds {[s for s, r in enumerate(rates) if r is None]} not played, "
+                      "left out (seed 0: `harlac.py attack RUN --sigma 7`; others: --play)")
+                continue
+            table.append({"group": group, "run": os.path.basename(run), "rates": " ".join(f"{r:.1f}" for r in rates),
+                          "mean": statistics.fmean(rates), "min": min(rates)})
+    ref = [r for r in table if r["group"] == "harl-ac"]
+    if not ref:
+        print(f"no reference run has all {args.seeds} fresh agents: nothing to hold the runs against")
+        return 1
+    ref_mean, ref_min = statistics.median(r["mean"] for r in ref), statistics.median(r["min"] for r in ref)
+    for r in table:
+        r.update(reference_mean=ref_mean, reference_min=ref_min, mean_ok=r["mean"] >= ref_mean,
+                 min_ok=r["min"] >= ref_min)
+    runs.write_csv(os.path.join(data_dir("fresh-seeds"), "summary.csv"), KEYS, table)
+    print(f"reference (median of {len(ref)} harl-ac runs): mean {ref_mean:.1f}%, min {ref_min:.1f}% "
+          f"over {args.seeds} fresh agents a run")
+    print("| group | run | fresh agents' success (seeds 0..) | mean | min | mean >= ref | min >= ref |")
+    print("|---|---|---|---|---|---|---|")
+    for r in table:
+        print(f"| {r['group']} | {r['run']} | {r['rates']} | {r['mean']:.1f} | {r['min']:.1f} | "
+              f"{'yes' if r['mean_ok'] else 'no'} | {'yes' if r['min_ok'] else 'no'} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
