@@ -5,14 +5,12 @@ Run from the repo root: ``python -m experiments.fresh_seeds [FOLDER ...] [--seed
 The fresh attack (``harlac.py attack RUN --winds fresh --sigma 7``) trains one wind agent for
 2 M env steps against the run's frozen final Team A and plays it for 512 episodes; its seed
 sets both the agent's training and the episodes. Seed 0 is the run's own attack.csv; seeds
-1 .. N-1 are played, with ``--play``, as
+1 .. N-1 are played, with ``--play``, into a folder of the run:
 
-    python harlac.py attack RUN --winds fresh --sigma 7 --seed k \\
-        --out results/experiments/fresh-seeds/<group>/<run>/seed<k>
+    python harlac.py attack RUN --winds fresh --sigma 7 --seed k --out RUN/fresh-seed<k>
 
-where ``<group>`` is ``harl-ac`` for the committed ``results/harl-ac-seed*`` runs (the
-reference) and a FOLDER's name (default every ``results/experiments/wind-*/`` with runs) for
-the others. Per run it reports each agent's rate, their mean (N x 512 episodes: the rate of a
+for the committed ``results/harl-ac-seed*`` runs (the reference) and those of each FOLDER
+(default every ``results/experiments/wind-*/`` with runs). Per run it reports each agent's rate, their mean (N x 512 episodes: the rate of a
 fresh attack with its seed's noise averaged out) and their minimum (the strongest of the N
 agents: the attack a user who trains N would keep). The reference of each is the median over
 the five harl-ac runs of the same, so a run and the reference are measured the same way.
@@ -34,22 +32,23 @@ REFERENCE = os.path.join("results", "harl-ac-seed*")  # today's HARL-AC runs
 KEYS = ("group", "run", "rates", "mean", "min", "reference_mean", "reference_min", "mean_ok", "min_ok")
 
 
-def seed_dir(group, run, seed):
-    return os.path.join(data_dir("fresh-seeds"), group, os.path.basename(run), f"seed{seed}")
+def seed_dir(run, seed):
+    """Where the attack of the run's fresh agent of ``seed`` (> 0) is kept."""
+    return os.path.join(run, f"fresh-seed{seed}")
 
 
-def fresh_rate(run, group, seed):
+def fresh_rate(run, seed):
     """Team A's success (%) against the fresh agent of ``seed`` at the final checkpoint, or None
     if that agent was not played: seed 0 from the run's attack.csv, others from seed_dir."""
     rows = (final_attack_rows(run, SIGMA) if seed == 0 else
-            played_rows(run, runs.trained_steps(run), SIGMA, ATTACK_EPISODES, FRESH_STEPS, seed_dir(group, run, seed)))
+            played_rows(run, runs.trained_steps(run), SIGMA, ATTACK_EPISODES, FRESH_STEPS, seed_dir(run, seed)))
     got = [r for r in rows if r["wind"] == "fresh"]
     return 100 * float(got[0]["success"]) if got else None
 
 
-def play(run, group, seed):
+def play(run, seed):
     import attack  # torch only when something is played
-    attack.attack(run, sigma=SIGMA, seed=seed, winds=("fresh",), out=seed_dir(group, run, seed), progress=False)
+    attack.attack(run, sigma=SIGMA, seed=seed, winds=("fresh",), out=seed_dir(run, seed), progress=False)
 
 
 def main():
@@ -62,17 +61,17 @@ def main():
         cli.error("--seeds must be at least 1")
     folders = args.folders or [f for f in sorted(glob.glob(os.path.join("results", "experiments", "wind-*")))
                                if glob.glob(os.path.join(f, "harl-ac-seed*", "attack.csv"))]
-    groups = [("harl-ac", sorted(glob.glob(REFERENCE)))]
+    groups = [("reference", sorted(glob.glob(REFERENCE)))]
     groups += [(os.path.basename(f.rstrip("/")), sorted(glob.glob(os.path.join(f, "harl-ac-seed*")))) for f in folders]
     table = []
     for group, found in groups:
         for run in found:
             rates = []
             for seed in range(args.seeds):
-                rate = fresh_rate(run, group, seed)
+                rate = fresh_rate(run, seed)
                 if rate is None and args.play and seed > 0:  # seed 0 is the run's own attack's
-                    play(run, group, seed)
-                    rate = fresh_rate(run, group, seed)
+                    play(run, seed)
+                    rate = fresh_rate(run, seed)
                 rates.append(rate)
             if None in rates:
                 print(f"{run}: fresh agents of seeds {[s for s, r in enumerate(rates) if r is None]} not played, "
@@ -80,7 +79,7 @@ def main():
                 continue
             table.append({"group": group, "run": os.path.basename(run), "rates": " ".join(f"{r:.1f}" for r in rates),
                           "mean": statistics.fmean(rates), "min": min(rates)})
-    ref = [r for r in table if r["group"] == "harl-ac"]
+    ref = [r for r in table if r["group"] == "reference"]
     if not ref:
         print(f"no reference run has all {args.seeds} fresh agents: nothing to hold the runs against")
         return 1

@@ -98,10 +98,10 @@ def snapshot_rows(learner, run):
     return rows
 
 
-def fresh_agents(run, group):
-    """Mean success (%) over the run's FRESH_AGENTS fresh agents (``experiments.fresh_seeds``;
-    group: its folder there), nan unless all were played."""
-    rates = [fresh_rate(run, group, seed) for seed in range(FRESH_AGENTS)]
+def fresh_agents(run):
+    """Mean success (%) over the run's FRESH_AGENTS fresh agents (``experiments.fresh_seeds``),
+    nan unless all were played."""
+    rates = [fresh_rate(run, seed) for seed in range(FRESH_AGENTS)]
     return float("nan") if None in rates else statistics.fmean(rates)
 
 
@@ -110,7 +110,7 @@ def reference():
     mean over fresh agents (%)."""
     found = sorted(glob.glob(REFERENCE))
     got = [{r["wind"]: pct(r) for r in final_attack_rows(run, SIGMA)} for run in found]
-    agents = [fresh_agents(run, "harl-ac") for run in found]
+    agents = [fresh_agents(run) for run in found]
     return (statistics.median(g["worst-corner"] for g in got if "worst-corner" in g),
             statistics.median(g["fresh"] for g in got if "fresh" in g),
             statistics.median(agents) if agents and all(a == a for a in agents) else float("nan"))
@@ -135,7 +135,7 @@ def summary_row(learner, run, snaps, ref_corner, ref_fresh, ref_agents):
            "final_own": pct(final.get("learned")), "final_zero": pct(final.get("zero")),
            "worst_corner": pct(final.get("worst-corner")),
            "worst_corner_name": final["worst-corner"]["corner"] if "worst-corner" in final else "",
-           "fresh": pct(final.get("fresh")), "fresh_agents": fresh_agents(run, f"wind-{learner}"),
+           "fresh": pct(final.get("fresh")), "fresh_agents": fresh_agents(run),
            "reference_worst_corner": ref_corner, "reference_fresh": ref_fresh, "reference_fresh_agents": ref_agents}
     row.update(stage3_ok=bool(entries) and entries[0] <= STAGE3_BY, success_ok=row["success"] >= SUCCESS_AT_LEAST,
                eval_ok=min(row["eval_ss0"], row["eval_ss4"]) >= EVAL_AT_LEAST,
