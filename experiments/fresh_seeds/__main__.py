@@ -1,4 +1,4 @@
-"""How far does one fresh wind agent's rate move with its seed, and which runs stay at or above today's HARL-AC with several fresh agents a run?
+"""How far does one fresh wind agent's rate move with its seed, and which runs stay at or above the paper's single wind agent with several fresh agents a run?
 
 Run from the repo root: ``python -m experiments.fresh_seeds [FOLDER ...] [--seeds N] [--play]``.
 
@@ -9,11 +9,12 @@ sets both the agent's training and the episodes. Seed 0 is the run's own attack.
 
     python harlac.py attack RUN --winds fresh --sigma 7 --seed k --out RUN/fresh-seed<k>
 
-for the committed ``results/harl-ac-seed*`` runs (the reference) and those of each FOLDER
-(default every ``results/experiments/wind-*/`` with runs). Per run it reports each agent's rate, their mean (N x 512 episodes: the rate of a
+for the runs of the paper's single wind agent, ``results/experiments/single-wind/harl-ac-seed*``
+(the reference), and those of each FOLDER (default ``results/``, the kit's HARL-AC, and every
+``results/experiments/wind-*/`` with runs). Per run it reports each agent's rate, their mean (N x 512 episodes: the rate of a
 fresh attack with its seed's noise averaged out) and their minimum (the strongest of the N
 agents: the attack a user who trains N would keep). The reference of each is the median over
-the five harl-ac runs of the same, so a run and the reference are measured the same way.
+the five single-agent runs of the same, so a run and the reference are measured the same way.
 Writes ``results/experiments/fresh-seeds/summary.csv`` (a row per run).
 """
 
@@ -28,7 +29,7 @@ import runs
 
 SIGMA = 7.0
 AGENTS = 3  # fresh agents a run by default, seeds 0 .. 2
-REFERENCE = os.path.join("results", "harl-ac-seed*")  # today's HARL-AC runs
+REFERENCE = os.path.join("results", "experiments", "single-wind", "harl-ac-seed*")  # the paper's single wind agent
 KEYS = ("group", "run", "rates", "mean", "min", "reference_mean", "reference_min", "mean_ok", "min_ok")
 
 
@@ -53,13 +54,14 @@ def play(run, seed):
 
 def main():
     cli = parser(__spec__.name, __doc__)
-    cli.add_argument("folders", nargs="*", help="folders of a learner's run folders (default results/experiments/wind-*)")
+    cli.add_argument("folders", nargs="*", help="folders of a learner's run folders (default results/ and "
+                     "results/experiments/wind-*)")
     cli.add_argument("--seeds", type=int, default=AGENTS, help=f"fresh agents a run, seeds 0 .. N-1 (default {AGENTS})")
     cli.add_argument("--play", action="store_true", help="train and play the fresh agents not yet played")
     args = cli.parse_args()
     if args.seeds < 1:
         cli.error("--seeds must be at least 1")
-    folders = args.folders or [f for f in sorted(glob.glob(os.path.join("results", "experiments", "wind-*")))
+    folders = args.folders or [f for f in ["results"] + sorted(glob.glob(os.path.join("results", "experiments", "wind-*")))
                                if glob.glob(os.path.join(f, "harl-ac-seed*", "attack.csv"))]
     groups = [("reference", sorted(glob.glob(REFERENCE)))]
     groups += [(os.path.basename(f.rstrip("/")), sorted(glob.glob(os.path.join(f, "harl-ac-seed*")))) for f in folders]
@@ -81,14 +83,14 @@ def main():
                           "mean": statistics.fmean(rates), "min": min(rates)})
     ref = [r for r in table if r["group"] == "reference"]
     if not ref:
-        print(f"no reference run has all {args.seeds} fresh agents: nothing to hold the runs against")
+        print(f"no run of {REFERENCE} has all {args.seeds} fresh agents: nothing to hold the runs against")
         return 1
     ref_mean, ref_min = statistics.median(r["mean"] for r in ref), statistics.median(r["min"] for r in ref)
     for r in table:
         r.update(reference_mean=ref_mean, reference_min=ref_min, mean_ok=r["mean"] >= ref_mean,
                  min_ok=r["min"] >= ref_min)
     runs.write_csv(os.path.join(data_dir("fresh-seeds"), "summary.csv"), KEYS, table)
-    print(f"reference (median of {len(ref)} harl-ac runs): mean {ref_mean:.1f}%, min {ref_min:.1f}% "
+    print(f"reference (median of {len(ref)} single-agent runs): mean {ref_mean:.1f}%, min {ref_min:.1f}% "
           f"over {args.seeds} fresh agents a run")
     print("| group | run | fresh agents' success (seeds 0..) | mean | min | mean >= ref | min >= ref |")
     print("|---|---|---|---|---|---|---|")

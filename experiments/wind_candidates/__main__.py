@@ -1,15 +1,16 @@
 """Does a wind learner keep attacking over a whole run: not one constant, attacking, a less exploitable Team A?
 
 Run from the repo root: ``python -m experiments.wind_candidates [FOLDER ...]``. A FOLDER holds
-the run folders of one wind learner (default: every ``results/experiments/wind-<learner>/``),
-each ``harlac.py train --wind-happo ...`` to the end, then
+the run folders of one wind learner (default: ``results/``, the kit's HARL-AC, whose wind
+learner is ``crowding``, and every ``results/experiments/wind-<learner>/``), each ``harlac.py
+train --wind-happo ...`` to the end, then
 
     python harlac.py attack RUN --snapshots --sigma 7    # every stage-3 snapshot, all winds but fresh
     python harlac.py attack RUN --sigma 7                # the final checkpoint, with a fresh wind
     python harlac.py eval RUN
 
 Each run is held against the targets below; the reference of the last two is the median over
-the committed ``results/harl-ac-seed*`` runs of the same measurement (final checkpoint,
+the paper's single wind agent's runs, ``results/experiments/single-wind/harl-ac-seed*``, of the same measurement (final checkpoint,
 sigma 7, 512 episodes a wind), read from their attack.csv, not typed in:
 
 | target          | measured as                                                                      |
@@ -40,7 +41,8 @@ import runs
 
 SIGMA, STAGE3_BY, SUCCESS_AT_LEAST, EVAL_AT_LEAST = 7.0, 11_000_000, 0.70, 0.95
 SPREAD, AXES, MEMBERS_APART = 0.2, 2, 0.5
-REFERENCE = os.path.join("results", "harl-ac-seed*")  # today's HARL-AC runs
+REFERENCE = os.path.join("results", "experiments", "single-wind", "harl-ac-seed*")  # the paper's single wind agent
+KIT = "results"  # the kit's HARL-AC runs: its wind learner, config.WIND_HAPPO, is the crowding one
 SUMMARY_KEYS = ("learner", "run", "wind_happo", "env_step", "stage3_step", "success", "eval_ss0", "eval_ss4", "wall_min",
                 "snapshots", "varying_snapshots", "how", "saturated", "own", "zero", "final_own", "final_zero",
                 "worst_corner", "worst_corner_name", "fresh", "fresh_agents", "reference_worst_corner", "reference_fresh",
@@ -147,14 +149,14 @@ def summary_row(learner, run, snaps, ref_corner, ref_fresh, ref_agents):
 
 def main():
     cli = parser(__spec__.name, __doc__)
-    cli.add_argument("folders", nargs="*", help="folders of a learner's run folders (default results/experiments/wind-*)")
+    cli.add_argument("folders", nargs="*", help="folders of a learner's run folders (default results/ and results/experiments/wind-*)")
     args = cli.parse_args()
-    folders = args.folders or sorted(glob.glob(os.path.join("results", "experiments", "wind-*")))
+    folders = args.folders or [KIT] + sorted(glob.glob(os.path.join("results", "experiments", "wind-*")))
     folders = [f for f in folders if os.path.basename(f) != "wind-candidates"]
     ref_corner, ref_fresh, ref_agents = reference()
     summary, snapshots, drawn = [], [], {}
     for folder in folders:
-        learner = os.path.basename(folder.rstrip("/")).removeprefix("wind-")
+        learner = "crowding" if folder.rstrip("/") == KIT else os.path.basename(folder.rstrip("/")).removeprefix("wind-")
         for run in sorted(glob.glob(os.path.join(folder, "harl-ac-seed*"))):
             if not os.path.exists(os.path.join(run, "attack.csv")):
                 print(f"{run}: no attack.csv yet, left out")
