@@ -1,15 +1,19 @@
 """Does the code write the same first 40 progress rows as the reference run, on this machine?
 
-Run from the repo root: ``python -m experiments.same_rows [--reference CSV]``. Trains
-``python harlac.py train --total-steps 327680`` (the default config, seed 0: 40 iterations of
-64 x 128 steps) into a temporary folder and compares its progress.csv with
-``results/experiments/same-rows/reference-progress.csv`` (the same command's rows) in every
-column but the timing ones. A reference value counts as equal when,
+Run from the repo root: ``python -m experiments.same_rows [--method M] [--reference CSV]``.
+Trains ``python harlac.py train --method M --total-steps 327680`` (the default config of the
+method, harl-ac unless given, seed 0: 40 iterations of 64 x 128 steps) into a temporary folder
+and compares its progress.csv with ``results/experiments/same-rows/reference-progress.csv``
+(harl-ac) or ``reference-progress-<M>.csv`` (the same command's rows) in every column but the
+timing ones. A reference value counts as equal when,
 rounded to progress.csv's 6 significant digits, it is the value written now. What the kit
 promises is the same rows for the same seed on the same machine: on another CPU the
 floating-point sums differ in their last digits and the rows drift apart (docs/design.md,
 section 2), so a mismatch there says nothing about the code. Prints each differing cell and
-writes the verdict to ``results/experiments/same-rows/comparison.txt``.
+writes the verdict to ``results/experiments/same-rows/comparison.txt`` (``comparison-<M>.txt``).
+A method's reference is made with ``python harlac.py train --method M --total-steps 327680
+--update-threads 1 --out DIR`` (one update thread, as TrainConfig's default) and
+DIR/progress.csv copied there.
 """
 
 import math
@@ -21,6 +25,7 @@ from config import TrainConfig
 from experiments import data_dir, parser
 from runs import format_value, read_csv
 from progress import TIMING_KEYS
+from task import METHODS
 from train import train
 
 TOTAL_STEPS = 327_680  # 40 iterations of the default 64 envs x 128 steps
@@ -54,12 +59,16 @@ def compare(reference_rows, rows):
 def main():
     folder = data_dir("same-rows")
     cli = parser(__spec__.name, __doc__)
-    cli.add_argument("--reference", default=os.path.join(folder, "reference-progress.csv"),
-                        help="progress.csv to compare with (default: the committed reference)")
+    cli.add_argument("--method", choices=METHODS, default="harl-ac", help="the method trained (default harl-ac)")
+    cli.add_argument("--reference", help="progress.csv to compare with (default: the method's committed reference)")
     args = cli.parse_args()
-    reference = read_csv(args.reference)
+    suffix = "" if args.method == "harl-ac" else f"-{args.method}"
+    default_reference = os.path.join(folder, f"reference-progress{suffix}.csv")
+    if not os.path.exists(args.reference or default_reference):
+        cli.error(f"--reference: no file {args.reference or default_reference}")
+    reference = read_csv(args.reference or default_reference)
     with tempfile.TemporaryDirectory() as out:
-        train(TrainConfig(total_steps=TOTAL_STEPS, out=out), progress=False)
+        train(TrainConfig(method=args.method, total_steps=TOTAL_STEPS, out=out), progress=False)
         rows = read_csv(os.path.join(out, "progress.csv"))
     diffs = compare(reference, rows)
     for d in diffs[:20]:
@@ -68,8 +77,8 @@ def main():
                + ("equal to the reference" if not diffs else f"{len(diffs)} cells differ")
                + f" (machine: {platform.machine()}, {platform.processor() or 'cpu'}; python {platform.python_version()})")
     print(verdict)
-    with open(os.path.join(folder, "comparison.txt"), "w") as f:
-        given = "" if args.reference == cli.get_default("reference") else f" --reference {args.reference}"
+    with open(os.path.join(folder, f"comparison{suffix}.txt"), "w") as f:
+        given = (f" --method {args.method}" if suffix else "") + (f" --reference {args.reference}" if args.reference else "")
         f.write(f"$ python -m experiments.same_rows{given}\n{verdict}\n")
 
 
