@@ -1,6 +1,7 @@
 """How far does one fresh wind agent's rate move with its seed, and which runs stay at or above the paper's single wind agent with several fresh agents a run?
 
 Run from the repo root: ``python -m experiments.fresh_seeds [FOLDER ...] [--seeds N] [--play]``.
+A Ctrl-C while playing keeps what was played; the same command goes on from there.
 
 The fresh attack (``harlac.py attack RUN --winds fresh --sigma 7``) trains one wind agent for
 2 M env steps against the run's frozen final Team A and plays it for 512 episodes; its seed
@@ -47,9 +48,16 @@ def fresh_rate(run, seed):
     return 100 * float(got[0]["success"]) if got else None
 
 
-def play(run, seed):
+def fresh_rates(run, seeds):
+    """fresh_rate of each seed in ``range(seeds)`` (None where not played)."""
+    return [fresh_rate(run, seed) for seed in range(seeds)]
+
+
+def play(run, seed, progress=True):
+    """Train and play the run's fresh agent of ``seed`` (attack.py, with its progress bars);
+    returns whether a Ctrl-C stopped it (the rows already played are kept)."""
     import attack  # torch only when something is played
-    attack.attack(run, sigma=SIGMA, seed=seed, winds=("fresh",), out=seed_dir(run, seed), progress=False)
+    return attack.attack(run, sigma=SIGMA, seed=seed, winds=("fresh",), out=seed_dir(run, seed), progress=progress)[1]
 
 
 def main():
@@ -58,6 +66,7 @@ def main():
                      "results/experiments/wind-*)")
     cli.add_argument("--seeds", type=int, default=AGENTS, help=f"fresh agents a run, seeds 0 .. N-1 (default {AGENTS})")
     cli.add_argument("--play", action="store_true", help="train and play the fresh agents not yet played")
+    cli.add_argument("--no-progress", action="store_true", help="no progress bars while playing")
     args = cli.parse_args()
     if args.seeds < 1:
         cli.error("--seeds must be at least 1")
@@ -68,13 +77,12 @@ def main():
     table = []
     for group, found in groups:
         for run in found:
-            rates = []
-            for seed in range(args.seeds):
-                rate = fresh_rate(run, seed)
-                if rate is None and args.play and seed > 0:  # seed 0 is the run's own attack's
-                    play(run, seed)
-                    rate = fresh_rate(run, seed)
-                rates.append(rate)
+            rates = fresh_rates(run, args.seeds)
+            for seed in [s for s, r in enumerate(rates) if r is None and s > 0] if args.play else ():
+                if play(run, seed, progress=not args.no_progress):  # seed 0 is the run's own attack's
+                    print("interrupted: run the same command again to play the rest")
+                    return 1
+                rates[seed] = fresh_rate(run, seed)
             if None in rates:
                 print(f"{run}: fresh agents of seeds {[s for s, r in enumerate(rates) if r is None]} not played, "
                       "left out (seed 0: `harlac.py attack RUN --sigma 7`; others: --play)")

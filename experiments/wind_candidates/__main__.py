@@ -34,7 +34,7 @@ import statistics
 
 from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
 from attack_rows import final_attack_rows  # noqa: I001
-from experiments.fresh_seeds.__main__ import AGENTS as FRESH_AGENTS, fresh_rate
+from experiments.fresh_seeds.__main__ import AGENTS as FRESH_AGENTS, fresh_rates
 from experiments.per_run_table.__main__ import wall_minutes
 from figures.adversary import adversary_stage3, adversary_training
 import runs
@@ -103,7 +103,7 @@ def snapshot_rows(learner, run):
 def fresh_agents(run):
     """Mean success (%) over the run's FRESH_AGENTS fresh agents (``experiments.fresh_seeds``),
     nan unless all were played."""
-    rates = [fresh_rate(run, seed) for seed in range(FRESH_AGENTS)]
+    rates = fresh_rates(run, FRESH_AGENTS)
     return float("nan") if None in rates else statistics.fmean(rates)
 
 
