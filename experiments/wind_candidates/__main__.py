@@ -34,14 +34,13 @@ import statistics
 
 from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
 from attack_rows import final_attack_rows  # noqa: I001
-from experiments.fresh_seeds.__main__ import AGENTS as FRESH_AGENTS, fresh_rates
+from experiments.fresh_seeds.__main__ import AGENTS as FRESH_AGENTS, REFERENCE, fresh_rates
 from experiments.per_run_table.__main__ import wall_minutes
 from figures.adversary import adversary_stage3, adversary_training
 import runs
 
 SIGMA, STAGE3_BY, SUCCESS_AT_LEAST, EVAL_AT_LEAST = 7.0, 11_000_000, 0.70, 0.95
 SPREAD, AXES, MEMBERS_APART = 0.2, 2, 0.5
-REFERENCE = os.path.join("results", "experiments", "single-wind", "harl-ac-seed*")  # the paper's single wind agent
 KIT = "results"  # the kit's HARL-AC runs: its wind learner, config.WIND_HAPPO, is the crowding one
 SUMMARY_KEYS = ("learner", "run", "wind_happo", "env_step", "stage3_step", "success", "eval_ss0", "eval_ss4", "wall_min",
                 "snapshots", "varying_snapshots", "how", "saturated", "own", "zero", "final_own", "final_zero",
@@ -108,8 +107,8 @@ def fresh_agents(run):
 
 
 def reference():
-    """Median over today's HARL-AC runs of the final checkpoint's worst corner, fresh wind and
-    mean over fresh agents (%)."""
+    """Median over the single wind agent's runs (REFERENCE) of the final checkpoint's worst
+    corner, fresh wind and mean over fresh agents (%)."""
     found = sorted(glob.glob(REFERENCE))
     got = [{r["wind"]: pct(r) for r in final_attack_rows(run, SIGMA)} for run in found]
     agents = [fresh_agents(run) for run in found]
