@@ -229,7 +229,7 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
             with tqdm(total=quota, unit="episode", disable=not progress, desc=name) as bar:
                 r = play_wind(team_a_policy, wind, sigma, episodes, num_envs, seed, bar.update, hold)
             played = adversary.played_state(np.stack(wind.means), run_cfg_members) if hasattr(wind, "means") else {}
-            rows.append({"method": run_method, "wind": name, "corner": "", "sigma": sigma, "decision_steps": hold,
+            rows.append({"method": run_cfg.variant, "wind": name, "corner": "", "sigma": sigma, "decision_steps": hold,
                          **r, **played, "checkpoint_step": team_a_policy.env_step})
             runs.write_csv(path, ATTACK_KEYS, merge_rows(kept, rows))
     finally:

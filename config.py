@@ -21,7 +21,8 @@ from constants import BASELINE_SEA_STATE, SEA_STATE_SIGMA
 COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "update_threads", "checkpoint_every",
                 "snapshot_every", "wind_decision_steps")
 WIND_HAPPO = {"members": 3, "crowding_coef": 1.0}  # the kit's HARL-AC: Team B 3 wind agents kept apart (DESIGN 13)
-OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale", "wind_happo", "snapshot_every")  # a config.json without them: their defaults
+OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale", "wind_happo", "snapshot_every",
+                 "sigma_rule")  # a config.json without them: their defaults
 
 
 def default_happo():
@@ -83,6 +84,12 @@ class TrainConfig:
     # An option, 1 by default (Table 1's sigma is the cap, DESIGN 7): the ceiling of the
     # bidirectional sigma rule in stages 2-3 as a multiple of the stage's sigma.
     sigma_cap_scale: float = 1.0
+    # How sigma moves within stages 2-3 (``task.SIGMA_RULES``): "bidirectional" (Sec. 3.5, within
+    # [sigma_min, sigma_max] of the adversary's win rate, 1 - the batch's success rate) or
+    # "fixed" (Table 1's sigma, Sec. 4.1). "" is the method's own: bidirectional for harl-ac,
+    # fixed for dr and baseline-ss4. The other two pairs are the ablation's cells
+    # (``task.ABLATION_CELLS``). A config.json without the key: the method's own.
+    sigma_rule: str = ""
     # The HAPPOConfig fields in which Team B's learning differs from Team A's (``team_happo``;
     # ``--wind-happo KEY=VALUE ...``, which replaces them all). Implementation detail (DESIGN 13):
     # the kit's HARL-AC trains a population of 3 wind agents kept apart by a crowding penalty,
@@ -104,6 +111,12 @@ class TrainConfig:
         if not self.sigma_cap_scale >= 1.0:
             raise ValueError(f"--sigma-cap-scale must be at least 1 (Table 1's sigma is the floor of the cap); "
                              f"got {self.sigma_cap_scale}.")
+        self.sigma_rule = self.sigma_rule or task.default_sigma_rule(self.method)
+        if self.sigma_rule not in task.SIGMA_RULES:
+            raise ValueError(f"--sigma-rule must be one of {', '.join(task.SIGMA_RULES)}; got {self.sigma_rule!r}.")
+        if self.method == "baseline-ss4" and self.sigma_rule != "fixed":
+            raise ValueError("--sigma-rule bidirectional needs a curriculum: baseline-ss4 trains at sea state 4's "
+                             "fixed sigma; use --method harl-ac or dr.")
         if self.method == "harl-ac" and self.rollout_steps < self.wind_decision_steps:
             raise ValueError(f"--rollout-steps ({self.rollout_steps}) must be at least --wind-decision-steps "
                              f"({self.wind_decision_steps}): the wind agent learns from the decisions whose held "
@@ -121,6 +134,11 @@ class TrainConfig:
     @property
     def steps_per_iter(self):
         return self.num_envs * self.rollout_steps
+
+    @property
+    def variant(self):
+        """The run's name in ``task.VARIANTS``: its method, or the ablation cell it trains."""
+        return task.variant_name(self.method, self.sigma_rule)
 
 
 def team_happo(cfg, team):
@@ -198,6 +216,9 @@ HELP = {
                           "--no-terminal-time-outs bootstraps it (the paper's critics always do)",
     "sigma_cap_scale": "harl-ac: the bidirectional sigma rule's ceiling in stages 2-3, as a multiple of "
                        "Table 1's sigma (default 1: Table 1's sigma is the cap)",
+    "sigma_rule": "how sigma moves in stages 2-3: bidirectional (Sec. 3.5: up or down by 5 %% a batch to keep "
+                  "Team A's failure rate near 30 %%, within [sigma/2, sigma] of Table 1) or fixed (Table 1's sigma, "
+                  "as DR); default: the method's own (harl-ac bidirectional, dr and baseline-ss4 fixed)",
     "wind_happo": "harl-ac: HAPPO settings in which the wind agents (Team B) learn differently from Team A, as "
                   "KEY=VALUE pairs of HAPPOConfig fields, replacing the default (a population of 3 wind agents, "
                   "env i played by member i mod 3, whose means a crowding penalty keeps apart); members=1 is the paper's single wind agent; "

@@ -25,7 +25,7 @@ import sweep
 from flags import add_eval_flags, count, fail, key_value, non_negative, show_progress
 from config import COUNT_FIELDS, HELP, WIND_HAPPO, TrainConfig, default_update_threads
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
-from task import METHODS
+from task import METHODS, SIGMA_RULES
 
 # Only light modules above (NumPy at most): the heavy ones (torch through runs, happo and
 # attack; PyBullet through catch_env; matplotlib through the figures) are imported inside the
@@ -44,8 +44,9 @@ def parse_train_args(argv):
             continue
         kind = type(f.default)  # every other field but happo has a plain default
         kind = count if f.name in COUNT_FIELDS else non_negative if f.name == "seed" else kind
-        extra = {"choices": METHODS} if f.name == "method" else {}
-        shown = "" if f.name in ("out", "update_threads") else f" (default: {f.default})"
+        extra = {"choices": {"method": METHODS, "sigma_rule": SIGMA_RULES}[f.name]} \
+            if f.name in ("method", "sigma_rule") else {}
+        shown = "" if f.name in ("out", "update_threads", "sigma_rule") else f" (default: {f.default})"
         if kind is bool:  # --x / --no-x; not given leaves the default (or the run's)
             parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=None,
                                 help=HELP[f.name] + shown)

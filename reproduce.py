@@ -35,6 +35,7 @@ from adversary import ATTACK_EPISODES, FRESH_STEPS
 from attack_rows import expected_winds, missing_snapshot_winds, missing_winds
 from config import TrainConfig, train_config_from_json
 from curriculum import get_stage
+from task import variant_parts
 from runs import config_to_json, eval_covers, read_config_dict, run_dir, trained_steps, write_csv
 from summary import SUMMARY_KEYS, format_summary, merge_sweeps, summarize
 from sweep import SWEEP_EPISODES, SWEEP_SIGMAS, SWEEP_V_MAX, sweep_covers
@@ -48,23 +49,26 @@ ATTACK_SIGMA = get_stage(3).sigma
 
 
 # ----------------------------------------------------------------- run folders
-def check_run_config(run, method, seed, num_envs, critic_sees_clock=True, wind_happo=None):
+def check_run_config(run, variant, seed, num_envs, critic_sees_clock=True, wind_happo=None):
     """A run folder that exists must hold the run asked for (same config but the budget);
-    ``wind_happo``: harl-ac's Team B settings as (key, value) pairs (None: the default)."""
+    ``variant``: a name of ``task.VARIANTS``; ``wind_happo``: harl-ac's Team B settings as
+    (key, value) pairs (None: the default)."""
     path = os.path.join(run, "config.json")
     if not os.path.exists(path):
         return
+    method, sigma_rule = variant_parts(variant)
     # resolved as train --resume reads it: an older file's missing keys get their old meaning
     configs = [train_config_from_json(read_config_dict(run), path),
                TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run, critic_sees_clock=critic_sees_clock,
-                           wind_happo=wind_flag_dict(method, wind_happo))]
+                           wind_happo=wind_flag_dict(method, wind_happo), sigma_rule=sigma_rule)]
     for cfg in configs:  # Team B's settings as far as they differ from Team A's: {} and members=1 are one agent
         cfg.wind_happo = {k: v for k, v in cfg.wind_happo.items() if getattr(cfg.happo, k, None) != v}
     saved, want = (json.loads(config_to_json(cfg)) for cfg in configs)
     differ = sorted(k for k in want if k not in ("out", "total_steps") and saved.get(k) != want[k])
     if differ:
         raise ValueError(f"{run} holds a run with another config ({', '.join(differ)} differ from a default "
-                         f"`train --method {method} --seed {seed} --num-envs {num_envs} {clock_flag(critic_sees_clock)}"
+                         f"`train {' '.join(method_flags(variant))} --seed {seed} --num-envs {num_envs} "
+                         f"{clock_flag(critic_sees_clock)}"
                          f"{' '.join(['', *wind_flags(method, wind_happo)])}`): move it away or give reproduce another "
                          "--out" + (" (a run of another wind learner: --wind-happo gives its settings, members=1 the "
                                     "paper's single wind agent)" if "wind_happo" in differ else "") + ".")
@@ -80,6 +84,12 @@ def wind_flags(method, wind_happo):
     pairs = wind_flag_dict(method, wind_happo)
     return ["--wind-happo", *(f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in pairs.items())] \
         if pairs else []
+
+
+def method_flags(variant):
+    """train's ``--method M`` for a name of ``task.VARIANTS``, and ``--sigma-rule R`` for an ablation cell."""
+    method, sigma_rule = variant_parts(variant)
+    return ["--method", method] + (["--sigma-rule", sigma_rule] if variant != method else [])
 
 
 def clock_flag(critic_sees_clock):
@@ -103,20 +113,21 @@ class JobParts:
         object.__setattr__(self, "parts", tuple(p for p in PARTS if p in self.parts))  # the order of PARTS
 
 
-def job_commands(out, method, seed, total_steps, episodes, sea_states, num_envs=64, critic_sees_clock=True,
+def job_commands(out, variant, seed, total_steps, episodes, sea_states, num_envs=64, critic_sees_clock=True,
                  job=JobParts()):
-    """The ``harlac.py`` commands still needed for one method x seed (maybe none). A part
+    """The ``harlac.py`` commands still needed for one method (a name of ``task.VARIANTS``) x
+    seed (maybe none), in the run folder OUT/<variant>-seed<k>. A part
     after ``train`` reruns when the run trains further (its outputs name the checkpoint step);
     ``eval`` and ``sweep`` then replace the run's eval.csv and sweep.csv (``--overwrite``: the
     job's own files, of an older checkpoint or other settings), ``attack`` keeps its rule."""
-    run, cmds = run_dir(out, method, seed), []
-    check_run_config(run, method, seed, num_envs, critic_sees_clock, job.wind_happo)
+    run, cmds, method = run_dir(out, variant, seed), [], variant_parts(variant)[0]
+    check_run_config(run, variant, seed, num_envs, critic_sees_clock, job.wind_happo)
     steps = trained_steps(run)
     if steps < total_steps:
         if steps:
             cmds.append(["train", "--resume", run, "--total-steps", str(total_steps), "--no-progress"])
         else:  # nothing trained worth keeping (at most a few iterations before a first checkpoint)
-            cmds.append(["train", "--method", method, "--seed", str(seed), "--total-steps", str(total_steps),
+            cmds.append(["train", *method_flags(variant), "--seed", str(seed), "--total-steps", str(total_steps),
                          "--num-envs", str(num_envs), clock_flag(critic_sees_clock), *wind_flags(method, job.wind_happo),
                          "--update-threads", "1",
                          "--out", run, "--overwrite", "--no-progress"])  # one core a worker
@@ -253,7 +264,7 @@ def command(argv):
     import argparse
 
     from flags import add_eval_flags, count, key_value, show_progress
-    from task import METHODS
+    from task import METHODS, VARIANTS
     parser = argparse.ArgumentParser(prog="harlac.py reproduce", description="Train, evaluate, attack and sweep "
                                      "every method x seed (each job ordinary train / eval / attack / sweep commands, "
                                      "in worker processes), then write OUT/summary.csv and OUT/sweep.csv: median, "
@@ -261,8 +272,11 @@ def command(argv):
                                      "bootstrap for the rates, Student t for the stage-transition steps) beside the "
                                      "paper's numbers. Finished jobs are skipped: rerun it to continue, or run the "
                                      "jobs elsewhere with --list-jobs.")
-    parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS),
-                        help="methods to train (default: all three)")
+    parser.add_argument("--methods", nargs="+", choices=VARIANTS, default=list(VARIANTS),
+                        help=f"methods to train: the paper's three ({', '.join(METHODS)}) and the 2 x 2 ablation's "
+                             "other cells (harl-ac-fixed-sigma: the learned wind at Table 1's fixed sigma; "
+                             "dr-bidirectional-sigma: DR's wind under HARL-AC's bidirectional sigma rule) "
+                             "(default: all five)")
     parser.add_argument("--seeds", type=count, default=5, help="seeds 0..K-1 per method (default 5)")
     parser.add_argument("--workers", type=count, default=2,
                         help="jobs run at once; one core each (default 2; --list-jobs leaves it to you)")

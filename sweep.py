@@ -50,7 +50,7 @@ def sweep_run(run_dir, sigmas, v_maxes, episodes, num_envs=64, seed=0, on_step=N
         for v_max in v_maxes:
             r = play_in_stage3(policy, sigma, episodes, num_envs, seed, wind_constants=wind_with_cap(v_max),
                                on_step=on_step)
-            rows.append({"run": run_dir, "method": cfg.method, "seed": cfg.seed, "sigma": sigma, "v_max": v_max,
+            rows.append({"run": run_dir, "method": cfg.variant, "seed": cfg.seed, "sigma": sigma, "v_max": v_max,
                          **{k: r[k] for k in ("episodes", "success", "crash", "timeout")},
                          "checkpoint_step": policy.env_step})
     return rows

@@ -21,7 +21,35 @@ CAPTURE_SPEED_MPS = 3.0  # Sec. 3.1: speed < 3 m/s
 CAPTURE_HOLD_STEPS = 150  # Sec. 3.1: 3 s at 50 Hz
 ARM_SAFE_LINKS = (3, 4, 5, 6)  # Implementation detail: the wrist and tool may touch the drone (the catch)
 METHODS = ("harl-ac", "dr", "baseline-ss4")
+# Sec. 3.5 / 4.1: how sigma moves within a stage. HARL-AC's bidirectional rule keeps the
+# adversary's win rate near 30 % within [sigma_min, sigma_max]; DR holds Table 1's sigma.
+SIGMA_RULES = ("bidirectional", "fixed")
+# The 2 x 2 ablation of HARL-AC against DR (wind: learned or random; sigma: bidirectional or
+# fixed): the two cells that are not the paper's methods, as ``reproduce`` names their runs.
+ABLATION_CELLS = {"harl-ac-fixed-sigma": ("harl-ac", "fixed"), "dr-bidirectional-sigma": ("dr", "bidirectional")}
+VARIANTS = (*METHODS, *ABLATION_CELLS)  # what ``reproduce --methods`` takes
 CRASH_CAUSES = ("none", "bounds", "deck", "arm", "flip")
+
+
+def default_sigma_rule(method):
+    """The sigma rule of a method as the paper has it: bidirectional for HARL-AC, fixed otherwise."""
+    return "bidirectional" if method == "harl-ac" else "fixed"
+
+
+def variant_parts(name):
+    """(method, sigma rule) of a name of ``VARIANTS``: a method with its own rule, or an ablation cell."""
+    if name in ABLATION_CELLS:
+        return ABLATION_CELLS[name]
+    if name in METHODS:
+        return name, default_sigma_rule(name)
+    raise ValueError(f"{name!r} is none of {', '.join(VARIANTS)}.")
+
+
+def variant_name(method, sigma_rule):
+    """The name of ``VARIANTS`` for a run of ``method`` under ``sigma_rule`` (``variant_parts``' inverse)."""
+    if sigma_rule == default_sigma_rule(method):
+        return method
+    return next(k for k, v in ABLATION_CELLS.items() if v == (method, sigma_rule))
 
 
 def layout(*fields):

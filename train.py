@@ -79,6 +79,7 @@ class Trainer:
         torch.set_num_threads(cfg.torch_threads)
         self.gen = torch.Generator().manual_seed(cfg.seed)
         self.adversarial = cfg.method == "harl-ac"
+        self.bidirectional = cfg.sigma_rule == "bidirectional"  # Sec. 3.5's rule moves sigma (else Table 1's)
         team_a = team_a_agents(cfg.drone_sees_ee_velocity)
         self.members = wind_members(cfg) if self.adversarial else 1  # wind agents: a population if > 1
         dims = critic_dims(cfg.critic_sees_clock, self.members)
@@ -243,7 +244,7 @@ class Trainer:
         return batch, outcomes, logs, obs
 
     def advance_curriculum(self, outcomes):
-        """Feed finished episodes to the stage curriculum; adapt sigma (harl-ac); switch stage.
+        """Feed finished episodes to the stage curriculum; adapt sigma (the bidirectional rule); switch stage.
 
         Returns the stage changes and, after a change (which resets every env), the new obs.
         """
@@ -252,7 +253,7 @@ class Trainer:
         before = len(self.curriculum.history)
         changes = self.curriculum.record(np.array([o[0] for o in outcomes], dtype=bool), self.env_step)
         stage_cfg = get_stage(self.stage)
-        if self.adversarial and stage_cfg.adversary:
+        if self.bidirectional and stage_cfg.adversary:
             for batch in self.curriculum.history[before:]:
                 if batch["stage"] == self.stage:
                     self.sigma = sigma_update(self.sigma, 1.0 - batch["success_rate"],
