@@ -156,13 +156,18 @@ def permutation_p(a, b):
     y = [v for v in b if np.isfinite(v)]
     if not x or not y:
         return math.nan
-    pool, n = np.asarray(x + y, dtype=float), len(x)
     observed = abs(np.mean(x) - np.mean(y))
+    return float(np.mean(np.abs(split_differences(x, y)) >= observed - 1e-12))
+
+
+def split_differences(a, b):
+    """mean(first group) - mean(second) for every split of the pooled a ++ b into groups of
+    len(a) and len(b), (C(len(a) + len(b), len(a)),); the observed split is among them."""
+    pool, n = np.asarray(list(a) + list(b), dtype=float), len(a)
     splits = np.array(list(itertools.combinations(range(len(pool)), n)))  # (C, n_a): group a's members
     in_a = np.zeros((len(splits), len(pool)), dtype=bool)
     np.put_along_axis(in_a, splits, True, axis=1)
-    diffs = in_a @ pool / n - ~in_a @ pool / len(y)
-    return float(np.mean(np.abs(diffs) >= observed - 1e-12))
+    return in_a @ pool / n - ~in_a @ pool / len(b)
 
 
 def final_transition_steps(transitions):

@@ -425,3 +425,40 @@ def test_openmp_keeps_a_wait_policy_already_set(monkeypatch):
     monkeypatch.delenv("OMP_WAIT_POLICY")
     importlib.reload(openmp)
     assert os.environ["OMP_WAIT_POLICY"] == "PASSIVE"
+
+
+@pytest.mark.parametrize("method, rule, moves", [("harl-ac", "", True), ("dr", "", False), ("harl-ac", "fixed", False),
+                                                 ("dr", "bidirectional", True)])
+def test_the_sigma_rule_moves_stage_3s_sigma_only_where_it_is_bidirectional(tmp_path, method, rule, moves):
+    """Sec. 3.5 against Sec. 4.1: with every episode a failure the bidirectional rule lowers sigma
+    each batch down to sigma_min = 3.5; the fixed rule holds Table 1's 7. The method's own rule
+    by default (harl-ac bidirectional, dr fixed); the ablation's cells swap them."""
+    cfg = config.TrainConfig(method=method, sigma_rule=rule, num_envs=2, rollout_steps=25, total_steps=50,
+                             out=str(tmp_path))
+    assert cfg.sigma_rule == (rule or ("bidirectional" if method == "harl-ac" else "fixed"))
+    trainer = train.Trainer(cfg)
+    trainer.env.close()
+    trainer.curriculum.stage = trainer.stage = 3
+    trainer.curriculum.r_bar = trainer.curriculum.advance  # a curriculum that reached stage 3
+    trainer.curriculum.retreat = 0.0  # failing batches must not retreat, for the test
+    trainer.sigma, seen = 7.0, []
+    for _ in range(30):
+        trainer.advance_curriculum([(0, 1, 0, 1)] * 512)
+        seen.append(trainer.env.sigma)
+    assert trainer.stage == 3
+    assert (min(seen), seen[0]) == ((pytest.approx(3.5), pytest.approx(6.65)) if moves else (7.0, 7.0))
+
+
+def test_a_sigma_rule_that_cannot_apply_is_a_one_line_error():
+    with pytest.raises(ValueError, match="--sigma-rule bidirectional needs a curriculum"):
+        config.TrainConfig(method="baseline-ss4", sigma_rule="bidirectional")
+    with pytest.raises(ValueError, match="--sigma-rule must be one of bidirectional, fixed"):
+        config.TrainConfig(sigma_rule="up")
+
+
+def test_a_config_json_without_the_sigma_rule_reads_as_its_methods_own():
+    for run, rule in (("results/harl-ac-seed0", "bidirectional"), ("results/dr-seed0", "fixed")):
+        saved = runs.read_config_dict(run)
+        assert "sigma_rule" not in saved
+        cfg = config.train_config_from_json(saved)
+        assert cfg.sigma_rule == rule and cfg.variant == cfg.method
