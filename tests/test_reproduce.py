@@ -558,3 +558,19 @@ def test_a_run_of_the_single_wind_agent_is_another_config_unless_asked_for(tmp_p
     fresh = reproduce.job_commands(str(tmp_path), "harl-ac", 1, 512, 4, [0], 4, job=single)[0]
     assert fresh[:2] == ["train", "--method"] and fresh[fresh.index("--wind-happo") + 1] == "members=1"
     assert "--wind-happo" not in reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4, job=single)[0]
+
+
+def test_an_ablation_cell_trains_its_method_under_the_other_sigma_rule_in_a_folder_of_its_own(tmp_path):
+    """``harl-ac-fixed-sigma`` and ``dr-bidirectional-sigma`` are train's --method with --sigma-rule,
+    in OUT/<cell>-seed<k>; a folder that holds the method's own rule is another config."""
+    for cell, method, rule in (("harl-ac-fixed-sigma", "harl-ac", "fixed"), ("dr-bidirectional-sigma", "dr", "bidirectional")):
+        train = reproduce.job_commands(str(tmp_path), cell, 0, 512, 4, [0], 4)[0]
+        assert train[:5] == ["train", "--method", method, "--sigma-rule", rule]
+        assert train[train.index("--out") + 1] == str(tmp_path / f"{cell}-seed0")
+        run = tmp_path / f"{cell}-seed1"
+        run.mkdir()
+        (run / "config.json").write_text(runs.config_to_json(config.TrainConfig(method=method, seed=1, num_envs=4,
+                                                                                out=str(run))))
+        with pytest.raises(ValueError, match=f"sigma_rule differ.*--sigma-rule {rule}"):
+            reproduce.job_commands(str(tmp_path), cell, 1, 512, 4, [0], 4)
+    assert "--sigma-rule" not in reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4)[0]
