@@ -291,8 +291,11 @@ class PopulationActor(DistActor):
     Implementation detail (an option, ``HAPPOConfig.members``; the paper has one wind agent):
     the members are actors of ``cfg.distribution`` without parameter sharing; one normaliser
     serves their common inputs, and the one-hot columns pass through it unchanged. In an update
-    each member's parameters see only its own rows' gradients, so each learns from its own
-    episodes, while the team's critic, which reads the one-hot too, and Team A learn from all.
+    the clipped surrogate and the entropy of a member come from its own rows only, so each
+    learns from its own episodes; the crowding penalty (``MemberDist.crowding``), where it is
+    on, evaluates every member on every row, so through it a member's parameters also get
+    gradients from the other members' rows. The team's critic, which reads the one-hot too, and
+    Team A learn from all rows.
     """
 
     def __init__(self, obs_dim, act_dim, cfg):

@@ -245,7 +245,12 @@ class AdversarialWind:
 
     def step(self, action, sigma, stage, rng):
         """Appendix A: one wind step; action (N, 3), sigma in m/s -> wind velocity v (N, 3) m/s.
-        Where the agent does not decide (``decides``), the held action replaces ``action``."""
+        Where the agent does not decide (``decides``), the held action replaces ``action``.
+
+        Alg. 1 as printed computes v_raw = mu + x_turb in Step 3 and returns v_wind, which it
+        never defines: it leaves out the clamp between them. The kit applies Sec. 3.2's
+        |v| <= V_max (``clamp_magnitude``), which the text says comes before the wind is
+        applied as a force, so the returned wind is the clamped one."""
         c = self.constants
         v_max = c.v_max(stage)
         action = np.asarray(action, dtype=float)
