@@ -1,5 +1,5 @@
-"""What a training run logs: the columns of progress.csv and transitions.csv (the README's
-glossary of keys) and how one iteration's row is made from the Trainer's state."""
+"""What a training run logs: the columns of progress.csv and transitions.csv (the glossary
+of keys in docs/implementation.md) and how one iteration's row is made from the Trainer's state."""
 
 import numpy as np
 

@@ -6,7 +6,7 @@ figures read it. What it holds:
 | file                         | written by            | holds |
 |------------------------------|-----------------------|-------|
 | ``config.json``              | ``train``             | the run's ``config.TrainConfig`` |
-| ``progress.csv``             | ``train``             | one row per iteration (README glossary); floats to 6 significant digits |
+| ``progress.csv``             | ``train``             | one row per iteration (docs/implementation.md, glossary); floats to 6 significant digits |
 | ``transitions.csv``          | ``train``             | every stage change (batch, env_step, from_stage, to_stage, r_bar) |
 | ``exposure.csv``             | ``train``             | Sec. 5.1 exposure histograms per stage |
 | ``checkpoint.pt``            | ``train``             | while unfinished: everything ``--resume`` needs; once finished: the policy only |

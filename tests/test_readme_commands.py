@@ -25,6 +25,7 @@ import sys
 import pytest
 
 import harlac
+from test_readme_outputs import refused_commands
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHIPPED = ("results/", "figures/")
@@ -90,13 +91,15 @@ def test_readme_commands_on_the_committed_results_change_no_tracked_file(tmp_pat
     tracked = scratch_copy(clone)
     before, files_before = digests(clone, tracked), under_shipped(clone)
     monkeypatch.chdir(clone)
-    ran = []
+    ran, refused = [], refused_commands()
     for argv in map(list, dict.fromkeys(map(tuple, readme_commands()))):  # each distinct line once
         if not writes_shipped(argv) or "--gui" in argv:
             continue
         if argv[0] == "reproduce" and "--summarize-only" not in argv:
             assert run(argv + ["--list-jobs"]) == 0
             assert "0 of 15 jobs listed" in capsys.readouterr().err, f"`{shlex.join(argv)}` would train or attack"
+        elif shlex.join(["python", "harlac.py", *argv]) in refused:  # the README shows its refusal
+            assert run(argv) == 1, f"`{shlex.join(argv)}` was not refused"
         else:
             assert run(argv + BUDGET.get(argv[0], [])) == 0, f"`{shlex.join(argv)}`: {capsys.readouterr().err[-300:]}"
         ran.append(argv[0])

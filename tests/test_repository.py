@@ -2,16 +2,12 @@
 circle, and the tree speaks of the kit, not of how it was made."""
 
 import ast
-import csv
-import importlib
 import os
 import re
 import runpy
 import shlex
 import subprocess
 import sys
-
-import summary
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOCS = ("README.md", "RESULTS.md", "docs/earlier-configs.md")
@@ -216,40 +212,3 @@ def test_the_tree_speaks_of_the_kit_not_of_how_it_was_made():
             continue  # a binary file: a PNG, a GIF, a checkpoint
         hits += [f"{f}:{k + 1}" for k, line in enumerate(text.splitlines()) if DIARY.search(line)]
     assert not hits, "the tree speaks of how it was made: " + ", ".join(hits[:10])
-
-
-def typed_rows(*path, ints=(), floats=()):
-    """The rows of a committed CSV under ROOT, the columns ``ints`` and ``floats`` as numbers
-    (as the code that wrote them held them)."""
-    with open(os.path.join(ROOT, *path)) as f:
-        return [{**r, **{k: int(r[k]) for k in ints}, **{k: float(r[k]) for k in floats}} for r in csv.DictReader(f)]
-
-
-def test_the_headline_tables_are_the_committed_summary():
-    """RESULTS.md holds the tables that `reproduce --summarize-only --markdown` makes of
-    results/summary.csv, line for line, and README's at-a-glance rows are its success means:
-    a summary rewritten by a finished job fails this until the docs follow it."""
-    rows = typed_rows("results", "summary.csv", ints=("n",), floats=("median", "mean", "ci_low", "ci_high", "paper"))
-    results = doc_text("RESULTS.md")
-    tables = [line for line in summary.summary_markdown(rows).splitlines() if line.startswith("|")]
-    assert tables and [line for line in tables if line not in results] == []
-    glance = doc_text("README.md").split("## Results at a glance", 1)[1].split("\n## ", 1)[0]
-    names = {"harl-ac": "HARL-AC", "dr": "DR", "baseline-ss4": "Baseline SS4"}
-    for method, name in names.items():
-        ev = [r for r in rows if r["method"] == method and r["kind"] == "eval" and r["metric"] == "success"]
-        want = f"| {name} ({ev[0]['n']}) | " + " | ".join(f"{100 * r['mean']:.1f}" for r in ev) + " |"
-        assert want in glance.splitlines(), want
-
-
-def test_the_claims_tables_are_the_committed_claim_csv():
-    """RESULTS.md holds the three tables `python -m experiments.claim` prints from the rows it
-    wrote to results/experiments/claim/claim.csv (sea states, the robustness grid, the attacks)."""
-    claim = importlib.import_module("experiments.claim.__main__")
-    rows = typed_rows("results", "experiments", "claim", "claim.csv", ints=("n_a", "n_b"),
-                      floats=[k for k in claim.KEYS[2:] if not k.startswith("n_")])
-    part = lambda name: [r for r in rows if r["comparison"] == name]  # noqa: E731
-    tables = (claim.table(part("sea state"), "sea state", paper=(claim.A, claim.B)), claim.grid(part("sigma x V_max")),
-              claim.table(part("attack"), "wind (attack, sigma 7)"))
-    results = doc_text("RESULTS.md")
-    lines = [line for t in tables for line in t.splitlines() if line.startswith("|")]
-    assert len(lines) >= 20 and [line for line in lines if line not in results] == []

@@ -98,18 +98,20 @@ def cell(r):
 
 
 def table(rows, first, paper=(), labels=("HARL-AC", "DR")):
-    """A Markdown table of comparison rows; ``paper``: the two methods whose paper numbers to add."""
+    """A Markdown table of comparison rows; ``paper``: the two sides' methods, whose paper numbers
+    to add (one column of the method's where both sides are one method; "-" where it gives none)."""
     la, lb = labels
+    paper = tuple(dict.fromkeys(paper))  # one method once
     head = f"| {first} | {la} (runs) | {lb} (runs) | {la} - {lb} [95% CI] | p |" + (
-        f" paper: {la} / {lb} |" if paper else "")
+        " paper: " + " / ".join(METHOD_LABELS[m] for m in paper) + " |" if paper else "")
     lines = [head, "|---" * (6 if paper else 5) + "|"]
     for r in rows:
         p = f"{r['p_permutation']:.3f}" if math.isfinite(r["p_permutation"]) else "-"
         line = (f"| {r['key']} | {100 * r['mean_a']:.1f} ({r['n_a']}) | {100 * r['mean_b']:.1f} "
                 f"({r['n_b']}) | {cell(r)} | {p} |")
         if paper:
-            theirs = [PAPER_EVAL_SUCCESS[m].get(int(r["key"])) for m in paper]  # paper: the two methods
-            line += f" {theirs[0]} / {theirs[1]} |"
+            theirs = [PAPER_EVAL_SUCCESS[m].get(int(r["key"])) for m in paper]
+            line += " " + " / ".join("-" if v is None else f"{v}" for v in theirs) + " |"
         lines.append(line)
     return "\n".join(lines)
 
