@@ -160,17 +160,18 @@ def fig2_training(runs, out):
             mean, lo, hi = mean_ci([t[k] for t in trans])
             if not np.isfinite(mean):
                 continue
-            for ax in axes:
-                ax.axvline(mean / 1e6, color=COLORS[method], lw=1.5)
-                if np.isfinite(lo):
-                    ax.axvspan(lo / 1e6, hi / 1e6, color=COLORS[method], alpha=0.1, lw=0)
+            xerr = [[mean - lo], [hi - mean]] if np.isfinite(lo) else None
+            for ax in axes:  # the transition: a marker at its mean, its t interval as an error bar
+                ax.axvline(mean / 1e6, color=COLORS[method], lw=0.8, ls=":")
+                ax.errorbar(mean / 1e6, 1.07 - 0.05 * i, xerr=None if xerr is None else np.array(xerr) / 1e6,
+                            fmt="v", color=COLORS[method], ms=6, capsize=4, lw=1.4)
             # labels one under another (0->1 of both methods lie near 4 M): where the crash rates are low
             axes[1].text(mean / 1e6 + 0.08, 0.93 - 0.1 * (3 * i + k), f"{method.upper()} {k}\u2192{k + 1}: "
                          f"{mean / 1e6:.2f} M", color=COLORS[method], fontsize=8, va="center",
                          bbox=dict(fc="white", ec=COLORS[method], lw=0.6, pad=1.5))
     for ax, metric, better in zip(axes, METRICS, ("higher", "lower", "lower")):
         ax.set_ylabel(f"{metric} rate\n(last 512 episodes)")
-        ax.set_ylim(-0.02, 1.02)
+        ax.set_ylim(-0.02, 1.12)
         ax.grid(alpha=0.3)
         ax.set_title(f"({'abc'[METRICS.index(metric)]}) training {metric} rate ({better} is better)", fontsize=9)
     axes[0].legend(fontsize=8, loc="lower right")
@@ -178,17 +179,18 @@ def fig2_training(runs, out):
     axes[-1].set_xlabel("env steps (millions)")
     missing = "" if "baseline-ss4" not in runs else (
         "\nBaseline SS4 is not drawn: it has no curriculum (stage 3 conditions at sea state 4 from the first step)")
-    fig.suptitle("Training curves: mean over seeds, band 95% bootstrap CI\nvertical bars: the stage transitions a run "
-                 "kept (mean, band 95% t CI), labelled in (b)" + missing, fontsize=9)
+    fig.suptitle("Training curves: mean over seeds, band 95% bootstrap CI\ntriangles on top: the stage transitions a "
+                 "run kept (mean, error bar 95% t CI; dotted line at the mean), labelled in (b)" + missing, fontsize=9)
     fig.tight_layout()
     return save(fig, out, "fig2_training.png")
 
 
 # ----------------------------------------------------------------- Fig. 3
 def fig3_sea_states(runs, results, out):
-    """Fig. 3a-c: per sea state, box plots over seeds of each method's eval rates, the paper's
-    success rates (Sec. 5.2; medians at sea states 7/8/10) as diamonds beside the boxes, and the
-    scripted controller as a reference line."""
+    """Fig. 3: per sea state, (a) box plots over seeds of each method's eval success on an axis
+    zoomed to the runs, the paper's success rates (Sec. 5.2) as diamonds beside the boxes and the
+    scripted controller as a reference line; (b) each run's success minus DR's mean at the same
+    sea state, in points, with each method's mean; (c, d) crash and timeout rates as boxes."""
     evals = {m: [read_needed_csv(os.path.join(r, "eval.csv"), made_by_eval(r)) for r in folders]
              for m, folders in runs.items()}
     scripted_path = os.path.join(results, "scripted", "eval.csv")
@@ -200,36 +202,60 @@ def fig3_sea_states(runs, results, out):
               "Fig. 3 has no scripted reference line")
     states = sorted({int(r["sea_state"]) for e in evals.values() for t in e for r in t})
     methods = [m for m in METHODS if m in evals]
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    rates = {(m, metric): [[float(r[metric]) for t in evals[m] for r in t if int(r["sea_state"]) == s] for s in states]
+             for m in methods for metric in METRICS}
     width = 0.8 / len(methods)
-    for ax, metric in zip(axes, METRICS):
-        for i, m in enumerate(methods):
-            data = [[float(r[metric]) for t in evals[m] for r in t if int(r["sea_state"]) == s] for s in states]
-            pos = np.arange(len(states)) + (i - (len(methods) - 1) / 2) * width
+    pos = {m: np.arange(len(states)) + (i - (len(methods) - 1) / 2) * width for i, m in enumerate(methods)}
+    fig, axes = plt.subplots(2, 2, figsize=(11, 9.6))
+    boxes = dict(zip(METRICS, (axes[0, 0], axes[1, 0], axes[1, 1])))
+    for metric, ax in boxes.items():
+        for m in methods:
             # Sec. 5.2: "Boxes use a 95% CI to determine outliers": whiskers at the 2.5 and
             # 97.5 percentiles, points beyond them drawn as outliers
-            bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, showfliers=True,
-                            whis=(2.5, 97.5))
+            bp = ax.boxplot(rates[(m, metric)], positions=pos[m], widths=width * 0.9, patch_artist=True,
+                            showfliers=True, whis=(2.5, 97.5), medianprops=dict(color="k", lw=1.5))
             for patch in bp["boxes"]:
                 patch.set(facecolor=COLORS[m], alpha=0.5)
             n = len(evals[m])
-            ax.plot([], [], color=COLORS[m], lw=6, alpha=0.5, label=f"{LABELS[m]} ({n} seed{'s' if n > 1 else ''})")
+            ax.plot([], [], color=COLORS[m], lw=8, alpha=0.5, label=f"{LABELS[m]}, box over its {n} runs")
             paper = PAPER_EVAL_SUCCESS.get(m, {})
             if metric == "success" and paper:  # Sec. 5.2's numbers (medians at 7/8/10), beside our boxes
-                ax.plot(pos, [paper.get(s, np.nan) / 100 for s in states], "D", color=COLORS[m], mec="k", ms=5,
-                        label=f"paper, {LABELS[m]}")
+                ax.plot(pos[m], [paper.get(s, np.nan) / 100 for s in states], "D", color=COLORS[m], mec="k", ms=6,
+                        label=f"paper, {LABELS[m]} (off the axis where below it)")
+        ax.plot([], [], color="k", lw=1.5, label="median of the runs")
+        runs_values = [v for m in methods for per_state in rates[(m, metric)] for v in per_state]
+        low, high = (min(runs_values), 1.0) if metric == "success" else (0.0, max(runs_values))
+        margin = 0.08 * (high - low) + 0.005
+        ax.set_ylim(low - margin, high + margin)  # zoomed to the runs: where the methods differ
         if scripted:
             ref = [float(scripted[s][metric]) if s in scripted else np.nan for s in states]
-            ax.plot(np.arange(len(states)), ref, "k:", marker="x", label="scripted controller")
+            ax.plot(np.arange(len(states)), ref, "k:", marker="x", label="scripted controller (off the axis where it "
+                    "leaves it)")
+        ax.set_ylabel(f"eval {metric} rate")
+        ax.set_title(f"({'acd'[METRICS.index(metric)]}) eval {metric} rate, the axis zoomed to the runs", fontsize=10)
+    ax = axes[0, 1]
+    dr_mean = [np.mean(v) if v else np.nan for v in rates.get(("dr", "success"), [[] for _ in states])]
+    for m in methods:
+        diffs = [[100 * (v - d) for v in per_state] for per_state, d in zip(rates[(m, "success")], dr_mean)]
+        for x, ds in zip(pos[m], diffs):
+            ax.plot([x] * len(ds), ds, "o", color=COLORS[m], ms=5, alpha=0.6, mec="none")
+        ax.plot(pos[m], [np.mean(d) if d else np.nan for d in diffs], "_", color=COLORS[m], ms=18, mew=2.5)
+    ax.plot([], [], "o", color="0.4", ms=5, mec="none", label="(b) a run's success minus DR's mean")
+    ax.plot([], [], "_", color="0.4", ms=18, mew=2.5, label="(b) their mean, per method")
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_ylabel("success - DR's mean (points)")
+    ax.set_title("(b) eval success minus DR's mean at the sea state, in points", fontsize=10)
+    for ax in axes.ravel():
         ax.set_xticks(np.arange(len(states)), [str(s) for s in states])
         ax.set_xlabel("sea state (0/4/5 in distribution, 7/8/10 out)")
-        ax.set_ylabel(f"{metric} rate")
-        ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
-        ax.set_title(f"({'abc'[METRICS.index(metric)]}) eval {metric} rate; whiskers 2.5-97.5 percentiles",
-                     fontsize=10)
-    axes[0].legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
+    handles = {}
+    for ax in (axes[0, 0], axes[0, 1]):
+        handles.update(zip(*reversed(ax.get_legend_handles_labels())))
+    fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=2, fontsize=10, frameon=False)
+    fig.suptitle("Eval rates per sea state: boxes over each method's runs, whiskers at the 2.5 and 97.5 percentiles",
+                 fontsize=11)
+    fig.tight_layout(rect=(0, 0.13, 1, 1))
     return save(fig, out, "fig3_sea_states.png")
 
 
