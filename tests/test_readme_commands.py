@@ -129,8 +129,9 @@ def test_the_other_readme_commands_write_under_runs():
 
 
 def test_the_examples_run_from_the_repository_root(capsys, monkeypatch):
-    """examples/step_env.py, the README's env snippet (its lines are the file's), prints each
-    team's reward and the outcome counts; examples/replay_team_a.py replays a committed Team A."""
+    """The README's env snippet is examples/step_env.py's (its lines are the file's; what the file
+    prints is checked against the README's block in tests/test_readme_outputs.py), and
+    examples/replay_team_a.py replays a committed Team A."""
     with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
         readme = f.read()
     snippet = readme.split("## Making an environment and stepping it", 1)[1].split("```python\n", 1)[1].split("```")[0]
@@ -138,11 +139,7 @@ def test_the_examples_run_from_the_repository_root(capsys, monkeypatch):
         source = f.read()
     assert all(line.split("#")[0].strip() in source for line in snippet.splitlines())
     monkeypatch.chdir(ROOT)
-    for script, argv in (("step_env.py", []), ("replay_team_a.py", ["--sea-state", "4"])):
-        monkeypatch.setattr(sys, "argv", [script, *argv])
-        runpy.run_path(os.path.join(ROOT, "examples", script), run_name="__main__")
+    monkeypatch.setattr(sys, "argv", ["replay_team_a.py", "--sea-state", "4"])
+    runpy.run_path(os.path.join(ROOT, "examples", "replay_team_a.py"), run_name="__main__")
     out = capsys.readouterr().out
-    assert re.search(r"Team A reward over 250 steps, per env: mean +\d", out)
-    assert re.search(r"Team B reward over 250 steps, per env: mean +-\d", out)
-    assert "episodes ended: success 64, crash 0, timeout 0" in out
     assert re.search(r"success: +\d+ of 16", out) and "20,004,864 env steps" in out

@@ -255,7 +255,7 @@ def test_the_claim_tables_are_what_experiments_claim_prints(linked, capsys):
         made = tables(text)
         assert len(made) == 3
         want = made if shown == 3 else [made[k] for k in shown]
-        assert [t for t in want if t not in results] == [], f"--b {b}: a table not in RESULTS.md"
+        assert [t for t in want if t not in results] == [], f"--b {b or 'dr'}: a table not in RESULTS.md"
         cells = next(line for line in text.splitlines() if line.startswith("Of 25 cells"))
         assert cells in results, cells
 
