@@ -265,3 +265,13 @@ def test_the_per_run_tables_are_what_their_experiments_print(linked, capsys, nam
     module = importlib.import_module(f"experiments.{name}.__main__")
     (table,) = tables(printed(capsys, module.main, str(linked / "results")))
     assert table in doc("RESULTS.md"), f"python -m experiments.{name}: its table is not in RESULTS.md"
+
+
+def test_stage3_sigma_reads_the_stage_3_rows():
+    """experiments.stage3_sigma: the stage's first step, the last step below the cap, the share of
+    its iterations below and the mean, from stage 3's rows only."""
+    module = importlib.import_module("experiments.stage3_sigma.__main__")
+    rows = [{"env_step": str(s), "stage": str(st), "sigma": str(sig)}
+            for s, st, sig in ((1, 2, 2.0), (2, 3, 7.0), (3, 3, 3.5), (4, 3, 5.0), (5, 3, 7.0))]
+    assert module.stage_sigma(rows) == (2, 4, 0.5, 5.625)
+    assert module.stage_sigma([dict(r, sigma="7.0") for r in rows])[1:3] == (None, 0.0)
