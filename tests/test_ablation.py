@@ -76,7 +76,8 @@ def test_the_exact_p_of_a_main_effect_counts_every_relabelling_within_the_strata
 
 
 def test_stage3_sigma_shares_the_stage_3_iterations_among_the_bins_and_the_cap():
-    rows = [{"stage": "2", "sigma": "4.0"}] + [{"stage": "3", "sigma": s} for s in ("3.5", "3.9", "6.99", "7.0")]
+    rows = [{"stage": "2", "sigma": "4.0", "env_step": "8192"}] + [
+        {"stage": "3", "sigma": s, "env_step": str(8192 * (k + 2))} for k, s in enumerate(("3.5", "3.9", "6.99", "7.0"))]
     sigmas, shares, at_cap = ablation.stage3_sigma(rows)
     assert list(sigmas) == [3.5, 3.9, 6.99, 7.0] and at_cap == 0.25
     assert shares[0] == 0.5 and shares[-1] == 0.25 and shares.sum() + at_cap == pytest.approx(1.0)

@@ -42,7 +42,7 @@ from attack_rows import final_attack_rows
 from reproduce import ATTACK_SIGMA
 from runs import read_csv, write_csv
 from summary import BOOTSTRAP_RESAMPLES, complete_runs, resample_counts, split_differences
-from curriculum import get_stage
+from experiments.stage3_sigma.__main__ import CAP as SIGMA_CAP, stage_rows
 from figures.ablation import ablation_sigma
 
 # (wind, sigma rule) -> the reproduction's method name of that cell
@@ -54,7 +54,6 @@ ATTACK_WINDS = (WORST_CORNER, "fresh")
 EFFECTS = ("adversary", "sigma rule", "interaction")
 INTERACTION_PERMUTATIONS = 20_000
 SIGMA_BINS = tuple(np.arange(3.5, 7.0, 0.5))  # left edges of the half-unit bins below the cap
-SIGMA_CAP = get_stage(3).sigma_max  # 7: Table 1's stage-3 sigma, the bidirectional rule's ceiling
 EFFECT_KEYS = ("outcome", "effect", "estimate", "ci_low", "ci_high", "p", "p_kind",
                *(f"mean_{m}" for m in CELLS.values()), *(f"n_{m}" for m in CELLS.values()))
 SIGMA_KEYS = ("method", "runs", "iterations", "mean_sigma", "share_at_cap",
@@ -149,7 +148,7 @@ def factorial_effects(values, permutations=INTERACTION_PERMUTATIONS):
 def stage3_sigma(progress_rows, cap=SIGMA_CAP):
     """The sigma of each stage-3 iteration of one run's progress.csv rows, (k,), and the share
     of them in each bin of ``SIGMA_BINS`` and at the cap: (sigmas, shares, share at cap)."""
-    s = np.array([float(r["sigma"]) for r in progress_rows if int(r["stage"]) == 3])
+    s = np.array([sigma for _, sigma in stage_rows(progress_rows)])
     if len(s) == 0:
         return s, np.full(len(SIGMA_BINS), math.nan), math.nan
     at_cap = s >= cap - 1e-9
@@ -200,7 +199,7 @@ def sigma_rows(runs):
     rows, shares, curves = [], {}, {}
     for cell, folders in runs.items():
         progress = [[r for r in read_csv(os.path.join(f, "progress.csv")) if int(r["stage"]) == 3] for f in folders]
-        per = [stage3_sigma(p) for p in progress if p]
+        per = [stage3_sigma(p) for p in progress if p]  # each run's stage-3 rows only
         if not per:
             continue
         m = CELLS[cell]

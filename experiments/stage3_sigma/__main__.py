@@ -7,23 +7,33 @@ episodes, and raises it back to the cap as Team A learns. For each ``<method>-se
 folder of RESULTS (default ``results``) with a progress.csv it prints, from the rows of stage
 3 (one per iteration, sigma as in force after it): the step of the stage's first row, the last
 step at which sigma was below the cap, the share of the stage's iterations below it, and the
-mean sigma over the stage's iterations. Reads only; writes nothing.
+mean sigma over the stage's iterations; of every method but Baseline SS4 (which has no
+curriculum), the 2 x 2 ablation's cells included, for the runs trained and evaluated
+(``summary.complete_runs``). Reads only; writes nothing.
 """
 
 import os
 
 from experiments import parser
+from constants import SEA_STATE_SIGMA
 from runs import read_csv
+from summary import complete_runs
+from task import VARIANTS
 
-METHODS, SEEDS = ("harl-ac", "dr"), range(5)
+METHODS, SEEDS = tuple(v for v in VARIANTS if v != "baseline-ss4"), 5
 STAGE = 3
 CAP = 7.0  # Table 1: stage 3's sigma, DR's throughout the stage and the bidirectional rule's cap
+
+
+def stage_rows(rows, stage=STAGE):
+    """[(env step, sigma)] of a run's progress.csv rows played in ``stage``, one per iteration."""
+    return [(int(r["env_step"]), float(r["sigma"])) for r in rows if int(r["stage"]) == stage]
 
 
 def stage_sigma(rows, stage=STAGE, cap=CAP):
     """(first step of the stage, last step with sigma < cap or None, share of the stage's
     iterations with sigma < cap, mean sigma over them) from a run's progress.csv rows."""
-    inside = [(int(r["env_step"]), float(r["sigma"])) for r in rows if int(r["stage"]) == stage]
+    inside = stage_rows(rows, stage)
     below = [step for step, sigma in inside if sigma < cap]
     return (inside[0][0], max(below) if below else None, len(below) / len(inside),
             sum(sigma for _, sigma in inside) / len(inside))
@@ -33,13 +43,10 @@ def main(results="results"):
     print("| run | stage 3 from (M) | sigma below 7 until (M) | iterations below 7 | mean sigma |")
     print("|---|---|---|---|---|")
     for m in METHODS:
-        for s in SEEDS:
-            path = os.path.join(results, f"{m}-seed{s}", "progress.csv")
-            if not os.path.exists(path):
-                continue
-            first, last_below, share, mean = stage_sigma(read_csv(path))
+        for run in complete_runs(results, m, SEEDS, tuple(SEA_STATE_SIGMA))[0]:
+            first, last_below, share, mean = stage_sigma(read_csv(os.path.join(run, "progress.csv")))
             until = "-" if last_below is None else f"{last_below / 1e6:.2f}"
-            print(f"| {m} seed {s} | {first / 1e6:.2f} | {until} | {100 * share:.0f}% | {mean:.2f} |")
+            print(f"| {m} seed {run.rsplit('seed', 1)[1]} | {first / 1e6:.2f} | {until} | {100 * share:.0f}% | {mean:.2f} |")
 
 
 if __name__ == "__main__":
