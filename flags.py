@@ -1,16 +1,51 @@
-"""The command line's flags: argparse types, the one-line failure, the progress-bar rule and the
-flags ``eval`` and ``reproduce`` share. Light on purpose (no NumPy): ``harlac.py`` and
-``reproduce.py`` build their parsers from it before any heavy module loads."""
+"""The command line's flags: the parser every command builds (one-line errors, with the
+nearest flag for a mistyped one), argparse types, the one-line failure, the check of a run
+folder, the progress-bar rule and the flags ``eval`` and ``reproduce`` share. Light on purpose
+(no NumPy): ``harlac.py`` and ``reproduce.py`` build their parsers from it before any heavy
+module loads."""
 
 import argparse
+import decimal
+import difflib
 import json
+import os
 import sys
 
 from constants import SEA_STATE_SIGMA
 
+ROUND_UP = ("each env plays the same number of episodes, so they round up to a multiple of --num-envs "
+            "(--episodes 16 --num-envs 64 plays 64)")  # evaluation.counted_episodes
+
+
+def nearest(word, options):
+    """The option closest to a mistyped ``word`` (difflib's ratio of at least 0.6), or None."""
+    close = difflib.get_close_matches(word, options, n=1)
+    return close[0] if close else None
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse's parser with errors of one line (``prog: message``, exit status 2) instead of
+    the usage and the message; an unknown flag names the nearest flag of the command."""
+
+    def parse_args(self, args=None, namespace=None):
+        parsed, unknown = self.parse_known_args(args, namespace)
+        if unknown:
+            flags = [a for a in self._option_string_actions if a.startswith("--")]
+            near = {a: n for a in unknown if a.startswith("-") and (n := nearest(a.split("=")[0], flags))}
+            hint = (f"did you mean {next(iter(near.values()))}?" if len(near) == 1 else
+                    f"did you mean {', '.join(f'{n} for {a}' for a, n in near.items())}?" if near else
+                    f"`{self.prog} --help` lists the flags.")
+            self.error(f"unrecognized arguments: {' '.join(unknown)}; {hint}")
+        return parsed
+
+    def error(self, message):
+        print(f"{self.prog}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
 
 def count(text):
-    """argparse type of a count: a whole number >= 1 (argparse names the flag in its error)."""
+    """argparse type of a count: a whole number >= 1, also in scientific notation (1e6, 2.5e5)
+    (argparse names the flag in its error)."""
     value = int_value(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
@@ -37,6 +72,20 @@ def non_negative(text):
     return value
 
 
+def int_value(text):
+    """A whole number written as one (1000000, 1_000_000) or in scientific notation (1e6,
+    2.5e5); a fraction (1.5, 1e-3) is an error. Read exactly (``decimal``), not through a float."""
+    try:
+        value = decimal.Decimal(text.strip())
+    except decimal.InvalidOperation:
+        value = None
+    if value is None or not value.is_finite() or value != value.to_integral_value():
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value.adjusted() > 18:  # 1e999999999 would be a billion-digit int
+        raise argparse.ArgumentTypeError(f"must be below 1e19, got {text!r}")
+    return int(value)
+
+
 def fail(prog, message):
     """End a command on an error that is not a misused flag (a missing, corrupt or ill-formed
     file): one line on stderr naming it, exit status 1."""
@@ -44,11 +93,23 @@ def fail(prog, message):
     raise SystemExit(1)
 
 
-def int_value(text):
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+def run_folders(parent):
+    """The run folders (those with a config.json) in ``parent``, by name."""
+    if not os.path.isdir(parent):
+        return []
+    return sorted(d for d in os.listdir(parent) if os.path.isfile(os.path.join(parent, d, "config.json")))
+
+
+def check_run_folder(prog, path, flag=""):
+    """End command ``prog`` in one line where the run folder ``path`` (of ``flag``, or the
+    command's RUN_DIR) does not exist, naming the run folders beside it (or under results/)."""
+    if os.path.isdir(path):
+        return
+    parent = os.path.dirname(os.path.normpath(path))
+    parent = parent if run_folders(parent) else "results"
+    known = run_folders(parent)
+    beside = f"; the run folders in {os.path.join(parent, '')}: {', '.join(known)}" if known else ""
+    fail(prog, f"{flag + ' ' if flag else ''}{path} does not exist{beside}.")
 
 
 def show_progress(args):
@@ -59,7 +120,8 @@ def show_progress(args):
 
 def add_eval_flags(parser):
     """The flags `eval` and `reproduce` share: episodes per sea state and the sea states."""
-    parser.add_argument("--episodes", type=count, default=1024, help="eval episodes per sea state (default 1024)")
+    parser.add_argument("--episodes", type=count, default=1024,
+                        help=f"eval episodes per sea state (default 1024); {ROUND_UP}")
     parser.add_argument("--sea-states", type=int, nargs="+", default=sorted(SEA_STATE_SIGMA),
                         choices=sorted(SEA_STATE_SIGMA), metavar="S",
                         help="sea states to evaluate, of 0 4 5 7 8 10 (default: all)")

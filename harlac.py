@@ -22,7 +22,8 @@ import sys
 
 import openmp  # noqa: F401  (first of the kit's modules: it must precede torch's import)
 import sweep
-from flags import add_eval_flags, count, fail, key_value, non_negative, show_progress
+from flags import (ROUND_UP, Parser, add_eval_flags, check_run_folder, count, fail, key_value, nearest, non_negative,
+                   show_progress)
 from config import COUNT_FIELDS, HELP, WIND_HAPPO, TrainConfig, default_update_threads
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
 from task import METHODS, SIGMA_RULES
@@ -32,7 +33,7 @@ from task import METHODS, SIGMA_RULES
 # command that needs them, so that --help and a misused flag answer at once.
 
 def parse_train_args(argv):
-    parser = argparse.ArgumentParser(prog="harlac.py train", description="Train HARL-AC, DR or Baseline SS4 "
+    parser = Parser(prog="harlac.py train", description="Train HARL-AC, DR or Baseline SS4 "
                                      "(Sec. 3.4-4.2). Every flag defaults to the paper's / the kit's run.")
     for f in dataclasses.fields(TrainConfig):
         if f.name == "happo":
@@ -69,6 +70,7 @@ def parse_train_args(argv):
         import runs
         from config import train_config_from_json
 
+        check_run_folder("train", args.resume, "--resume")
         path = os.path.join(args.resume, "config.json")
         if not os.path.exists(os.path.join(args.resume, "checkpoint.pt")) or not os.path.exists(path):
             parser.error(f"--resume {args.resume}: no config.json and checkpoint.pt there to resume from.")
@@ -113,7 +115,7 @@ def train_command(argv):
 
 def eval_command(argv):
     """`python harlac.py eval RUN_DIR`: Sec. 4.3 evaluation across sea states -> eval.csv."""
-    parser = argparse.ArgumentParser(prog="harlac.py eval", description="Evaluate a trained run (mean actions, "
+    parser = Parser(prog="harlac.py eval", description="Evaluate a trained run (mean actions, "
                                      "DR wind, no adversary, waves where the wind blows) at each sea state "
                                      "(Sec. 4.3, Table 2; sigmas of DESIGN 8) and write eval.csv.")
     parser.add_argument("run_dir", nargs="?", help="run folder of `harlac.py train` (its checkpoint.pt)")
@@ -128,6 +130,10 @@ def eval_command(argv):
                         "episodes or checkpoint (without it, eval refuses; the same conditions are written again)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    if args.policy == "learned":
+        if not args.run_dir:
+            parser.error("RUN_DIR is needed to evaluate a learned policy.")
+        check_run_folder("eval", args.run_dir)
     import evaluation
     import runs
     from exposure import Exposure
@@ -137,8 +143,6 @@ def eval_command(argv):
 
         policy, out = scripted_policy, args.out or args.run_dir or os.path.join("results", "scripted")
     else:
-        if not args.run_dir:
-            parser.error("RUN_DIR is needed to evaluate a learned policy.")
         try:
             policy = runs.load_policy(args.run_dir)
         except (FileNotFoundError, ValueError) as e:
@@ -173,7 +177,7 @@ def reproduce_command(argv):
 
 def figures_command(argv):
     """`python harlac.py figures`: every figure of the paper and its equations (figures/)."""
-    parser = argparse.ArgumentParser(prog="harlac.py figures", description="Rebuild every figure (Fig. 1-3, "
+    parser = Parser(prog="harlac.py figures", description="Rebuild every figure (Fig. 1-3, "
                                      "the equation figures, the Sec. 5.1 exposure figure) from the run folders "
                                      "<method>-seed<k> under --results and from the code; see "
                                      "figures/make_figures.py for the list.")
@@ -197,7 +201,7 @@ def figures_command(argv):
 
 def play_command(argv):
     """`python harlac.py play RUN_DIR`: watch a trained Team A catch the drone (GIF or GUI)."""
-    parser = argparse.ArgumentParser(prog="harlac.py play", description="Play episodes of a run's trained "
+    parser = Parser(prog="harlac.py play", description="Play episodes of a run's trained "
                                      "Team A (mean actions) at one sea state in the evaluation conditions, and "
                                      "write an animated GIF rendered headless (TinyRenderer) or open the GUI.")
     parser.add_argument("run_dir", help="run folder of `harlac.py train` (its checkpoint.pt)")
@@ -212,6 +216,7 @@ def play_command(argv):
     parser.add_argument("--overwrite", action="store_true", help="write over a GIF that shows something else "
                         "(without it, play refuses; a GIF of the same run and flags is written again)")
     args = parser.parse_args(argv)
+    check_run_folder("play", args.run_dir)
     import replay
     import runs
 
@@ -244,7 +249,7 @@ def attack_command(argv):
     """`python harlac.py attack RUN_DIR`: how far each wind lowers a frozen Team A -> attack.csv."""
     import adversary  # the winds and defaults that name the flags, without torch (attack.py loads it)
 
-    parser = argparse.ArgumentParser(prog="harlac.py attack", description="Play a run's Team A (mean actions) in "
+    parser = Parser(prog="harlac.py attack", description="Play a run's Team A (mean actions) in "
                                      "stage 3 at one sigma against the zero, DR, push-away and push-along-velocity "
                                      "winds, the run's own learned wind and a fresh wind agent trained against it "
                                      "(attack.py): attack.csv, attack_progress.csv, fresh_wind.pt.")
@@ -274,6 +279,7 @@ def attack_command(argv):
         parser.error(f"argument --sigma: must be >= 0, got {args.sigma}")
     if args.snapshots and args.checkpoint:
         parser.error("argument --snapshots: not allowed with --checkpoint (it attacks every snapshot)")
+    check_run_folder("attack", args.run_dir)
     common = dict(steps=args.steps, sigma=args.sigma, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs,
                   out=args.out, progress=show_progress(args), decision_steps=args.decision_steps,
                   fresh_wind=args.fresh_wind)
@@ -296,7 +302,7 @@ def attack_command(argv):
 
 def sweep_command(argv):
     """`python harlac.py sweep RUN_DIR...`: success over a grid of sigma x V_max -> sweep.csv."""
-    parser = argparse.ArgumentParser(prog="harlac.py sweep", description="Evaluate each run's Team A (mean "
+    parser = Parser(prog="harlac.py sweep", description="Evaluate each run's Team A (mean "
                                      "actions, DR wind, stage 3, waves on) at every Dryden sigma x wind-speed cap "
                                      "V_max of a grid (sweep.py) and write sweep.csv.")
     parser.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run folders of `harlac.py train`")
@@ -316,6 +322,8 @@ def sweep_command(argv):
     args = parser.parse_args(argv)
     if min(args.sigma) < 0 or min(args.v_max) <= 0:
         parser.error("argument --sigma / --v-max: sigmas must be >= 0 and caps > 0")
+    for run in args.run_dirs:
+        check_run_folder("sweep", run)
     try:
         if not args.overwrite:
             sweep.refuse_replacing(args.out, args.run_dirs, args.sigma, args.v_max, args.episodes, args.num_envs)
@@ -334,7 +342,12 @@ COMMANDS = {"train": train_command, "eval": eval_command, "reproduce": reproduce
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
+    if argv and argv[0] not in COMMANDS and argv[0] not in ("-h", "--help"):
+        near = nearest(argv[0], list(COMMANDS))
+        print(f"harlac.py: unknown command {argv[0]!r}" + (f"; did you mean {near!r}?" if near else "")
+              + f" (the commands: {', '.join(COMMANDS)}; `python harlac.py --help`)", file=sys.stderr)
+        return 2
+    if not argv or argv[0] in ("-h", "--help"):
         print(__doc__.strip().splitlines()[0])
         print("\nusage: python harlac.py train [--help] [flags]   train a run (see `train --help`)")
         print("       python harlac.py eval RUN_DIR [--help]      evaluate it across sea states")
@@ -343,9 +356,6 @@ def main(argv=None):
         print("       python harlac.py sweep RUN_DIR... [--help]  success over a grid of sigma x V_max")
         print("       python harlac.py figures [--help]           rebuild every figure from results/")
         print("       python harlac.py play RUN_DIR [--help]      watch a trained policy (GIF or GUI)")
-        if argv and argv[0] not in ("-h", "--help"):
-            print(f"\nunknown command {argv[0]!r}", file=sys.stderr)
-            return 2
         return 0
     try:
         result = COMMANDS[argv[0]](argv[1:])

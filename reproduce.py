@@ -263,9 +263,9 @@ def command(argv):
     """`python harlac.py reproduce`: Sec. 5 comparison, every method x seed, then summary.csv."""
     import argparse
 
-    from flags import add_eval_flags, count, key_value, show_progress
+    from flags import Parser, add_eval_flags, count, key_value, show_progress
     from task import METHODS, VARIANTS
-    parser = argparse.ArgumentParser(prog="harlac.py reproduce", description="Train, evaluate, attack and sweep "
+    parser = Parser(prog="harlac.py reproduce", description="Train, evaluate, attack and sweep "
                                      "every method x seed (each job ordinary train / eval / attack / sweep commands, "
                                      "in worker processes), then write OUT/summary.csv and OUT/sweep.csv: median, "
                                      "mean and 95% CI over seeds (percentile "
