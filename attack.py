@@ -128,7 +128,7 @@ def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress
                       out=os.path.dirname(progress_csv or "") or ".",  # nothing is saved there
                       drone_sees_ee_velocity=run_cfg.drone_sees_ee_velocity,
                       critic_sees_clock=run_cfg.critic_sees_clock, terminal_time_outs=terminal_time_outs,
-                      wind_decision_steps=decision_steps, happo=run_cfg.happo,
+                      wind_decision_steps=decision_steps, team_a_happo=run_cfg.team_a_happo,
                       wind_happo={**run_cfg.wind_happo, **(happo_overrides or {})})
     trainer = Trainer(cfg)
     trainer.teams["A"] = runs.load_team(run_dir, "A", checkpoint)[0]

@@ -8,6 +8,7 @@
 | sea state -> sigma    | ``SEA_STATE_SIGMA``   | table  | m/s   | Sec. 4.3, Table 2; DESIGN 8 |
 | Baseline SS4's state  | ``BASELINE_SEA_STATE``| 4      | -     | Sec. 5.2; DESIGN 7 |
 | actor distributions   | ``ACTOR_DISTRIBUTIONS``| gaussian, beta | - | App. B's Gaussian; the Beta an option (``networks.py``) |
+| std parameterisations | ``STD_PARAMS``        | exp, sigmoid | - | App. B's exp(p); PKU HARL's sigmoid an option (``networks.py``) |
 """
 
 CONTROL_DT_S = 0.02  # Appendix B / DESIGN 2: 50 Hz control
@@ -19,3 +20,4 @@ GRAVITY_MPS2 = 9.81
 SEA_STATE_SIGMA = {0: 0.0, 4: 4.0, 5: 7.0, 7: 16.0, 8: 25.0, 10: 40.0}
 BASELINE_SEA_STATE = 4  # DESIGN 7: Baseline SS4 always trains in the sea-state-4 conditions
 ACTOR_DISTRIBUTIONS = ("gaussian", "beta")  # networks.make_actor; HAPPOConfig.distribution
+STD_PARAMS = ("exp", "sigmoid")  # how HAPPOConfig.std_param gives the std (networks.Actor.std)

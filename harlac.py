@@ -34,16 +34,18 @@ from task import METHODS, SIGMA_RULES
 
 def parse_train_args(argv):
     parser = Parser(prog="harlac.py train", description="Train HARL-AC, DR or Baseline SS4 "
-                                     "(Sec. 3.4-4.2). Every flag defaults to the paper's / the kit's run.")
+                                     "(Sec. 3.4-4.2). Every flag defaults to the paper's / the kit's run. Team A learns "
+                                     "with Appendix B's HAPPO settings (config.json: team_a_happo), Team B with them "
+                                     "changed where --wind-happo says (config.json: wind_happo).")
     for f in dataclasses.fields(TrainConfig):
-        if f.name == "happo":
+        if f.name == "team_a_happo":  # no flag: Appendix B's settings
             continue
         flag = "--" + f.name.replace("_", "-")
         if f.name == "wind_happo":  # a dict of HAPPOConfig fields, given as KEY=VALUE pairs
             parser.add_argument(flag, nargs="+", type=key_value, default=None, metavar="KEY=VALUE",
                                 help=HELP[f.name] + f" (default: {' '.join(f'{k}={v}' for k, v in WIND_HAPPO.items())})")
             continue
-        kind = type(f.default)  # every other field but happo has a plain default
+        kind = type(f.default)  # every other field but team_a_happo has a plain default
         kind = count if f.name in COUNT_FIELDS else non_negative if f.name == "seed" else kind
         extra = {"choices": {"method": METHODS, "sigma_rule": SIGMA_RULES}[f.name]} \
             if f.name in ("method", "sigma_rule") else {}

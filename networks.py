@@ -27,7 +27,6 @@ from torch import nn
 
 from constants import ACTOR_DISTRIBUTIONS
 
-STD_PARAMS = ("exp", "sigmoid")
 SIGMOID_STD_MAX, SIGMOID_STD_P0 = 0.5, 1.0  # PKU HARL's DiagGaussian: std_y_coef 0.5, std_x_coef 1
 MEAN_BOUND = 2.0  # tanh(2) = 0.964: where ``Actor.mean_excess`` begins; tanh' is 0.07 there, not 0
 BETA_EDGE = 1e-6  # a Beta draw is kept this far inside [0, 1] when its log-probability is taken

@@ -33,7 +33,7 @@ from tqdm import tqdm
 
 from adversary import ATTACK_EPISODES, FRESH_STEPS
 from attack_rows import expected_winds, missing_snapshot_winds, missing_winds
-from config import TrainConfig, train_config_from_json
+from config import HAPPO_KEYS, TrainConfig, train_config_from_json
 from curriculum import get_stage
 from task import variant_parts
 from runs import config_to_json, eval_covers, read_config_dict, run_dir, trained_steps, write_csv
@@ -62,7 +62,7 @@ def check_run_config(run, variant, seed, num_envs, critic_sees_clock=True, wind_
                TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run, critic_sees_clock=critic_sees_clock,
                            wind_happo=wind_flag_dict(method, wind_happo), sigma_rule=sigma_rule)]
     for cfg in configs:  # Team B's settings as far as they differ from Team A's: {} and members=1 are one agent
-        cfg.wind_happo = {k: v for k, v in cfg.wind_happo.items() if getattr(cfg.happo, k, None) != v}
+        cfg.wind_happo = {k: v for k, v in cfg.wind_happo.items() if getattr(cfg.team_a_happo, k, None) != v}
     saved, want = (json.loads(config_to_json(cfg)) for cfg in configs)
     differ = sorted(k for k in want if k not in ("out", "total_steps") and saved.get(k) != want[k])
     if differ:
@@ -110,6 +110,8 @@ class JobParts:
     def __post_init__(self):
         if "train" not in self.parts:
             raise ValueError("--parts must include train (the other parts need a trained run)")
+        if self.wind_happo is not None:
+            TrainConfig(method="harl-ac", wind_happo=dict(self.wind_happo))  # a ValueError naming a bad key or value
         object.__setattr__(self, "parts", tuple(p for p in PARTS if p in self.parts))  # the order of PARTS
 
 
@@ -293,7 +295,8 @@ def command(argv):
                              "critics (default: True)")
     parser.add_argument("--wind-happo", nargs="+", type=key_value, default=None, metavar="KEY=VALUE",
                         help="harl-ac's wind agents' settings, as `train --wind-happo` (default: train's, members=3); "
-                             "members=1 trains (and accepts) the paper's single wind agent")
+                             "members=1 trains (and accepts) the paper's single wind agent. The keys: "
+                             f"{', '.join(HAPPO_KEYS)}")
     parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(PARTS),
                         help="what each job runs, in this order: train, eval at --sea-states, attack of the final "
                              f"Team A at sigma {ATTACK_SIGMA:g}, sweep over sigma x V_max (default: all)")

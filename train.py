@@ -83,7 +83,7 @@ class Trainer:
         team_a = team_a_agents(cfg.drone_sees_ee_velocity)
         self.members = wind_members(cfg) if self.adversarial else 1  # wind agents: a population if > 1
         dims = critic_dims(cfg.critic_sees_clock, self.members)
-        self.teams = {"A": Team("A", team_a, dims["A"], cfg.happo)}
+        self.teams = {"A": Team("A", team_a, dims["A"], cfg.team_a_happo)}
         if self.adversarial:
             self.teams["B"] = Team("B", team_b_agents(self.members), dims["B"], team_happo(cfg, "B"))
         self.curriculum = None if cfg.method == "baseline-ss4" else StageCurriculum()
@@ -205,7 +205,7 @@ class Trainer:
             torch.set_num_threads(self.cfg.torch_threads)
 
     def _update(self, batch):
-        cfg, logs = self.cfg.happo, {}
+        cfg, logs = self.cfg.team_a_happo, {}
         flat = lambda x: torch.as_tensor(x.reshape(-1, *x.shape[2:]), dtype=torch.float32)  # noqa: E731
         stage = get_stage(self.stage)
         # Stage 0 trains the drone alone (Sec. 3.4). Implementation detail: the wind agent

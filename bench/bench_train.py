@@ -161,7 +161,7 @@ def trained_shapes(trainer, stage, samples):
 def one_round(args):
     hp = HAPPOConfig() if args.minibatches is None else HAPPOConfig(num_minibatches=args.minibatches)
     cfg = config.TrainConfig(method=args.method, out=tempfile.mkdtemp(), torch_threads=args.torch_threads,
-                             update_threads=args.update_threads or args.torch_threads, happo=hp)
+                             update_threads=args.update_threads or args.torch_threads, team_a_happo=hp)
     trainer = train.Trainer(cfg)
     trainer.stage = args.stage
     obs = trainer.env.set_stage(args.stage)
@@ -192,8 +192,8 @@ def one_round(args):
     t_roll_alg = reference_rollout(trainer, inputs, cfg.rollout_steps)
     torch.set_num_threads(cfg.update_threads)
     shapes = trained_shapes(trainer, args.stage, {k: int(np.mean(v)) for k, v in samples.items()})
-    t_ref = reference_update(shapes, cfg.happo, repeats=3)
-    t_upd_alg = reference_happo(shapes, cfg.happo, repeats=3)
+    t_ref = reference_update(shapes, cfg.team_a_happo, repeats=3)
+    t_upd_alg = reference_happo(shapes, cfg.team_a_happo, repeats=3)
     part = parts.means()
     return cfg, np.mean(t_roll), np.mean(t_upd), part["env"], t_ref, part, t_act_ref, t_roll_alg, t_upd_alg
 
@@ -292,7 +292,7 @@ def main():
     part = {n: float(np.median([r[5].get(n, 0.0) for r in rounds])) for n in rounds[0][5]}
     n = cfg.steps_per_iter
     print(f"default config: {cfg.num_envs} envs x {cfg.rollout_steps} steps = {n} samples per iteration, "
-          f"{cfg.happo.epochs} epochs x {cfg.happo.num_minibatches} minibatches; method {cfg.method}, "
+          f"{cfg.team_a_happo.epochs} epochs x {cfg.team_a_happo.num_minibatches} minibatches; method {cfg.method}, "
           f"stage {args.stage}, torch threads {cfg.torch_threads} (update {cfg.update_threads}); median of {args.repeats} rounds of "
           f"{args.iterations} iterations")
     print(f"rollout  {roll * 1e3:7.0f} ms/iter   env steps alone {env * 1e3:6.0f} ms   "

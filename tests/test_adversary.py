@@ -308,7 +308,7 @@ def test_team_b_learns_with_its_own_settings_and_bad_ones_name_the_flag(capsys):
     cfg, _, _, _ = harlac.parse_train_args(["--wind-happo", "distribution=beta", "entropy_coef=0.06", "members=3",
                                             "--out", "unused"])
     b, a = team_happo(cfg, "B"), team_happo(cfg, "A")
-    assert (b.distribution, b.entropy_coef, b.members) == ("beta", 0.06, 3) and a == cfg.happo == happo.HAPPOConfig()
+    assert (b.distribution, b.entropy_coef, b.members) == ("beta", 0.06, 3) and a == cfg.team_a_happo == happo.HAPPOConfig()
     assert dataclasses.replace(b, distribution="gaussian", entropy_coef=0.006, members=1) == a
     for bad in (["members=0"], ["colour=red"], ["distribution=normal"], ["nothing"]):
         with pytest.raises(SystemExit):

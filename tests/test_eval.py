@@ -118,7 +118,7 @@ def test_load_policy_gives_means_or_training_draws(tiny_run):
     env.close()
     mean, draws = runs.load_policy(tiny_run), runs.load_policy(tiny_run, deterministic=False)
     team, cfg, _ = runs.load_team(tiny_run, "A")
-    assert cfg.happo.bounded_mean and cfg.happo.feature_norm  # the mean is tanh(MLP(normalised obs))
+    assert cfg.team_a_happo.bounded_mean and cfg.team_a_happo.feature_norm  # the mean is tanh(MLP(normalised obs))
     for agent, actor in team.actors.items():  # the means are the checkpoint's actors'
         x = torch.as_tensor(obs[agent], dtype=torch.float32)
         with torch.no_grad():

@@ -243,12 +243,12 @@ def test_a_default_run_written_before_max_log_std_existed_is_accepted(tmp_path):
     run = tmp_path / "harl-ac-seed0"
     run.mkdir()
     saved = json.loads(runs.config_to_json(config.TrainConfig(method="harl-ac", seed=0, out=str(run))))
-    del saved["happo"]["max_log_std"]
+    del saved["team_a_happo"]["max_log_std"]
     (run / "config.json").write_text(json.dumps(saved))
     reproduce.check_run_config(str(run), "harl-ac", 0, 64)  # no error
-    saved["happo"]["max_log_std"] = -0.5  # a capped run is another config
+    saved["team_a_happo"]["max_log_std"] = -0.5  # a capped run is another config
     (run / "config.json").write_text(json.dumps(saved))
-    with pytest.raises(ValueError, match="happo"):
+    with pytest.raises(ValueError, match="team_a_happo"):
         reproduce.check_run_config(str(run), "harl-ac", 0, 64)
 
 

@@ -70,7 +70,7 @@ def test_train_writes_the_run_folder(tmp_path):
     assert {"config.json", "progress.csv", "checkpoint.pt"} <= names
     with open(tmp_path / "config.json") as f:
         cfg = json.load(f)
-    assert cfg["method"] == "harl-ac" and cfg["num_envs"] == 4 and cfg["happo"]["clip"] == 0.2
+    assert cfg["method"] == "harl-ac" and cfg["num_envs"] == 4 and cfg["team_a_happo"]["clip"] == 0.2
     rows = read_csv(tmp_path / "progress.csv")
     assert [int(r["iteration"]) for r in rows] == [1, 2, 3]
     assert [int(r["env_step"]) for r in rows] == [64, 128, 192]
