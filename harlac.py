@@ -10,9 +10,10 @@ rebuilds every figure (``figures/make_figures.py``) and ``play`` renders a train
 Results are never silently replaced: ``eval``, ``sweep`` and ``play`` refuse to write over a
 file of other conditions (other sea states, episodes, grid points, runs, checkpoint; a GIF of
 other flags) without ``--overwrite``, in one line naming ``--out`` (``--gif``) and
-``--overwrite``: each of their files is one measurement of one checkpoint, read whole (``runs.py``
-says why they do not merge). ``attack`` keeps the rows of other winds and checkpoints
-(``attack.py``).
+``--overwrite`` (for committed results, which git tracks, another ``--out`` or a copy of the
+run instead: ``runs.replacing_advice``): each of their files is one measurement of one
+checkpoint, read whole (``runs.py`` says why they do not merge). ``attack`` keeps the rows of
+other winds and checkpoints (``attack.py``).
 """
 
 import argparse
@@ -262,7 +263,7 @@ def attack_command(argv):
                         help=f"env steps to train the fresh wind (default {adversary.FRESH_STEPS:,})")
     parser.add_argument("--sigma", type=float, default=None, help="Dryden sigma (default: the checkpoint's)")
     parser.add_argument("--episodes", type=count, default=adversary.ATTACK_EPISODES,
-                        help=f"episodes per wind (default {adversary.ATTACK_EPISODES})")
+                        help=f"episodes per wind (default {adversary.ATTACK_EPISODES}); {ROUND_UP}")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the envs and the fresh wind (default 0)")
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
     parser.add_argument("--winds", nargs="+", choices=adversary.WINDS, default=None, metavar="W",
@@ -313,7 +314,7 @@ def sweep_command(argv):
     parser.add_argument("--v-max", type=float, nargs="+", default=list(sweep.SWEEP_V_MAX),
                         help=f"wind-speed caps in m/s (default {' '.join(map(str, sweep.SWEEP_V_MAX))})")
     parser.add_argument("--episodes", type=count, default=sweep.SWEEP_EPISODES,
-                        help=f"episodes per grid point (default {sweep.SWEEP_EPISODES})")
+                        help=f"episodes per grid point (default {sweep.SWEEP_EPISODES}); {ROUND_UP}")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the evaluation envs (default 0)")
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
     parser.add_argument("--out", default=os.path.join("results", "sweep.csv"),

@@ -26,6 +26,7 @@ import numpy as np
 import pybullet as p
 
 import catch_env as ce
+import runs
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
 from evaluation import EVAL_STAGE
 
@@ -117,8 +118,8 @@ def refuse_replacing(path, condition):
     """FileExistsError (one line naming --gif and --overwrite) where ``path`` is a GIF that does
     not say it shows ``condition``."""
     if os.path.exists(path) and (shown := gif_condition(path)) != condition:
-        raise FileExistsError(f"{path} shows {shown.removeprefix('harlac.py play: ') or 'something it does not name'}: "
-                              "give another --gif, or --overwrite to replace it.")
+        raise FileExistsError(f"{path} shows {shown.removeprefix('harlac.py play: ') or 'something it does not name'}"
+                              + runs.replacing_advice(path, "--gif"))
 
 
 def write_gif(path, frames, fps=1.0 / (FRAME_EVERY * CONTROL_DT_S), condition=""):

@@ -265,7 +265,7 @@ def command(argv):
     """`python harlac.py reproduce`: Sec. 5 comparison, every method x seed, then summary.csv."""
     import argparse
 
-    from flags import Parser, add_eval_flags, count, key_value, show_progress
+    from flags import ROUND_UP, Parser, add_eval_flags, count, key_value, show_progress
     from task import METHODS, VARIANTS
     parser = Parser(prog="harlac.py reproduce", description="Train, evaluate, attack and sweep "
                                      "every method x seed (each job ordinary train / eval / attack / sweep commands, "
@@ -303,9 +303,9 @@ def command(argv):
     parser.add_argument("--attack-steps", type=count, default=FRESH_STEPS,
                         help=f"env steps of the attack's fresh wind (default {FRESH_STEPS:,})")
     parser.add_argument("--attack-episodes", type=count, default=ATTACK_EPISODES,
-                        help=f"attack episodes per wind (default {ATTACK_EPISODES})")
+                        help=f"attack episodes per wind (default {ATTACK_EPISODES}); {ROUND_UP}")
     parser.add_argument("--sweep-episodes", type=count, default=SWEEP_EPISODES,
-                        help=f"sweep episodes per grid point (default {SWEEP_EPISODES})")
+                        help=f"sweep episodes per grid point (default {SWEEP_EPISODES}); {ROUND_UP}")
     parser.add_argument("--summarize-only", action="store_true",
                         help="run nothing; aggregate the run folders that exist into summary.csv (those trained "
                              "to --total-steps and evaluated with --episodes at --sea-states; the attack rows of "

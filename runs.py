@@ -18,7 +18,8 @@ figures read it. What it holds:
 Results are never silently replaced: ``eval``, ``sweep`` and ``play`` refuse to write over a
 file that holds results of other conditions than the ones they would write again (other sea
 states, episodes, grid points, runs or checkpoint) unless given ``--overwrite``
-(``other_conditions``, ``refuse_replacing``). They refuse rather than merge because each of
+(``other_conditions``, ``refuse_replacing``); for a committed file or run folder (git tracks
+it) they name another ``--out`` or a copy of the run instead (``replacing_advice``). They refuse rather than merge because each of
 their files is one measurement of one checkpoint: ``eval_exposure.csv``'s histograms cannot be
 split by checkpoint, and a figure or a summary reading the file counts every row in it.
 
@@ -33,6 +34,7 @@ import glob
 import json
 import os
 import pickle
+import subprocess
 import zipfile
 
 import numpy as np
@@ -96,12 +98,34 @@ def other_conditions(path, condition, wanted):
 
 
 def refuse_replacing(path, lost, flag="--out"):
-    """A one-line FileExistsError naming ``flag`` and --overwrite where ``lost`` (of
-    ``other_conditions``) holds anything."""
+    """A one-line FileExistsError naming ``flag`` (and --overwrite, ``replacing_advice``) where
+    ``lost`` (of ``other_conditions``) holds anything."""
     if lost:
         more = f" and {len(lost) - 1} more" if len(lost) > 1 else ""
-        raise FileExistsError(f"{path} holds results of other conditions ({lost[0]}{more}): give another {flag}, "
-                              "or --overwrite to replace it.")
+        raise FileExistsError(f"{path} holds results of other conditions ({lost[0]}{more})"
+                              + replacing_advice(path, flag))
+
+
+def committed(path):
+    """Whether git tracks ``path`` (an existing file, or a folder with a tracked file in it):
+    committed results. False outside a git checkout, or without git."""
+    folder, spec = (path, ".") if os.path.isdir(path) else (os.path.dirname(path) or ".", os.path.basename(path))
+    try:
+        done = subprocess.run(["git", "ls-files", "--", spec], cwd=folder, capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return False
+    return done.returncode == 0 and bool(done.stdout.strip())
+
+
+def replacing_advice(path, flag):
+    """The end of a refusal to write over ``path``: another ``flag``, or --overwrite; for a
+    committed path never --overwrite, but another ``flag`` or a copy of its run folder."""
+    if not committed(path):
+        return f": give another {flag}, or --overwrite to replace it."
+    run = path if os.path.isdir(path) else os.path.dirname(path) or "."
+    copy = f", or work on a copy of the run (cp -r {run} runs/mine)" if os.path.isfile(
+        os.path.join(run, "config.json")) else ""
+    return f"; git tracks it (committed results): give another {flag}{copy}."
 
 
 def read_csv(path):
@@ -215,6 +239,9 @@ def prepare_run_folder(out, overwrite):
     which deletes that run's files first."""
     os.makedirs(out, exist_ok=True)
     old = [f for f in os.listdir(out) if f in RUN_FILES or (f.startswith(("checkpoint_stage", "snapshot_step")) and f.endswith(".pt"))]
+    if old and not overwrite and committed(out):
+        raise ValueError(f"{out} holds a committed run (git tracks it): give another --out, or copy it to train "
+                         f"it on (cp -r {out} runs/mine, then --resume runs/mine).")
     if old and not overwrite:
         raise ValueError(f"{out} already holds a run ({', '.join(sorted(old))}): continue it with "
                          f"--resume {out}, or start it again with --overwrite.")

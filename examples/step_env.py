@@ -1,6 +1,6 @@
 """Make an environment and step it: 64 scenes of stage 1 flown by the scripted controller.
 
-Run from the repository root: ``python examples/step_env.py`` (or ``python -m
+Run from any folder: ``python examples/step_env.py`` (or, from the repository root, ``python -m
 examples.step_env``). It plays 250 control steps (one episode's time limit, 5 s) and prints
 each team's reward per env, summed over the steps, the outcome counts of the episodes that
 ended, and one named slice of an observation layout.
