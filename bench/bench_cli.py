@@ -1,6 +1,7 @@
 """Benchmark: how long the command line takes to answer ``--help`` and a misused flag.
 
-Run by hand: ``python bench/bench_cli.py [--runs 5]``.
+Run by hand: ``python bench/bench_cli.py [--runs 5] [--no-heavy]`` (``--runs 1 --no-heavy``: a
+check in seconds that it runs).
 Each command runs ``--runs`` times as a fresh process from the repository root, and the
 median wall time is printed beside two yardsticks measured in the same run, interleaved
 with the commands so that a drift of the machine's load moves all of them: a bare
@@ -36,21 +37,25 @@ def wall(argv):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="processes per command (the median is printed)")
+    parser.add_argument("--no-heavy", action="store_true", help="leave out the heavy imports' yardstick (seconds "
+                        "each) and its column")
     args = parser.parse_args()
-    bare, heavy = ["-c", "pass"], ["-c", HEAVY]
-    times = {"(bare python)": [], "(heavy imports)": [], **{" ".join(c): [] for c in COMMANDS}}
-    wall(heavy)  # warm the file cache
+    yardsticks = {"(bare python)": ["-c", "pass"], **({} if args.no_heavy else {"(heavy imports)": ["-c", HEAVY]})}
+    times = {**{k: [] for k in yardsticks}, **{" ".join(c): [] for c in COMMANDS}}
+    if not args.no_heavy:
+        wall(yardsticks["(heavy imports)"])  # warm the file cache
     for _ in range(args.runs):
-        times["(bare python)"].append(wall(bare))
-        times["(heavy imports)"].append(wall(heavy))
+        for k, argv in yardsticks.items():
+            times[k].append(wall(argv))
         for c in COMMANDS:
             times[" ".join(c)].append(wall(["harlac.py", *c]))
     med = {k: statistics.median(v) for k, v in times.items()}
+    heavy = med.get("(heavy imports)")
     print(f"median of {args.runs} fresh processes each, from {ROOT}")
-    print(f"{'command':<36} {'wall s':>7} {'/ heavy imports':>16}")
+    print(f"{'command':<36} {'wall s':>7}" + ("" if heavy is None else f" {'/ heavy imports':>16}"))
     for k, t in med.items():
         label = k if k.startswith("(") else f"harlac.py {k}"
-        print(f"{label:<36} {t:>7.2f} {t / med['(heavy imports)']:>16.2f}")
+        print(f"{label:<36} {t:>7.2f}" + ("" if heavy is None else f" {t / heavy:>16.2f}"))
 
 
 if __name__ == "__main__":

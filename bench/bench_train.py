@@ -1,11 +1,15 @@
 """Benchmark: a training iteration against the ceiling this machine allows it.
 
 Run by hand: ``python bench/bench_train.py [--iterations 4] [--stage 3] [--method harl-ac]
-[--torch-threads N] [--update-threads N] [--repeats 3] [--minibatches K]``.
+[--torch-threads N] [--update-threads N] [--repeats 3] [--minibatches K]`` (``--num-envs 4
+--rollout-steps 32 --iterations 1 --repeats 1``: a check in seconds that it runs, whose figures
+mean little).
 
-It builds the default training run (``TrainConfig()``), puts it in the given stage and runs a
-few real iterations (rollout with sampled actions, GAE, HAPPO update), timing in the same
-process:
+It builds the default training run (``TrainConfig()``; for harl-ac, Team B a population of
+wind agents, every member of which reads every row in the update, as the crowding penalty
+evaluates them: the references below time each member's network on the whole batch), puts it
+in the given stage and runs a few real iterations (rollout with sampled actions, GAE, HAPPO
+update), timing in the same process:
 
 - ``t_env``: the env steps alone, inside those rollouts (``CatchEnv.step`` timed where the
   rollout calls it, with the rollout's own actions, as every part below is: ``Parts``);
@@ -141,10 +145,19 @@ def reference_happo(shapes, hp, repeats=1, seed=0):
     return best_time(once, repeats)
 
 
+def gaussians(actor):
+    """(normalise, [(mean_net, log_std), ...]) of a Gaussian actor: the function that makes its
+    networks' input from a raw (B, obs) one, and the Gaussian heads it samples from: its own,
+    or each member's of a population (``networks.PopulationActor``, every member on every row)."""
+    if isinstance(actor, networks.PopulationActor):
+        return (lambda x: actor.split(x)[0]), [(m.mean_net, m.log_std) for m in actor.members]
+    return actor.inputs, [(actor.mean_net, actor.log_std)]
+
+
 def trained_shapes(trainer, stage, samples):
     """name -> (input, output, samples per update) of every network the update trains in
-    ``stage``; ``samples``: team -> its mean samples per update (Team B's decisions when the
-    wind holds its actions, decisions.py)."""
+    ``stage`` (a population's members as ``wind[j]``); ``samples``: team -> its mean samples
+    per update (Team B's decisions when the wind holds its actions, decisions.py)."""
     cfg, s = trainer.cfg, get_stage(stage)
     shapes = {}
     for k, team in trainer.teams.items():
@@ -153,15 +166,18 @@ def trained_shapes(trainer, stage, samples):
         for a, actor in team.actors.items():
             if s.arm_frozen and a != "drone":
                 continue
-            shapes[a] = (actor.obs_norm.mean.numel(), actor.log_std.numel(), samples[k])
-        shapes[f"critic_{k}"] = (config.critic_dims(cfg.critic_sees_clock)[k], 1, samples[k])
+            heads = gaussians(actor)[1]
+            for j, (net, log_std) in enumerate(heads):
+                shapes[a if len(heads) == 1 else f"{a}[{j}]"] = (net[0].in_features, log_std.numel(), samples[k])
+        shapes[f"critic_{k}"] = (config.critic_dims(cfg.critic_sees_clock, trainer.members)[k], 1, samples[k])
     return shapes
 
 
 def one_round(args):
     hp = HAPPOConfig() if args.minibatches is None else HAPPOConfig(num_minibatches=args.minibatches)
     cfg = config.TrainConfig(method=args.method, out=tempfile.mkdtemp(), torch_threads=args.torch_threads,
-                             update_threads=args.update_threads or args.torch_threads, team_a_happo=hp)
+                             update_threads=args.update_threads or args.torch_threads, team_a_happo=hp,
+                             num_envs=args.num_envs, rollout_steps=args.rollout_steps)
     trainer = train.Trainer(cfg)
     trainer.stage = args.stage
     obs = trainer.env.set_stage(args.stage)
@@ -187,7 +203,7 @@ def one_round(args):
                     learn = batch["learn"].get(team)
                     samples[team].append(cfg.steps_per_iter if learn is None else int(learn.sum()))
     trainer.env.close()
-    inputs = config.actor_inputs(obs, cfg.drone_sees_ee_velocity)
+    inputs = config.actor_inputs(obs, cfg.drone_sees_ee_velocity, trainer.members)
     t_act_ref = reference_inference(trainer, inputs, cfg.rollout_steps)
     t_roll_alg = reference_rollout(trainer, inputs, cfg.rollout_steps)
     torch.set_num_threads(cfg.update_threads)
@@ -234,11 +250,15 @@ class Parts:
 
 
 def reference_inference(trainer, inputs, steps, repeats=3):
-    """Seconds of the rollout's per-step actor arithmetic alone: every actor's MLP on its
-    (N, obs) input, layer functions only, in inference mode, ``steps`` times (the best of
-    ``repeats``)."""
-    nets = [(torch.as_tensor(inputs[a], dtype=torch.float32), actor.mean_net)
-            for team in trainer.teams.values() for a, actor in team.actors.items()]
+    """Seconds of the rollout's per-step actor arithmetic alone: every actor's MLP (each
+    member's of a population) on its (N, obs) input, layer functions only, in inference mode,
+    ``steps`` times (the best of ``repeats``)."""
+    nets = []
+    for team in trainer.teams.values():
+        for a, actor in team.actors.items():
+            normalise, heads = gaussians(actor)
+            x = normalise(torch.as_tensor(inputs[a], dtype=torch.float32)).detach()
+            nets += [(x, net) for net, _ in heads]
     def once():
         for _ in range(steps):
             for x, net in nets:
@@ -252,21 +272,26 @@ def reference_rollout(trainer, inputs, steps, repeats=3):
     actor's sampled action from its (N, obs) input (feature normalisation, MLP, tanh, mean +
     std * noise), then, over the T * N samples at once, every actor's log-probability and
     every critic's value of its normalised input (the best of ``repeats``)."""
-    actors = [(torch.as_tensor(inputs[a], dtype=torch.float32), actor)
+    actors = [(torch.as_tensor(inputs[a], dtype=torch.float32), *gaussians(actor))
               for team in trainer.teams.values() for a, actor in team.actors.items()]
-    cdims = config.critic_dims(trainer.cfg.critic_sees_clock)
+    cdims = config.critic_dims(trainer.cfg.critic_sees_clock, trainer.members)
     n = steps * actors[0][0].shape[0]
-    flat = [(x.repeat(steps, 1), torch.randn(n, actor.log_std.numel()), actor) for x, actor in actors]
+    flat = [(x.repeat(steps, 1), torch.randn(n, heads[0][1].numel()), normalise, heads)  # (T * N, obs), (T * N, act)
+            for x, normalise, heads in actors]
     critics = [(torch.randn(n, cdims[k]), team.critic) for k, team in trainer.teams.items()]
 
     def once():
         for _ in range(steps):
-            for x, actor in actors:
-                m = torch.tanh(networks.run_mlp(actor.mean_net, actor.obs_norm.normalize(x)))
-                m + actor.log_std.exp() * torch.randn_like(m)
-        for x, a, actor in flat:
-            m = torch.tanh(networks.run_mlp(actor.mean_net, actor.obs_norm.normalize(x)))
-            torch.distributions.Normal(m, actor.log_std.exp(), validate_args=False).log_prob(a).sum(-1)
+            for x, normalise, heads in actors:
+                z = normalise(x)
+                for net, log_std in heads:
+                    m = torch.tanh(networks.run_mlp(net, z))
+                    m + log_std.exp() * torch.randn_like(m)
+        for x, a, normalise, heads in flat:
+            z = normalise(x)
+            for net, log_std in heads:
+                m = torch.tanh(networks.run_mlp(net, z))
+                torch.distributions.Normal(m, log_std.exp(), validate_args=False).log_prob(a).sum(-1)
         for x, critic in critics:
             networks.run_mlp(critic.net, critic.obs_norm.normalize(x))
     with torch.inference_mode():
@@ -284,6 +309,11 @@ def main():
     parser.add_argument("--repeats", type=int, default=3, help="rounds; each figure is their median")
     parser.add_argument("--minibatches", type=int, default=None,
                         help="minibatches per PPO epoch (default: the default HAPPOConfig's)")
+    parser.add_argument("--num-envs", type=int, default=config.TrainConfig.num_envs,
+                        help=f"scenes of the run (default {config.TrainConfig.num_envs}, the default config's)")
+    parser.add_argument("--rollout-steps", type=int, default=config.TrainConfig.rollout_steps,
+                        help=f"control steps per env per iteration (default {config.TrainConfig.rollout_steps}, the "
+                             "default config's; at least the wind's decision steps for harl-ac)")
     args = parser.parse_args()
     rounds = [one_round(args) for _ in range(args.repeats)]
     cfg = rounds[0][0]
@@ -291,7 +321,7 @@ def main():
                                                        for k in (1, 2, 3, 4, 6, 7, 8))
     part = {n: float(np.median([r[5].get(n, 0.0) for r in rounds])) for n in rounds[0][5]}
     n = cfg.steps_per_iter
-    print(f"default config: {cfg.num_envs} envs x {cfg.rollout_steps} steps = {n} samples per iteration, "
+    print(f"config: {cfg.num_envs} envs x {cfg.rollout_steps} steps = {n} samples per iteration, "
           f"{cfg.team_a_happo.epochs} epochs x {cfg.team_a_happo.num_minibatches} minibatches; method {cfg.method}, "
           f"stage {args.stage}, torch threads {cfg.torch_threads} (update {cfg.update_threads}); median of {args.repeats} rounds of "
           f"{args.iterations} iterations")

@@ -1,0 +1,53 @@
+"""Every benchmark under bench/ runs on its smallest budget and prints its figures.
+
+What the figures are is the benchmarks' business (they are run by hand, on a quiet machine):
+here each script runs as a user runs it, in a fresh process, on a budget of seconds, and must
+exit 0 and print each of its figure lines with a number in it.
+"""
+
+import glob
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+NUMBER = r"[\d,]+(\.\d+)?"
+# script -> (its smallest budget, the lines it must print: each a pattern with its figures)
+BENCHES = {
+    "bench_cli.py": (["--runs", "1", "--no-heavy"],
+                     [rf"\(bare python\) +{NUMBER}", rf"harlac.py train --help +{NUMBER}",
+                      rf"harlac.py reproduce --help +{NUMBER}", rf"harlac.py eval x --sea-states 6 +{NUMBER}"]),
+    "bench_env.py": (["--steps", "5", "--sizes", "4", "--compare-awake"],
+                     [rf"^ +4 +{NUMBER} +{NUMBER} +{NUMBER} += +{NUMBER} \+ +{NUMBER} \+ +{NUMBER}$",
+                      rf"^ +4 +{NUMBER}x$"]),
+    "bench_scene_layout.py": (["--steps", "2", "--sizes", "4", "--groups", "4", "--clients", "2"],
+                              [rf"^ +4 +4 +{NUMBER} +{NUMBER} +{NUMBER} +{NUMBER}$", rf"^ +4 +2 +{NUMBER} +{NUMBER}$",
+                               rf"^ +4 +welded\+merged +{NUMBER} +{NUMBER}$"]),
+    "bench_train.py": (["--stage", "3", "--num-envs", "4", "--rollout-steps", "32", "--iterations", "1",
+                        "--repeats", "1"],
+                       [r"method harl-ac, stage 3", rf"rollout +{NUMBER} ms/iter +env steps alone +{NUMBER} ms",
+                        rf"update +{NUMBER} ms/iter +bare torch ref +{NUMBER} ms +update / ref +{NUMBER}",
+                        rf"share of the ceiling +{NUMBER}%", rf"the actors' bare arithmetic alone {NUMBER}",
+                        rf"factor M forward {NUMBER}", rf"HAPPO's own arithmetic .* the update's {NUMBER} ms"]),
+    "bench_wind_learner.py": (["--num-envs", "4", "--rollout-steps", "32", "--iterations", "1", "--repeats", "1"],
+                              [rf"members=1 \(the paper's\) +{NUMBER} s/iteration",
+                               rf"members=3 +{NUMBER} s/iteration \(range {NUMBER}-{NUMBER}\) +ratio to members=1 "
+                               rf"{NUMBER}"]),
+}
+
+
+def test_every_bench_has_a_budget_here():
+    assert sorted(os.path.basename(p) for p in glob.glob(os.path.join(ROOT, "bench", "*.py"))) == sorted(BENCHES)
+
+
+@pytest.mark.parametrize("script", sorted(BENCHES))
+def test_the_bench_runs_on_its_smallest_budget_and_prints_its_figures(script):
+    argv, lines = BENCHES[script]
+    done = subprocess.run([sys.executable, os.path.join("bench", script), *argv], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-600:]
+    for pattern in lines:
+        assert re.search(pattern, done.stdout, flags=re.M), f"{script}: no line like {pattern!r} in\n{done.stdout}"
