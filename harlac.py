@@ -35,9 +35,9 @@ from task import METHODS, SIGMA_RULES
 
 def parse_train_args(argv):
     parser = Parser(prog="harlac.py train", description="Train HARL-AC, DR or Baseline SS4 "
-                                     "(Sec. 3.4-4.2). Every flag defaults to the paper's / the kit's run. Team A learns "
-                                     "with Appendix B's HAPPO settings (config.json: team_a_happo), Team B with them "
-                                     "changed where --wind-happo says (config.json: wind_happo).")
+                    "(Sec. 3.4-4.2). Every flag defaults to the paper's / the kit's run. Team A learns "
+                    "with Appendix B's HAPPO settings (config.json: team_a_happo), Team B with them "
+                    "changed where --wind-happo says (config.json: wind_happo).")
     for f in dataclasses.fields(TrainConfig):
         if f.name == "team_a_happo":  # no flag: Appendix B's settings
             continue
@@ -119,8 +119,8 @@ def train_command(argv):
 def eval_command(argv):
     """`python harlac.py eval RUN_DIR`: Sec. 4.3 evaluation across sea states -> eval.csv."""
     parser = Parser(prog="harlac.py eval", description="Evaluate a trained run (mean actions, "
-                                     "DR wind, no adversary, waves where the wind blows) at each sea state "
-                                     "(Sec. 4.3, Table 2; sigmas of DESIGN 8) and write eval.csv.")
+                    "DR wind, no adversary, waves where the wind blows) at each sea state "
+                    "(Sec. 4.3, Table 2; sigmas of DESIGN 8) and write eval.csv.")
     parser.add_argument("run_dir", nargs="?", help="run folder of `harlac.py train` (its checkpoint.pt)")
     add_eval_flags(parser)
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the evaluation envs (default 0)")
@@ -181,9 +181,9 @@ def reproduce_command(argv):
 def figures_command(argv):
     """`python harlac.py figures`: every figure of the paper and its equations (figures/)."""
     parser = Parser(prog="harlac.py figures", description="Rebuild every figure (Fig. 1-3, "
-                                     "the equation figures, the Sec. 5.1 exposure figure) from the run folders "
-                                     "<method>-seed<k> under --results and from the code; see "
-                                     "figures/make_figures.py for the list.")
+                    "the equation figures, the Sec. 5.1 exposure figure) from the run folders "
+                    "<method>-seed<k> under --results and from the code; see "
+                    "figures/make_figures.py for the list.")
     parser.add_argument("--results", default="results", help="folder of the run folders (default results)")
     parser.add_argument("--out", default="figures", help="where the PNGs go (default figures)")
     parser.add_argument("--sweep", default=None, help="sweep.csv of `harlac.py sweep` for robustness.png "
@@ -205,8 +205,8 @@ def figures_command(argv):
 def play_command(argv):
     """`python harlac.py play RUN_DIR`: watch a trained Team A catch the drone (GIF or GUI)."""
     parser = Parser(prog="harlac.py play", description="Play episodes of a run's trained "
-                                     "Team A (mean actions) at one sea state in the evaluation conditions, and "
-                                     "write an animated GIF rendered headless (TinyRenderer) or open the GUI.")
+                    "Team A (mean actions) at one sea state in the evaluation conditions, and "
+                    "write an animated GIF rendered headless (TinyRenderer) or open the GUI.")
     parser.add_argument("run_dir", help="run folder of `harlac.py train` (its checkpoint.pt)")
     parser.add_argument("--sea-state", type=int, default=4, choices=sorted(SEA_STATE_SIGMA),
                         metavar="S", help="sea state, of 0 4 5 7 8 10 (default 4)")
@@ -253,9 +253,9 @@ def attack_command(argv):
     import adversary  # the winds and defaults that name the flags, without torch (attack.py loads it)
 
     parser = Parser(prog="harlac.py attack", description="Play a run's Team A (mean actions) in "
-                                     "stage 3 at one sigma against the zero, DR, push-away and push-along-velocity "
-                                     "winds, the run's own learned wind and a fresh wind agent trained against it "
-                                     "(attack.py): attack.csv, attack_progress.csv, fresh_wind.pt.")
+                    "stage 3 at one sigma against the zero, DR, push-away and push-along-velocity "
+                    "winds, the run's own learned wind and a fresh wind agent trained against it "
+                    "(attack.py): attack.csv, attack_progress.csv, fresh_wind.pt.")
     parser.add_argument("run_dir", help="run folder of `harlac.py train`")
     parser.add_argument("--checkpoint", default=None, help="checkpoint to attack (default RUN_DIR/checkpoint.pt), "
                         "e.g. a checkpoint_stage3_step<n>.pt")
@@ -306,8 +306,8 @@ def attack_command(argv):
 def sweep_command(argv):
     """`python harlac.py sweep RUN_DIR...`: success over a grid of sigma x V_max -> sweep.csv."""
     parser = Parser(prog="harlac.py sweep", description="Evaluate each run's Team A (mean "
-                                     "actions, DR wind, stage 3, waves on) at every Dryden sigma x wind-speed cap "
-                                     "V_max of a grid (sweep.py) and write sweep.csv.")
+                    "actions, DR wind, stage 3, waves on) at every Dryden sigma x wind-speed cap "
+                    "V_max of a grid (sweep.py) and write sweep.csv.")
     parser.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run folders of `harlac.py train`")
     parser.add_argument("--sigma", type=float, nargs="+", default=list(sweep.SWEEP_SIGMAS),
                         help=f"sigmas in m/s (default {' '.join(map(str, sweep.SWEEP_SIGMAS))})")

@@ -268,12 +268,12 @@ def command(argv):
     from flags import ROUND_UP, Parser, add_eval_flags, count, key_value, show_progress
     from task import METHODS, VARIANTS
     parser = Parser(prog="harlac.py reproduce", description="Train, evaluate, attack and sweep "
-                                     "every method x seed (each job ordinary train / eval / attack / sweep commands, "
-                                     "in worker processes), then write OUT/summary.csv and OUT/sweep.csv: median, "
-                                     "mean and 95% CI over seeds (percentile "
-                                     "bootstrap for the rates, Student t for the stage-transition steps) beside the "
-                                     "paper's numbers. Finished jobs are skipped: rerun it to continue, or run the "
-                                     "jobs elsewhere with --list-jobs.")
+                    "every method x seed (each job ordinary train / eval / attack / sweep commands, "
+                    "in worker processes), then write OUT/summary.csv and OUT/sweep.csv: median, "
+                    "mean and 95% CI over seeds (percentile "
+                    "bootstrap for the rates, Student t for the stage-transition steps) beside the "
+                    "paper's numbers. Finished jobs are skipped: rerun it to continue, or run the "
+                    "jobs elsewhere with --list-jobs.")
     parser.add_argument("--methods", nargs="+", choices=VARIANTS, default=list(VARIANTS),
                         help=f"methods to train: the paper's three ({', '.join(METHODS)}) and the 2 x 2 ablation's "
                              "other cells (harl-ac-fixed-sigma: the learned wind at Table 1's fixed sigma; "
