@@ -10,9 +10,10 @@ rebuilds every figure (``figures/make_figures.py``) and ``play`` renders a train
 Results are never silently replaced: ``eval``, ``sweep`` and ``play`` refuse to write over a
 file of other conditions (other sea states, episodes, grid points, runs, checkpoint; a GIF of
 other flags) without ``--overwrite``, in one line naming ``--out`` (``--gif``) and
-``--overwrite``: each of their files is one measurement of one checkpoint, read whole (``runs.py``
-says why they do not merge). ``attack`` keeps the rows of other winds and checkpoints
-(``attack.py``).
+``--overwrite`` (for committed results, which git tracks, another ``--out`` or a copy of the
+run instead: ``runs.replacing_advice``): each of their files is one measurement of one
+checkpoint, read whole (``runs.py`` says why they do not merge). ``attack`` keeps the rows of
+other winds and checkpoints (``attack.py``).
 """
 
 import argparse
@@ -22,7 +23,8 @@ import sys
 
 import openmp  # noqa: F401  (first of the kit's modules: it must precede torch's import)
 import sweep
-from flags import add_eval_flags, count, fail, key_value, non_negative, show_progress
+from flags import (ROUND_UP, Parser, add_eval_flags, check_run_folder, count, fail, key_value, nearest, non_negative,
+                   show_progress)
 from config import COUNT_FIELDS, HELP, WIND_HAPPO, TrainConfig, default_update_threads
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
 from task import METHODS, SIGMA_RULES
@@ -32,17 +34,19 @@ from task import METHODS, SIGMA_RULES
 # command that needs them, so that --help and a misused flag answer at once.
 
 def parse_train_args(argv):
-    parser = argparse.ArgumentParser(prog="harlac.py train", description="Train HARL-AC, DR or Baseline SS4 "
-                                     "(Sec. 3.4-4.2). Every flag defaults to the paper's / the kit's run.")
+    parser = Parser(prog="harlac.py train", description="Train HARL-AC, DR or Baseline SS4 "
+                    "(Sec. 3.4-4.2). Every flag defaults to the paper's / the kit's run. Team A learns "
+                    "with Appendix B's HAPPO settings (config.json: team_a_happo), Team B with them "
+                    "changed where --wind-happo says (config.json: wind_happo).")
     for f in dataclasses.fields(TrainConfig):
-        if f.name == "happo":
+        if f.name == "team_a_happo":  # no flag: Appendix B's settings
             continue
         flag = "--" + f.name.replace("_", "-")
         if f.name == "wind_happo":  # a dict of HAPPOConfig fields, given as KEY=VALUE pairs
             parser.add_argument(flag, nargs="+", type=key_value, default=None, metavar="KEY=VALUE",
                                 help=HELP[f.name] + f" (default: {' '.join(f'{k}={v}' for k, v in WIND_HAPPO.items())})")
             continue
-        kind = type(f.default)  # every other field but happo has a plain default
+        kind = type(f.default)  # every other field but team_a_happo has a plain default
         kind = count if f.name in COUNT_FIELDS else non_negative if f.name == "seed" else kind
         extra = {"choices": {"method": METHODS, "sigma_rule": SIGMA_RULES}[f.name]} \
             if f.name in ("method", "sigma_rule") else {}
@@ -69,6 +73,7 @@ def parse_train_args(argv):
         import runs
         from config import train_config_from_json
 
+        check_run_folder("train", args.resume, "--resume")
         path = os.path.join(args.resume, "config.json")
         if not os.path.exists(os.path.join(args.resume, "checkpoint.pt")) or not os.path.exists(path):
             parser.error(f"--resume {args.resume}: no config.json and checkpoint.pt there to resume from.")
@@ -113,9 +118,9 @@ def train_command(argv):
 
 def eval_command(argv):
     """`python harlac.py eval RUN_DIR`: Sec. 4.3 evaluation across sea states -> eval.csv."""
-    parser = argparse.ArgumentParser(prog="harlac.py eval", description="Evaluate a trained run (mean actions, "
-                                     "DR wind, no adversary, waves where the wind blows) at each sea state "
-                                     "(Sec. 4.3, Table 2; sigmas of DESIGN 8) and write eval.csv.")
+    parser = Parser(prog="harlac.py eval", description="Evaluate a trained run (mean actions, "
+                    "DR wind, no adversary, waves where the wind blows) at each sea state "
+                    "(Sec. 4.3, Table 2; sigmas of DESIGN 8) and write eval.csv.")
     parser.add_argument("run_dir", nargs="?", help="run folder of `harlac.py train` (its checkpoint.pt)")
     add_eval_flags(parser)
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the evaluation envs (default 0)")
@@ -128,6 +133,10 @@ def eval_command(argv):
                         "episodes or checkpoint (without it, eval refuses; the same conditions are written again)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    if args.policy == "learned":
+        if not args.run_dir:
+            parser.error("RUN_DIR is needed to evaluate a learned policy.")
+        check_run_folder("eval", args.run_dir)
     import evaluation
     import runs
     from exposure import Exposure
@@ -137,8 +146,6 @@ def eval_command(argv):
 
         policy, out = scripted_policy, args.out or args.run_dir or os.path.join("results", "scripted")
     else:
-        if not args.run_dir:
-            parser.error("RUN_DIR is needed to evaluate a learned policy.")
         try:
             policy = runs.load_policy(args.run_dir)
         except (FileNotFoundError, ValueError) as e:
@@ -173,10 +180,10 @@ def reproduce_command(argv):
 
 def figures_command(argv):
     """`python harlac.py figures`: every figure of the paper and its equations (figures/)."""
-    parser = argparse.ArgumentParser(prog="harlac.py figures", description="Rebuild every figure (Fig. 1-3, "
-                                     "the equation figures, the Sec. 5.1 exposure figure) from the run folders "
-                                     "<method>-seed<k> under --results and from the code; see "
-                                     "figures/make_figures.py for the list.")
+    parser = Parser(prog="harlac.py figures", description="Rebuild every figure (Fig. 1-3, "
+                    "the equation figures, the Sec. 5.1 exposure figure) from the run folders "
+                    "<method>-seed<k> under --results and from the code; see "
+                    "figures/make_figures.py for the list.")
     parser.add_argument("--results", default="results", help="folder of the run folders (default results)")
     parser.add_argument("--out", default="figures", help="where the PNGs go (default figures)")
     parser.add_argument("--sweep", default=None, help="sweep.csv of `harlac.py sweep` for robustness.png "
@@ -197,9 +204,9 @@ def figures_command(argv):
 
 def play_command(argv):
     """`python harlac.py play RUN_DIR`: watch a trained Team A catch the drone (GIF or GUI)."""
-    parser = argparse.ArgumentParser(prog="harlac.py play", description="Play episodes of a run's trained "
-                                     "Team A (mean actions) at one sea state in the evaluation conditions, and "
-                                     "write an animated GIF rendered headless (TinyRenderer) or open the GUI.")
+    parser = Parser(prog="harlac.py play", description="Play episodes of a run's trained "
+                    "Team A (mean actions) at one sea state in the evaluation conditions, and "
+                    "write an animated GIF rendered headless (TinyRenderer) or open the GUI.")
     parser.add_argument("run_dir", help="run folder of `harlac.py train` (its checkpoint.pt)")
     parser.add_argument("--sea-state", type=int, default=4, choices=sorted(SEA_STATE_SIGMA),
                         metavar="S", help="sea state, of 0 4 5 7 8 10 (default 4)")
@@ -212,6 +219,7 @@ def play_command(argv):
     parser.add_argument("--overwrite", action="store_true", help="write over a GIF that shows something else "
                         "(without it, play refuses; a GIF of the same run and flags is written again)")
     args = parser.parse_args(argv)
+    check_run_folder("play", args.run_dir)
     import replay
     import runs
 
@@ -244,10 +252,10 @@ def attack_command(argv):
     """`python harlac.py attack RUN_DIR`: how far each wind lowers a frozen Team A -> attack.csv."""
     import adversary  # the winds and defaults that name the flags, without torch (attack.py loads it)
 
-    parser = argparse.ArgumentParser(prog="harlac.py attack", description="Play a run's Team A (mean actions) in "
-                                     "stage 3 at one sigma against the zero, DR, push-away and push-along-velocity "
-                                     "winds, the run's own learned wind and a fresh wind agent trained against it "
-                                     "(attack.py): attack.csv, attack_progress.csv, fresh_wind.pt.")
+    parser = Parser(prog="harlac.py attack", description="Play a run's Team A (mean actions) in "
+                    "stage 3 at one sigma against the zero, DR, push-away and push-along-velocity "
+                    "winds, the run's own learned wind and a fresh wind agent trained against it "
+                    "(attack.py): attack.csv, attack_progress.csv, fresh_wind.pt.")
     parser.add_argument("run_dir", help="run folder of `harlac.py train`")
     parser.add_argument("--checkpoint", default=None, help="checkpoint to attack (default RUN_DIR/checkpoint.pt), "
                         "e.g. a checkpoint_stage3_step<n>.pt")
@@ -255,7 +263,7 @@ def attack_command(argv):
                         help=f"env steps to train the fresh wind (default {adversary.FRESH_STEPS:,})")
     parser.add_argument("--sigma", type=float, default=None, help="Dryden sigma (default: the checkpoint's)")
     parser.add_argument("--episodes", type=count, default=adversary.ATTACK_EPISODES,
-                        help=f"episodes per wind (default {adversary.ATTACK_EPISODES})")
+                        help=f"episodes per wind (default {adversary.ATTACK_EPISODES}); {ROUND_UP}")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the envs and the fresh wind (default 0)")
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
     parser.add_argument("--winds", nargs="+", choices=adversary.WINDS, default=None, metavar="W",
@@ -274,6 +282,7 @@ def attack_command(argv):
         parser.error(f"argument --sigma: must be >= 0, got {args.sigma}")
     if args.snapshots and args.checkpoint:
         parser.error("argument --snapshots: not allowed with --checkpoint (it attacks every snapshot)")
+    check_run_folder("attack", args.run_dir)
     common = dict(steps=args.steps, sigma=args.sigma, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs,
                   out=args.out, progress=show_progress(args), decision_steps=args.decision_steps,
                   fresh_wind=args.fresh_wind)
@@ -296,16 +305,16 @@ def attack_command(argv):
 
 def sweep_command(argv):
     """`python harlac.py sweep RUN_DIR...`: success over a grid of sigma x V_max -> sweep.csv."""
-    parser = argparse.ArgumentParser(prog="harlac.py sweep", description="Evaluate each run's Team A (mean "
-                                     "actions, DR wind, stage 3, waves on) at every Dryden sigma x wind-speed cap "
-                                     "V_max of a grid (sweep.py) and write sweep.csv.")
+    parser = Parser(prog="harlac.py sweep", description="Evaluate each run's Team A (mean "
+                    "actions, DR wind, stage 3, waves on) at every Dryden sigma x wind-speed cap "
+                    "V_max of a grid (sweep.py) and write sweep.csv.")
     parser.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run folders of `harlac.py train`")
     parser.add_argument("--sigma", type=float, nargs="+", default=list(sweep.SWEEP_SIGMAS),
                         help=f"sigmas in m/s (default {' '.join(map(str, sweep.SWEEP_SIGMAS))})")
     parser.add_argument("--v-max", type=float, nargs="+", default=list(sweep.SWEEP_V_MAX),
                         help=f"wind-speed caps in m/s (default {' '.join(map(str, sweep.SWEEP_V_MAX))})")
     parser.add_argument("--episodes", type=count, default=sweep.SWEEP_EPISODES,
-                        help=f"episodes per grid point (default {sweep.SWEEP_EPISODES})")
+                        help=f"episodes per grid point (default {sweep.SWEEP_EPISODES}); {ROUND_UP}")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the evaluation envs (default 0)")
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
     parser.add_argument("--out", default=os.path.join("results", "sweep.csv"),
@@ -316,6 +325,8 @@ def sweep_command(argv):
     args = parser.parse_args(argv)
     if min(args.sigma) < 0 or min(args.v_max) <= 0:
         parser.error("argument --sigma / --v-max: sigmas must be >= 0 and caps > 0")
+    for run in args.run_dirs:
+        check_run_folder("sweep", run)
     try:
         if not args.overwrite:
             sweep.refuse_replacing(args.out, args.run_dirs, args.sigma, args.v_max, args.episodes, args.num_envs)
@@ -334,7 +345,12 @@ COMMANDS = {"train": train_command, "eval": eval_command, "reproduce": reproduce
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
+    if argv and argv[0] not in COMMANDS and argv[0] not in ("-h", "--help"):
+        near = nearest(argv[0], list(COMMANDS))
+        print(f"harlac.py: unknown command {argv[0]!r}" + (f"; did you mean {near!r}?" if near else "")
+              + f" (the commands: {', '.join(COMMANDS)}; `python harlac.py --help`)", file=sys.stderr)
+        return 2
+    if not argv or argv[0] in ("-h", "--help"):
         print(__doc__.strip().splitlines()[0])
         print("\nusage: python harlac.py train [--help] [flags]   train a run (see `train --help`)")
         print("       python harlac.py eval RUN_DIR [--help]      evaluate it across sea states")
@@ -343,9 +359,6 @@ def main(argv=None):
         print("       python harlac.py sweep RUN_DIR... [--help]  success over a grid of sigma x V_max")
         print("       python harlac.py figures [--help]           rebuild every figure from results/")
         print("       python harlac.py play RUN_DIR [--help]      watch a trained policy (GIF or GUI)")
-        if argv and argv[0] not in ("-h", "--help"):
-            print(f"\nunknown command {argv[0]!r}", file=sys.stderr)
-            return 2
         return 0
     try:
         result = COMMANDS[argv[0]](argv[1:])
