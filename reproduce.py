@@ -344,6 +344,8 @@ def command(argv):
     if args.summarize_only:
         import summary
 
+        if not os.path.isdir(args.out):
+            parser.error(f"--out {args.out}: no such folder of run folders to summarise")
         rows = write_summary(args.out, args.methods, args.seeds, args.sea_states, args.total_steps,
                                        args.episodes, job)
         print(summary.summary_markdown(rows) if args.markdown else summary.format_summary(rows))

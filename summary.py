@@ -235,6 +235,9 @@ def summarize(out, methods, seeds, sea_states, total_steps=None, episodes=1, att
         runs, left_out = complete_runs(out, m, seeds, sea_states, total_steps, episodes)
         for run, why in left_out:
             print(f"left out of the summary: {run}: {why}", file=sys.stderr)
+        if not runs:  # a method without one finished run has no row (not a row of n = 0)
+            print(f"left out of the summary: {m}: no finished run in {out}", file=sys.stderr)
+            continue
         evals = [read_csv(os.path.join(r, "eval.csv")) for r in runs]
         for s in sea_states:
             for metric in METRICS:

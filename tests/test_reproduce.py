@@ -574,3 +574,14 @@ def test_an_ablation_cell_trains_its_method_under_the_other_sigma_rule_in_a_fold
         with pytest.raises(ValueError, match=f"sigma_rule differ.*--sigma-rule {rule}"):
             reproduce.job_commands(str(tmp_path), cell, 1, 512, 4, [0], 4)
     assert "--sigma-rule" not in reproduce.job_commands(str(tmp_path), "dr", 0, 512, 4, [0], 4)[0]
+
+
+def test_a_method_without_a_finished_run_has_no_summary_rows(tmp_path, capsys):
+    """summary.csv holds only the methods with a finished run: an ablation cell whose runs are
+    still training adds no rows of n = 0 to the committed summary."""
+    rows = summary.summarize("results", ["dr", "harl-ac-fixed-sigma"], 5, [0, 4, 5, 7, 8, 10])
+    assert {r["method"] for r in rows} == {"dr"} and all(r["n"] == 5 for r in rows if r["kind"] == "eval")
+    assert "harl-ac-fixed-sigma: no finished run in results" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:
+        harlac.reproduce_command(["--summarize-only", "--out", str(tmp_path / "none")])
+    assert stop.value.code == 2 and "--out " + str(tmp_path / "none") + ": no such folder" in capsys.readouterr().err
