@@ -7,18 +7,40 @@ libraries read: per-agent dicts, Gymnasium ``Box`` spaces, an episode that ends 
 until ``reset``. The agents are Team A's ``drone`` and ``arm`` and, for HARL-AC, Team B's
 ``wind``; the DR and Baseline SS4 winds (Sec. 4.1, 5.2) are stochastic, with no agent.
 
+The wind agent holds each action for ``wind_decision_steps`` control steps (``decisions.py``);
+only its action at a decision step has an effect. ``wind_acts`` says how a library sees that:
+"every_step" (the default, PettingZoo's usual agent that acts at every step: between
+decisions its action is ignored, ``infos[agent]["wind_decides"]`` tells which steps count, and
+its reward is each step's r_B) or "decisions" (the wind is in ``agents``, and its observation,
+reward and info in ``step``'s dicts, only when its next action counts, and at an episode's
+end; its reward is r_B summed over the steps since its last decision, the semi-MDP Team B
+learns in the kit). In both, ``terminations`` and ``truncations`` name every agent at every
+step, the episode's one end; PettingZoo's ``parallel_api_test`` takes an agent that leaves
+``agents`` for a dead one, so it passes "every_step" only.
+
+``infos[agent]`` holds numbers only, at ``reset`` and every ``step``, so that a library can
+stack them (TorchRL takes its info spec from ``reset``): ``success``, ``crash``, ``timeout``,
+``nonfinite`` (bool, the outcome of the step; all False while the episode runs),
+``crash_cause`` (int, ``CRASH_CAUSES[k]``: 0 none, 1 bounds, 2 deck, 3 arm, 4 flip),
+``wind_decides`` (bool, HARL-AC: the wind's next action counts) and ``team_state`` (the
+agent's team's critic input, ``team_state``). ``outcome(info)`` names the outcome;
+``reward_terms(agent)`` gives the weighted reward terms of the agent's last reward (Table 4;
+they sum to it), kept out of the infos, where they would halve TorchRL's frames per second.
+
 An action outside its box is clipped to [-1, 1], as ``CatchEnv`` does (DESIGN 12): RL
 libraries send Gaussian draws. An action of the wrong shape, a non-finite one, an unknown
-agent and ``step`` after the episode ended are one-line errors.
+agent and ``step`` after the episode ended are one-line errors; the action of a known agent
+that does not act now is ignored (TorchRL sends every agent's).
 
 | paper (Sec. 3.1, App. D)            | here                                   | size |
 |-------------------------------------|----------------------------------------|------|
 | Team A: drone, arm                  | agents ``drone``, ``arm``; reward r_A  | obs 23 / 37, actions 4 / 6 |
 | Team B: wind (HARL-AC only)         | agent ``wind``; reward r_B             | obs 19, actions 3 |
 | named observation / action fields   | ``OBS_SLICES[agent]``, ``ACT_SLICES[agent]`` | slices |
-| Team A critic input (drone ++ arm)  | ``state()``, ``state_space``           | 60 |
+| Team A critic input (drone ++ arm ++ clock) | ``state()``, ``team_state("A")``, ``state_space`` | 62 |
+| Team B critic input (wind ++ clock) | ``team_state("B")``                    | 21 |
 | success, crash / 250-step time-out  | ``terminations`` / ``truncations``     | - |
-| weighted reward terms (Table 4)     | ``infos[agent]["reward_terms"]`` (the agent's team's) | - |
+| weighted reward terms (Table 4)     | ``reward_terms(agent)`` (the agent's team's) | - |
 """
 
 import numbers
@@ -31,7 +53,7 @@ from pettingzoo import ParallelEnv
 
 import catch_env as ce
 import replay
-from config import BASELINE_SIGMA, BASELINE_STAGE, TrainConfig, critic_obs
+from config import BASELINE_SIGMA, BASELINE_STAGE, TrainConfig, critic_dims, critic_obs
 from constants import CONTROL_DT_S
 from curriculum import NUM_STAGES
 from rewards import TEAM_A_TERMS, TEAM_B_TERMS
@@ -41,7 +63,9 @@ ACT_SLICES = {"drone": ce.DRONE_ACT, "arm": ce.ARM_ACT, "wind": ce.WIND_ACT}
 OBS_DIMS = {"drone": ce.DRONE_OBS_DIM, "arm": ce.ARM_OBS_DIM, "wind": ce.WIND_OBS_DIM}
 TEAM = {"drone": "A", "arm": "A", "wind": "B"}
 TEAM_TERMS = {"A": TEAM_A_TERMS, "B": TEAM_B_TERMS}
-OUTCOMES = ("success", "crash", "timeout", "nonfinite")  # info["outcome"]; None while the episode runs
+OUTCOMES = ("success", "crash", "timeout", "nonfinite")  # bool infos; ``outcome(info)`` names the True one
+CRASH_CAUSES = ce.CRASH_CAUSES  # infos[agent]["crash_cause"] indexes it
+WIND_ACTS = ("every_step", "decisions")
 RENDER_MODES = ("human", "rgb_array")
 # Implementation detail: observations, states and spaces are float32, the dtype the MARL
 # libraries' networks take; CatchEnv computes in float64 and each value is cast once.
@@ -53,6 +77,12 @@ def parallel_env(**kwargs):
     return CatchParallelEnv(**kwargs)
 
 
+def outcome(info):
+    """The outcome an info dict reports, one of ``OUTCOMES``, or None while the episode runs.
+    Reads this env's infos and a library's record of them (numbers: 1.0 for True)."""
+    return next((k for k in OUTCOMES if info[k]), None)
+
+
 class CatchParallelEnv(ParallelEnv):
     """One scene of the catch task behind PettingZoo's Parallel API (module docstring)."""
 
@@ -60,15 +90,18 @@ class CatchParallelEnv(ParallelEnv):
                 "render_fps": round(1.0 / CONTROL_DT_S), "is_parallelizable": True}
 
     def __init__(self, method="harl-ac", stage=NUM_STAGES - 1, sigma=None,
-                 wind_decision_steps=TrainConfig.wind_decision_steps, render_mode=None):
+                 wind_decision_steps=TrainConfig.wind_decision_steps, wind_acts="every_step", render_mode=None):
         """``method``: harl-ac (the wind is an agent), dr or baseline-ss4 (a stochastic wind);
         ``stage``: the curriculum stage of Table 1 (default 3, the full task); ``sigma``: the
         Dryden intensity (default the stage's, Table 1; baseline-ss4 plays stage 3 at sigma 4
         only); ``wind_decision_steps``: how often the wind agent acts (harl-ac; default the
-        training runs' 25); ``render_mode``: None, "rgb_array" (PyBullet's TinyRenderer, as
-        ``play`` draws) or "human" (PyBullet's window at real time)."""
+        training runs' 25); ``wind_acts``: "every_step" or "decisions", when the wind agent is
+        asked for an action (module docstring); ``render_mode``: None, "rgb_array" (PyBullet's
+        TinyRenderer, as ``play`` draws) or "human" (PyBullet's window at real time)."""
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be None or one of {RENDER_MODES}; got {render_mode!r}.")
+        if wind_acts not in WIND_ACTS:
+            raise ValueError(f"wind_acts must be one of {WIND_ACTS}; got {wind_acts!r}.")
         if sigma is not None and not (isinstance(sigma, numbers.Real) and np.isfinite(sigma) and sigma >= 0):
             raise ValueError(f"sigma must be a finite Dryden intensity >= 0 (m/s) or None; got {sigma!r}.")
         if method == "baseline-ss4":
@@ -79,13 +112,19 @@ class CatchParallelEnv(ParallelEnv):
         self._env = ce.CatchEnv(1, stage=stage, method=method, seed=None, sigma=sigma, gui=render_mode == "human",
                                 wind_decision_steps=wind_decision_steps)
         self.method, self.stage, self.sigma, self.render_mode = method, stage, self._env.sigma, render_mode
+        self.wind_acts = wind_acts
         self.possible_agents = ["drone", "arm"] + (["wind"] if method == "harl-ac" else [])
         self.agents = []
         self.observation_spaces = {a: spaces.Box(-np.inf, np.inf, (OBS_DIMS[a],), DTYPE) for a in self.possible_agents}
         self.action_spaces = {a: spaces.Box(-1.0, 1.0, (ce.ACT_DIMS[a],), DTYPE) for a in self.possible_agents}
-        self.state_space = spaces.Box(-np.inf, np.inf, (ce.DRONE_OBS_DIM + ce.ARM_OBS_DIM,), DTYPE)
-        self._obs = None  # the batched obs the agents see now (an ended episode's last)
+        dims = critic_dims(critic_sees_clock=True)
+        self.team_state_spaces = {k: spaces.Box(-np.inf, np.inf, (dims[k],), DTYPE)
+                                  for k in sorted({TEAM[a] for a in self.possible_agents})}
+        self.state_space = self.team_state_spaces["A"]
+        self._obs = self._clock = None  # the batched obs the agents see now (an ended episode's last), its clock
         self._next_obs = None  # the first obs of the episode CatchEnv began when one ended
+        self._held = None  # the wind's reward and terms summed since it last reported
+        self._terms = {}  # agent -> the weighted reward terms of its last reward
         self._marker = None if render_mode is None else replay.decorate(self._env)
 
     # ----------------------------------------------------------------- spaces
@@ -113,35 +152,59 @@ class CatchParallelEnv(ParallelEnv):
             self._obs = self._next_obs  # CatchEnv began this episode when the last one ended
         else:
             self._obs = self._env.reset()
-        self._next_obs = None
-        self.agents = list(self.possible_agents)
+        self._clock, self._next_obs = self._env.episode_clock(), None
+        self.agents = self._acting()
+        self._held = dict.fromkeys(("reward", *TEAM_TERMS["B"]), 0.0)
         self._show()
-        return self._observations(), {a: {} for a in self.agents}
+        self._terms = {}
+        return self._observations(), self._infos(self.agents, dict.fromkeys(OUTCOMES, False) | {"crash_cause": 0})
 
     def step(self, actions):
         """One control step (0.02 s) of every live agent's action; returns observations,
-        rewards, terminations, truncations and infos for the agents that acted. When the
-        episode ends, every agent is done and leaves ``agents`` until ``reset``."""
+        rewards, terminations, truncations and infos (module docstring: which agents they
+        name). When the episode ends, every agent is done and leaves ``agents`` until ``reset``."""
         if not self.agents:
             raise RuntimeError("step() with no live agent: call reset() first (an ended episode ends every agent).")
         obs, rewards, terminated, truncated, info = self._env.step(self._batched(actions))
-        live = self.agents
-        if terminated[0] or truncated[0]:  # CatchEnv has already begun the next episode
-            self._obs, self._next_obs, self.agents = info["final_obs"], obs, []
+        ended = bool(terminated[0] or truncated[0])
+        if ended:  # CatchEnv has already begun the next episode
+            self._obs, self._clock, self._next_obs = info["final_obs"], info["final_clock"], obs
         else:
-            self._obs = obs
-        outcome = next((k for k in OUTCOMES if info[k][0]), None)
-        cause = ce.CRASH_CAUSES[info["crash_cause"][0]]
+            self._obs, self._clock = obs, self._env.episode_clock()
         terms = {team: {k: float(info["reward_terms"][k][0]) for k in names} for team, names in TEAM_TERMS.items()}
+        reward = {"A": float(rewards["A"][0]), "B": float(rewards["B"][0])}
+        self.agents = [] if ended else self._acting()
+        told = self.agents if not ended else self.possible_agents
+        if "wind" in self.possible_agents:  # the wind's reward and terms since it last reported (module docstring)
+            self._held = {k: v + {"reward": reward["B"], **terms["B"]}[k] for k, v in self._held.items()}
+            if "wind" in told:
+                reward["B"], terms["B"] = self._held["reward"], {k: self._held[k] for k in TEAM_TERMS["B"]}
+                self._held = dict.fromkeys(self._held, 0.0)
+        flags = {k: bool(info[k][0]) for k in OUTCOMES} | {"crash_cause": int(info["crash_cause"][0])}
+        self._terms.update({a: terms[TEAM[a]] for a in told})
         self._show()
-        return (self._observations(live), {a: float(rewards[TEAM[a]][0]) for a in live},
-                {a: bool(terminated[0]) for a in live}, {a: bool(truncated[0]) for a in live},
-                {a: {"outcome": outcome, "crash_cause": cause, "reward_terms": terms[TEAM[a]]} for a in live})
+        return (self._observations(told), {a: reward[TEAM[a]] for a in told},
+                {a: bool(terminated[0]) for a in self.possible_agents},
+                {a: bool(truncated[0]) for a in self.possible_agents}, self._infos(told, flags))
 
     def state(self):
-        """The global state a centralised critic reads: Team A's critic input, drone ++ arm
-        observations (60-D, Sec. 3.1), of the current (or just ended) step."""
-        return critic_obs(self._current("state"))["A"][0].astype(DTYPE)
+        """The global state a centralised critic reads: Team A's critic input, ``team_state("A")``."""
+        return self.team_state("A")
+
+    def team_state(self, team):
+        """Team ``team``'s ("A" or "B") critic input of the current (or just ended) step, as the
+        kit's critics read it (``config.critic_obs`` with ``CatchEnv.episode_clock``): Team A's
+        drone ++ arm observations ++ the clock (62-D), Team B's wind observation ++ the clock
+        (21-D; a population of wind agents also reads its member, ``config.with_member``)."""
+        if team not in self.team_state_spaces:
+            raise KeyError(f"unknown team {team!r}; the teams of this {self.method} env are "
+                           f"{', '.join(self.team_state_spaces)}.")
+        return critic_obs(self._current("state"), self._clock)[team][0].astype(DTYPE)
+
+    def reward_terms(self, agent):
+        """The weighted reward terms (Table 4, its team's) of the last reward ``agent`` got, by
+        name; they sum to that reward. Empty before its first reward of the episode."""
+        return dict(self._terms.get(self._known(agent), {}))
 
     def render(self):
         """An RGB frame (H, W, 3) uint8 with render_mode="rgb_array"; with "human" the
@@ -157,6 +220,13 @@ class CatchParallelEnv(ParallelEnv):
         self._env.close()
 
     # ----------------------------------------------------------------- translation
+    def _acting(self):
+        """The agents asked for an action at the next step: all, or (``wind_acts="decisions"``)
+        the wind only where its action counts."""
+        if self.wind_acts == "decisions" and "wind" in self.possible_agents and not self._env.wind.decides()[0]:
+            return ["drone", "arm"]
+        return list(self.possible_agents)
+
     def _current(self, caller):
         if self._obs is None:
             raise RuntimeError(f"{caller}() before reset(): call reset() first.")
@@ -165,16 +235,24 @@ class CatchParallelEnv(ParallelEnv):
     def _observations(self, agents=None):
         return {a: self._obs[a][0].astype(DTYPE) for a in (self.agents if agents is None else agents)}
 
+    def _infos(self, agents, flags):
+        """The numeric info of each of ``agents``: the step's outcome flags, the wind's decision
+        flag and its team's state (module docstring)."""
+        wind = {"wind_decides": bool(self._env.wind.decides()[0])} if "wind" in self.possible_agents else {}
+        states = {k: self.team_state(k) for k in self.team_state_spaces}
+        return {a: {**flags, **wind, "team_state": states[TEAM[a]]} for a in agents}
+
     def _show(self):
         if self.render_mode == "human":
             self.render()
             time.sleep(CONTROL_DT_S)
 
     def _batched(self, actions):
-        """The live agents' actions as CatchEnv's (1, d) arrays, after the checks; CatchEnv clips."""
+        """The acting agents' actions as CatchEnv's (1, d) arrays, after the checks; CatchEnv
+        clips, and holds the wind's action where it does not decide (zeros stand in)."""
         for agent in actions:
             self._known(agent)
-        batch = {}
+        batch = {a: np.zeros((1, ce.ACT_DIMS[a])) for a in self.possible_agents}
         for agent in self.agents:
             if agent not in actions:
                 raise KeyError(f"actions has no {agent!r} entry: every live agent acts at each step "

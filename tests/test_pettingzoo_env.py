@@ -50,7 +50,7 @@ def play_episode(env, seed, rng):
         obs, rew, _, _, infos = env.step({a: actions[a][0] for a in env.agents})
         trace.append(obs)
         rewards.append(rew)
-    return trace, rewards, infos["drone"]["outcome"]
+    return trace, rewards, pz.outcome(infos["drone"])
 
 
 # ---------------------------------------------------------------- PettingZoo's own tests
@@ -62,6 +62,13 @@ def test_pettingzoos_api_and_seed_tests_pass(method):
     finally:
         env.close()
     parallel_seed_test(functools.partial(pz.parallel_env, method=method))
+
+
+def test_a_wind_that_acts_at_its_decisions_passes_the_seed_test_and_not_the_api_test(make):
+    """The API test takes an agent that leaves ``agents`` for a dead one (the module docstring)."""
+    parallel_seed_test(functools.partial(pz.parallel_env, wind_acts="decisions"))
+    with pytest.raises(AssertionError, match="wind"):
+        parallel_api_test(make(wind_acts="decisions"), num_cycles=30)
 
 
 def test_agents_spaces_and_state_are_the_papers_with_named_slices(make):
@@ -81,45 +88,147 @@ def test_agents_spaces_and_state_are_the_papers_with_named_slices(make):
     assert np.array_equal(arm[pz.OBS_SLICES["arm"]["drone_pos"]], drone[pz.OBS_SLICES["drone"]["pos"]])
     assert np.array_equal(wind[pz.OBS_SLICES["wind"]["ee_pos"]], drone[pz.OBS_SLICES["drone"]["ee_pos"]])
     assert pz.ACT_SLICES["drone"] == {"thrust": slice(0, 1), "body_rates": slice(1, 4)}
+    start = [0.0, 0.0]  # the episode clock: no step taken, no hold
     state = env.state()
-    assert env.state_space.shape == state.shape == (60,) and np.array_equal(state, np.concatenate([drone, arm]))
+    assert env.state_space.shape == state.shape == (62,) and np.array_equal(state, np.concatenate([drone, arm, start]))
+    assert np.array_equal(env.team_state("A"), state) and np.array_equal(infos["arm"]["team_state"], state)
+    assert env.team_state_spaces["B"].shape == (21,) and np.array_equal(env.team_state("B"), np.append(wind, start))
+    assert np.array_equal(infos["wind"]["team_state"], env.team_state("B"))
+    assert list(make(method="dr").team_state_spaces) == ["A"]
+
+
+def test_infos_are_numbers_with_the_same_keys_at_reset_and_every_step(make):
+    env = make()
+    _, first = env.reset(seed=4)
+    keys = {a: set(v) for a, v in first.items()}
+    assert keys["drone"] == {*pz.OUTCOMES, "crash_cause", "wind_decides", "team_state"} == keys["wind"]
+    assert not any(first["drone"][k] for k in (*pz.OUTCOMES, "crash_cause")) and first["drone"]["wind_decides"]
+    seen = [first]
+    while env.agents:
+        seen.append(env.step({a: env.action_space(a).high for a in env.agents})[4])  # full thrust, spin: a crash
+    for infos in seen:
+        for agent, info in infos.items():
+            assert set(info) == keys[agent]
+            assert all(isinstance(info[k], bool) for k in (*pz.OUTCOMES, "wind_decides"))
+            assert type(info["crash_cause"]) is int and info["team_state"].dtype == np.float32
+    last = seen[-1]["wind"]
+    assert pz.outcome(last) == "crash" and pz.CRASH_CAUSES[last["crash_cause"]] != "none"
+    assert pz.outcome(seen[-2]["wind"]) is None and seen[-2]["wind"]["crash_cause"] == 0
+    assert set(make(method="dr").reset(seed=0)[1]["drone"]) == {*pz.OUTCOMES, "crash_cause", "team_state"}
 
 
 # ---------------------------------------------------------------- one copy of the rules
-@pytest.mark.parametrize("method, kwargs, seed", [("harl-ac", {}, 5), ("dr", {"sigma": 4.0}, 6)])
+@pytest.mark.parametrize("method, kwargs, seed", [("harl-ac", {}, 5), ("harl-ac", {"wind_acts": "decisions"}, 5),
+                                                  ("dr", {"sigma": 4.0}, 6)])
 def test_the_same_actions_give_catch_envs_observations_rewards_and_outcomes(make, method, kwargs, seed):
     """CatchEnv(num_envs=1) and the ParallelEnv, the same seed and actions over episodes that
     succeed, crash and time out (the ParallelEnv reset without a seed after each, CatchEnv
-    resetting itself)."""
-    ref = ce.CatchEnv(1, stage=3, method=method, seed=seed, wind_decision_steps=25, **kwargs)
+    resetting itself). A wind that acts at its decisions is asked at CatchEnv's decision
+    steps alone, and gets r_B summed over the steps since it last acted."""
+    ref = ce.CatchEnv(1, stage=3, method=method, seed=seed, wind_decision_steps=25,
+                      sigma=kwargs.get("sigma"))
     env = make(method=method, stage=3, **kwargs)
     rng = np.random.default_rng(seed)
     try:
         ref.rng = np.random.default_rng(seed)  # as reset(seed=seed) does: the next episode is the seed's first
         ref_obs = ref.reset()
         obs, _ = env.reset(seed=seed)
-        outcomes = []
+        outcomes, held = [], 0.0
         for _ in range(800):
-            assert all(np.array_equal(obs[a], ref_obs[a][0].astype(np.float32)) for a in env.agents)
+            assert all(np.array_equal(obs[a], ref_obs[a][0].astype(np.float32)) for a in obs)
+            deciding = method == "harl-ac" and ref.wind.decides()[0]
+            assert set(env.agents) == set(env.possible_agents) - ({"wind"} if "wind_acts" in kwargs and not deciding
+                                                                   else set())
             actions = noisy_scripted(ref_obs, rng)
             ref_obs, ref_rew, ref_term, ref_trunc, info = ref.step(actions)
             obs, rew, term, trunc, infos = env.step({a: actions[a][0] for a in env.agents})
+            held += ref_rew["B"][0]
             ended = ref_obs if not (ref_term[0] or ref_trunc[0]) else info["final_obs"]
             assert all(np.array_equal(obs[a], ended[a][0].astype(np.float32)) for a in obs)
+            assert set(term) == set(trunc) == set(env.possible_agents)
             for a in obs:
-                assert rew[a] == ref_rew[pz.TEAM[a]][0]
-                assert math.isclose(sum(infos[a]["reward_terms"].values()), rew[a], abs_tol=1e-9)
-                assert (term[a], trunc[a]) == (ref_term[0], ref_trunc[0])
-            outcome = next((k for k in pz.OUTCOMES if info[k][0]), None)
-            assert infos["drone"]["outcome"] == outcome and infos["drone"]["crash_cause"] == \
-                ce.CRASH_CAUSES[info["crash_cause"][0]]
+                assert rew[a] == (ref_rew["A"][0] if pz.TEAM[a] == "A" else pytest.approx(held, abs=1e-9))
+                assert math.isclose(sum(env.reward_terms(a).values()), rew[a], abs_tol=1e-9)
+                assert infos[a]["crash_cause"] == info["crash_cause"][0]
+                assert all(infos[a][k] == info[k][0] for k in pz.OUTCOMES)
+            assert all((term[a], trunc[a]) == (ref_term[0], ref_trunc[0]) for a in term)
+            if "wind" in obs:
+                held = 0.0
+            outcome = pz.outcome(infos["drone"])
             if outcome:
                 outcomes.append(outcome)
-                assert env.agents == []
+                assert env.agents == [] and set(obs) == set(env.possible_agents)
                 obs, _ = env.reset()
         assert set(outcomes) == {"success", "crash", "timeout"}, outcomes
     finally:
         ref.close()
+
+
+def test_a_wind_action_between_decisions_is_not_asked_for_and_changes_nothing(make):
+    """Stage 3, the wind deciding every 25 steps: between decisions an env that acts at its
+    decisions leaves the wind out of ``agents`` and ignores a wind action sent all the same,
+    and an env that asks every step flags those steps ``wind_decides`` False and ignores its
+    action there; the same wind actions at the decisions give the same episode. A different
+    action at a decision changes it."""
+    rng = np.random.default_rng(0)
+    steps = 60
+    team_a = [{"drone": rng.uniform(-0.2, 0.2, 4), "arm": rng.uniform(-1, 1, 6)} for _ in range(steps)]
+    decisions = rng.uniform(-1, 1, (steps, 3))  # the wind's action at t where t is a decision
+
+    def play(wind_acts, between, decisions=decisions):
+        env = make(wind_acts=wind_acts)
+        _, infos = env.reset(seed=7)
+        trace, asked = [], []
+        for t in range(steps):
+            asked.append("wind" in env.agents)
+            wind = decisions[t] if infos["drone"]["wind_decides"] else between(t)
+            obs, rew, _, _, infos = env.step({**team_a[t], "wind": wind})
+            trace.append((obs["drone"], rew["drone"]))
+        return trace, asked
+
+    base, asked = play("decisions", lambda t: np.zeros(3))
+    assert asked == [t % 25 == 0 for t in range(steps)]
+    for wind_acts, between in (("decisions", lambda t: rng.uniform(-1, 1, 3)), ("every_step", lambda t: -decisions[t])):
+        trace, asked = play(wind_acts, between)
+        assert all(asked) == (wind_acts == "every_step")
+        assert all(np.array_equal(a[0], b[0]) and a[1] == b[1] for a, b in zip(base, trace))
+    other = decisions.copy()
+    other[25] = -other[25]  # the second decision
+    changed, _ = play("decisions", lambda t: np.zeros(3), other)
+    assert all(np.array_equal(a[0], b[0]) for a, b in zip(base[:25], changed[:25]))
+    assert not np.array_equal(changed[-1][0], base[-1][0])
+
+
+def test_the_team_states_are_what_the_trainer_feeds_its_critics():
+    """A Trainer's rollout (one env, stage 3, Team B a single wind agent) played again through
+    the ParallelEnv: before each step, ``team_state`` and the infos' ``team_state`` are the
+    critic inputs the Trainer stacked for that step, over an episode's end."""
+    from config import TrainConfig
+    from train import Trainer
+
+    cfg = TrainConfig(num_envs=1, rollout_steps=160, wind_happo={"members": 1}, out="unused")
+    trainer = Trainer(cfg)
+    trainer.stage, trainer.sigma = 3, 7.0
+    trainer.env.set_stage(3, 7.0)
+    trainer.env.rng = np.random.default_rng(9)
+    try:
+        batch, outcomes, _ = trainer.rollout(trainer.env.reset())
+    finally:
+        trainer.env.close()
+    assert outcomes, "no episode ended in the rollout"
+    env = pz.parallel_env(stage=3, sigma=7.0, wind_acts="decisions")
+    try:
+        _, infos = env.reset(seed=9)
+        for t in range(cfg.rollout_steps):
+            if not env.agents:
+                _, infos = env.reset()
+            for team in ("A", "B"):
+                want = batch["critic_obs"][team][t, 0].astype(np.float32)
+                assert np.array_equal(env.team_state(team), want), (t, team)
+                assert all(np.array_equal(infos[a]["team_state"], want) for a in infos if pz.TEAM[a] == team)
+            _, _, _, _, infos = env.step({a: batch["act"][a][t, 0] for a in env.agents})
+    finally:
+        env.close()
 
 
 def test_a_seed_gives_the_same_episode_and_no_seed_continues(make):
@@ -142,8 +251,9 @@ def test_an_ended_episode_ends_every_agent_until_reset(make):
         obs, _, term, trunc, infos = env.step({a: env.action_space(a).high for a in env.agents})  # full thrust, spin
         steps += 1
     assert term == {"drone": True, "arm": True} and trunc == {"drone": False, "arm": False}
-    assert infos["drone"]["outcome"] == "crash" and steps < 250
-    assert np.array_equal(env.state(), np.concatenate([obs["drone"], obs["arm"]]))  # the last step's state
+    assert pz.outcome(infos["drone"]) == "crash" and steps < 250
+    assert np.array_equal(env.state()[:60], np.concatenate([obs["drone"], obs["arm"]]))  # the last step's state
+    assert np.allclose(env.state()[60:], [steps / 250, 0.0])
     with pytest.raises(RuntimeError, match="reset"):
         env.step({"drone": np.zeros(4), "arm": np.zeros(6)})
     obs, _ = env.reset()
@@ -164,7 +274,7 @@ def test_the_time_out_is_a_truncation(make):
         obs, _, term, trunc, infos = env.step({"drone": np.zeros(4), "arm": np.zeros(6)})  # hover, arm upright
         steps += 1
     assert steps == 250 and trunc == {"drone": True, "arm": True} and term == {"drone": False, "arm": False}
-    assert infos["arm"]["outcome"] == "timeout"
+    assert pz.outcome(infos["arm"]) == "timeout"
 
 
 # ---------------------------------------------------------------- bad input
@@ -188,6 +298,9 @@ def test_bad_input_is_a_one_line_error_naming_it(make):
         (lambda: env.step({**good, "drone": [0.0, np.nan, 0.0, 0.0]}), ValueError, "'drone' is not finite"),
         (lambda: env.reset(seed=-1), ValueError, "seed"),
         (lambda: pz.parallel_env(render_mode="video"), ValueError, "render_mode"),
+        (lambda: pz.parallel_env(wind_acts="sometimes"), ValueError, "wind_acts"),
+        (lambda: env_dr.team_state("B"), KeyError, "unknown team 'B'.*dr env are A"),
+        (lambda: env.reward_terms("boat"), KeyError, "unknown agent 'boat'"),
         (lambda: pz.parallel_env(sigma=-1.0), ValueError, "sigma"),
         (lambda: pz.parallel_env(sigma="4"), ValueError, "sigma"),
         (lambda: pz.parallel_env(method="baseline-ss4", stage=1), ValueError, "method='dr'"),
@@ -258,7 +371,7 @@ def test_a_trained_team_a_succeeds_through_it_as_eval_reports_at_sea_state_4(mak
         while env.agents:
             actions = policy({a: o[None] for a, o in obs.items()})
             obs, _, _, _, infos = env.step({a: actions[a][0] for a in env.agents})
-        outcomes.append(infos["drone"]["outcome"])
+        outcomes.append(pz.outcome(infos["drone"]))
     failures = sum(o != "success" for o in outcomes)
     row = next(r for r in runs.read_csv(os.path.join(RUN, "eval.csv")) if r["sea_state"] == "4")
     q = max(1.0 - float(row["success"]), 1.0 / int(row["episodes"]))  # eval's failure rate (at least 1 episode's)
