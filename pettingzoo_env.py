@@ -25,7 +25,8 @@ stack them (TorchRL takes its info spec from ``reset``): ``success``, ``crash``,
 ``wind_decides`` (bool, HARL-AC: the wind's next action counts) and ``team_state`` (the
 agent's team's critic input, ``team_state``). ``outcome(info)`` names the outcome;
 ``reward_terms(agent)`` gives the weighted reward terms of the agent's last reward (Table 4;
-they sum to it), kept out of the infos, where they would halve TorchRL's frames per second.
+they sum to it), kept out of the infos, where they cost TorchRL's wrapper about half its frames
+per second (docs/ecosystem.md).
 
 An action outside its box is clipped to [-1, 1], as ``CatchEnv`` does (DESIGN 12): RL
 libraries send Gaussian draws. An action of the wrong shape, a non-finite one, an unknown
@@ -154,9 +155,8 @@ class CatchParallelEnv(ParallelEnv):
             self._obs = self._env.reset()
         self._clock, self._next_obs = self._env.episode_clock(), None
         self.agents = self._acting()
-        self._held = dict.fromkeys(("reward", *TEAM_TERMS["B"]), 0.0)
+        self._held, self._terms = dict.fromkeys(("reward", *TEAM_TERMS["B"]), 0.0), {}
         self._show()
-        self._terms = {}
         return self._observations(), self._infos(self.agents, dict.fromkeys(OUTCOMES, False) | {"crash_cause": 0})
 
     def step(self, actions):
@@ -174,18 +174,19 @@ class CatchParallelEnv(ParallelEnv):
         terms = {team: {k: float(info["reward_terms"][k][0]) for k in names} for team, names in TEAM_TERMS.items()}
         reward = {"A": float(rewards["A"][0]), "B": float(rewards["B"][0])}
         self.agents = [] if ended else self._acting()
-        told = self.agents if not ended else self.possible_agents
+        reported = self.agents if not ended else self.possible_agents
         if "wind" in self.possible_agents:  # the wind's reward and terms since it last reported (module docstring)
-            self._held = {k: v + {"reward": reward["B"], **terms["B"]}[k] for k, v in self._held.items()}
-            if "wind" in told:
-                reward["B"], terms["B"] = self._held["reward"], {k: self._held[k] for k in TEAM_TERMS["B"]}
-                self._held = dict.fromkeys(self._held, 0.0)
+            this_step = {"reward": reward["B"], **terms["B"]}
+            self._held = {k: self._held[k] + v for k, v in this_step.items()}
+            if "wind" in reported:
+                reward["B"], terms["B"] = self._held.pop("reward"), self._held
+                self._held = dict.fromkeys(this_step, 0.0)
         flags = {k: bool(info[k][0]) for k in OUTCOMES} | {"crash_cause": int(info["crash_cause"][0])}
-        self._terms.update({a: terms[TEAM[a]] for a in told})
+        self._terms.update({a: terms[TEAM[a]] for a in reported})
         self._show()
-        return (self._observations(told), {a: reward[TEAM[a]] for a in told},
+        return (self._observations(reported), {a: reward[TEAM[a]] for a in reported},
                 {a: bool(terminated[0]) for a in self.possible_agents},
-                {a: bool(truncated[0]) for a in self.possible_agents}, self._infos(told, flags))
+                {a: bool(truncated[0]) for a in self.possible_agents}, self._infos(reported, flags))
 
     def state(self):
         """The global state a centralised critic reads: Team A's critic input, ``team_state("A")``."""

@@ -64,6 +64,7 @@ def test_pettingzoos_api_and_seed_tests_pass(method):
     parallel_seed_test(functools.partial(pz.parallel_env, method=method))
 
 
+@pytest.mark.filterwarnings("ignore:Live agent was not given")
 def test_a_wind_that_acts_at_its_decisions_passes_the_seed_test_and_not_the_api_test(make):
     """The API test takes an agent that leaves ``agents`` for a dead one (the module docstring)."""
     parallel_seed_test(functools.partial(pz.parallel_env, wind_acts="decisions"))
@@ -336,22 +337,24 @@ def test_rgb_array_renders_the_scene(make):
         assert make().render() is None  # no render mode: a warning, no frame
 
 
-# ---------------------------------------------------------------- the README and a trained Team A
-def test_the_readmes_example_runs_as_printed():
-    text = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
-    section = text.split("## The catch task as a PettingZoo ParallelEnv", 1)[1].split("\n## ", 1)[0]
+# ---------------------------------------------------------------- the docs and a trained Team A
+@pytest.mark.parametrize("doc, heading", [("README.md", "## The catch task as a PettingZoo ParallelEnv"),
+                                          ("docs/ecosystem.md", "## A trained Team A through the env")])
+def test_the_docs_examples_run_as_printed(doc, heading):
+    text = open(os.path.join(ROOT, doc), encoding="utf-8").read()
+    section = text.split(heading, 1)[1].split("\n## ", 1)[0]
     code = re.findall(r"```python\n(.*?)```", section, flags=re.S)
     assert len(code) == 1
     out = io.StringIO()
     cwd = os.getcwd()
-    os.chdir(ROOT)  # the README's commands run from the repository root
+    os.chdir(ROOT)  # the docs' commands run from the repository root
     try:
         with contextlib.redirect_stdout(out):
-            exec(compile(code[0], "README.md", "exec"), {})
+            exec(compile(code[0], doc, "exec"), {})
     finally:
         os.chdir(cwd)
     expected = re.findall(r"^print\(.*\)  # (.*)$", code[0], flags=re.M)  # what each print's comment says
-    assert len(expected) == 2 and out.getvalue().splitlines() == expected
+    assert len(expected) == 1 and out.getvalue().splitlines() == expected
 
 
 @pytest.mark.slow
