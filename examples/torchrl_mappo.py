@@ -63,13 +63,14 @@ class Args:
             raise ValueError(f"--wind must be one of {', '.join(WIND_MODES)}; got {self.wind!r}.")
         if not 0 <= self.stage <= 3:
             raise ValueError(f"--stage must be a curriculum stage 0-3 (Table 1); got {self.stage}.")
-        if self.minutes < 0 or self.seed < 0:
-            raise ValueError("--minutes and --seed must be non-negative.")
+        for name in ("minutes", "seed"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"--{name} must be non-negative; got {getattr(self, name)}.")
 
 
 def parse_args(argv=None):
     """``Args`` from the command line: one flag per field, its help from the field's metadata."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     for f in fields(Args):
         parser.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default,
                             help=f"{f.metadata['help']} (default {f.default})")
