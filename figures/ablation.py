@@ -3,13 +3,13 @@ trained at in stage 3, per cell (wind learned or random x sigma rule bidirection
 
 import numpy as np
 
-from figures.common import plt, save
+from figures.common import COLORS, plt, save
 
-CELL_STYLE = {  # method -> (label, colour)
-    "harl-ac": ("HARL-AC: learned wind, bidirectional sigma", "tab:red"),
-    "harl-ac-fixed-sigma": ("learned wind, fixed sigma", "tab:orange"),
-    "dr-bidirectional-sigma": ("DR wind, bidirectional sigma", "tab:cyan"),
-    "dr": ("DR: DR wind, fixed sigma", "tab:blue"),
+CELL_STYLE = {  # method -> (label, colour): the cells named by both halves
+    "harl-ac": ("HARL-AC: learned wind, bidirectional sigma", COLORS["harl-ac"]),
+    "harl-ac-fixed-sigma": ("learned wind, fixed sigma", COLORS["harl-ac-fixed-sigma"]),
+    "dr-bidirectional-sigma": ("DR wind, bidirectional sigma", COLORS["dr-bidirectional-sigma"]),
+    "dr": ("DR: DR wind, fixed sigma", COLORS["dr"]),
 }
 
 

@@ -10,8 +10,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from runs import read_csv  # noqa: E402
 
-LABELS = {"harl-ac": "HARL-AC (adversarial)", "dr": "DR (stochastic)", "baseline-ss4": "Baseline SS4"}
-COLORS = {"harl-ac": "tab:red", "dr": "tab:blue", "baseline-ss4": "tab:gray"}
+LABELS = {"harl-ac": "HARL-AC (adversarial)", "dr": "DR (stochastic)", "baseline-ss4": "Baseline SS4",
+          # the 2 x 2 ablation's other cells (task.ABLATION_CELLS)
+          "harl-ac-fixed-sigma": "learned wind, fixed sigma", "dr-bidirectional-sigma": "DR wind, bidirectional sigma"}
+COLORS = {"harl-ac": "tab:red", "dr": "tab:blue", "baseline-ss4": "tab:gray", "harl-ac-fixed-sigma": "tab:orange",
+          "dr-bidirectional-sigma": "tab:cyan"}
 DPI = 80
 
 

@@ -36,7 +36,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import exposure as ex  # noqa: E402
-from catch_env import METHODS  # noqa: E402
+from task import VARIANTS  # noqa: E402
 from figures.common import COLORS, LABELS, MissingResults, made_by_eval, made_by_train, plt, read_needed_csv, save  # noqa: E402
 from figures.adversary import adversary_stage3, adversary_training  # noqa: E402
 from figures.attack import attack_figure  # noqa: E402
@@ -63,7 +63,7 @@ def find_runs(results):
     runs = {}
     for path in sorted(glob.glob(os.path.join(results, "*-seed*"))):
         m = re.fullmatch(r"(.+)-seed(\d+)", os.path.basename(path))
-        if m and m.group(1) in METHODS and os.path.isdir(path):
+        if m and m.group(1) in VARIANTS and os.path.isdir(path):
             if short := still_training(path):
                 print(f"{path} is trained {short[0]:,} of {short[1]:,} steps: left out of the figures")
                 continue
@@ -201,7 +201,7 @@ def fig3_sea_states(runs, results, out):
         print(f"no {scripted_path} (`python harlac.py eval --policy scripted --out {os.path.dirname(scripted_path)}`): "
               "Fig. 3 has no scripted reference line")
     states = sorted({int(r["sea_state"]) for e in evals.values() for t in e for r in t})
-    methods = [m for m in METHODS if m in evals]
+    methods = [m for m in VARIANTS if m in evals]
     rates = {(m, metric): [[float(r[metric]) for t in evals[m] for r in t if int(r["sea_state"]) == s] for s in states]
              for m in methods for metric in METRICS}
     width = 0.8 / len(methods)
@@ -325,7 +325,7 @@ def make_all(results="results", out="figures", sweep_csv=None, attack_runs=None)
     ``attack_runs`` (default: the run folders that hold an attack.csv) attack.png."""
     os.makedirs(out, exist_ok=True)
     runs = find_runs(results)
-    missing = [m for m in METHODS if m not in runs]
+    missing = [m for m in VARIANTS if m not in runs]
     if missing:
         print(f"no run folders for {', '.join(missing)} under {results}: left out of the figures")
     default_sweep = os.path.join(results, "sweep.csv")

@@ -535,8 +535,12 @@ def test_the_claim_compares_the_methods_runs_and_lays_the_map_out_by_sigma_and_v
 
 def test_the_claim_without_runs_is_a_one_line_error(tmp_path):
     claim = importlib.import_module("experiments.claim.__main__")
-    with pytest.raises(SystemExit, match="no evaluated harl-ac or dr runs in .*harlac.py reproduce"):
+    with pytest.raises(SystemExit, match="no evaluated runs of harl-ac in .* or dr in .*harlac.py reproduce"):
         claim.main(str(tmp_path))
+    (tmp_path / "dr-seed0").symlink_to(os.path.abspath("results/dr-seed0"))
+    with pytest.raises(SystemExit, match="no evaluated runs of harl-ac-fixed-sigma in "):
+        claim.main(str(tmp_path), a="harl-ac-fixed-sigma")  # one side without runs: nothing is written
+    assert not (tmp_path / "experiments").exists()
 
 
 def test_a_run_of_the_single_wind_agent_is_another_config_unless_asked_for(tmp_path):

@@ -37,7 +37,8 @@ from runs import read_csv, write_csv
 from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs, permutation_p
 
 A, B = "harl-ac", "dr"  # the default sides' methods
-METHOD_LABELS = {"harl-ac": "HARL-AC", "dr": "DR", "baseline-ss4": "Baseline SS4"}
+METHOD_LABELS = {"harl-ac": "HARL-AC", "dr": "DR", "baseline-ss4": "Baseline SS4",
+                 "harl-ac-fixed-sigma": "learned wind, fixed sigma", "dr-bidirectional-sigma": "DR wind, bidirectional sigma"}
 SEA_STATES = tuple(SEA_STATE_SIGMA)  # 0, 4, 5, 7, 8, 10
 KEYS = ("comparison", "key", "n_a", "mean_a", "n_b", "mean_b", "difference", "ci_low", "ci_high", "p_permutation")
 
@@ -110,7 +111,7 @@ def table(rows, first, paper=(), labels=("HARL-AC", "DR")):
         line = (f"| {r['key']} | {100 * r['mean_a']:.1f} ({r['n_a']}) | {100 * r['mean_b']:.1f} "
                 f"({r['n_b']}) | {cell(r)} | {p} |")
         if paper:
-            theirs = [PAPER_EVAL_SUCCESS[m].get(int(r["key"])) for m in paper]
+            theirs = [PAPER_EVAL_SUCCESS.get(m, {}).get(int(r["key"])) for m in paper]
             line += " " + " / ".join("-" if v is None else f"{v}" for v in theirs) + " |"
         lines.append(line)
     return "\n".join(lines)
@@ -138,8 +139,9 @@ def main(results="results", a=None, b=None):
     a, b = side(a or A, results), side(b or B, results)
     labels = (a[2], b[2])
     ev = eval_rows(a, b)
-    if not any(r["n_a"] or r["n_b"] for r in ev):
-        raise SystemExit(f"no evaluated {a[1]} or {b[1]} runs in {a[0]}, {b[0]} (`python harlac.py reproduce` makes them)")
+    empty = [f"{s[1]} in {s[0]}" for s, n in ((a, "n_a"), (b, "n_b")) if not any(r[n] for r in ev)]
+    if empty:
+        raise SystemExit(f"no evaluated runs of {' or '.join(empty)} (`python harlac.py reproduce` makes them)")
     sw, at = sweep_rows(a, b), attack_rows(a, b)
     print("Success in %, mean over seeds; the difference's 95% interval is a percentile bootstrap over "
           "seeds, in bold where it excludes 0 (with few seeds it is too narrow: with 2 a method it spans "

@@ -15,7 +15,9 @@ from experiments import parser  # first: it sets OpenMP's wait policy before tor
 from attack_rows import final_attack_rows  # noqa: I001
 from runs import read_csv as read
 
-METHODS, SEEDS = ("harl-ac", "dr", "baseline-ss4"), range(5)
+from task import VARIANTS as METHODS  # noqa: E402  (the 2 x 2 ablation's cells included)
+
+SEEDS = range(5)
 
 
 def wall_minutes(rows):
