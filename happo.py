@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from config import HAPPOConfig  # noqa: F401  (Appendix B's settings, torch-free in config.py; as happo.HAPPOConfig)
+from hyperparameters import HAPPOConfig  # noqa: F401  (Appendix B's settings, torch-free; as happo.HAPPOConfig)
 from networks import Critic, make_actor
 
 
