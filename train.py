@@ -205,7 +205,7 @@ class Trainer:
             torch.set_num_threads(self.cfg.torch_threads)
 
     def _update(self, batch):
-        cfg, logs = self.cfg.team_a_happo, {}
+        logs = {}
         flat = lambda x: torch.as_tensor(x.reshape(-1, *x.shape[2:]), dtype=torch.float32)  # noqa: E731
         stage = get_stage(self.stage)
         # Stage 0 trains the drone alone (Sec. 3.4). Implementation detail: the wind agent
@@ -220,7 +220,7 @@ class Trainer:
                 continue
             reward, done = (batch["reward"][k], batch["done"]) if learn is None else (batch["team_reward"][k],
                                                                                      batch["team_done"][k])
-            adv, ret = gae(reward, batch["value"][k], batch["next_value"][k], done, cfg.gamma, cfg.lam, learn)
+            adv, ret = gae(reward, batch["value"][k], batch["next_value"][k], done, team.cfg.gamma, team.cfg.lam, learn)
             pick = flat if learn is None else lambda x: torch.as_tensor(x[learn], dtype=torch.float32)  # noqa: E731
             team_batch = {"obs": {a: pick(batch["obs"][a]) for a in team.actors},
                           "act": {a: pick(batch["act"][a]) for a in team.actors},

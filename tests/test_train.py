@@ -462,3 +462,25 @@ def test_a_config_json_without_the_sigma_rule_reads_as_its_methods_own():
         assert "sigma_rule" not in saved
         cfg = config.train_config_from_json(saved)
         assert cfg.sigma_rule == rule and cfg.variant == cfg.method
+
+
+def test_each_teams_advantages_use_its_own_discount(tmp_path, monkeypatch):
+    """``--wind-happo gamma=... lam=...`` reaches Team B's GAE; Team A keeps Appendix B's 0.99 / 0.95."""
+    seen = {}
+    real_gae = train.gae
+
+    def spy(reward, value, next_value, done, gamma, lam, learn=None):
+        seen[learn is not None] = (gamma, lam)  # Team B learns at its decisions (a mask), Team A every step
+        return real_gae(reward, value, next_value, done, gamma, lam, learn)
+
+    monkeypatch.setattr(train, "gae", spy)
+    cfg = config.TrainConfig(num_envs=4, rollout_steps=16, total_steps=64, out=str(tmp_path), wind_decision_steps=4,
+                             wind_happo={"members": 3, "crowding_coef": 1.0, "gamma": 0.9, "lam": 0.8})
+    trainer = train.Trainer(cfg)
+    try:
+        trainer.stage = 2
+        batch, _, _ = trainer.rollout(trainer.env.set_stage(2))
+        trainer.update(batch)
+    finally:
+        trainer.env.close()
+    assert seen == {False: (0.99, 0.95), True: (0.9, 0.8)}
