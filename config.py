@@ -1,7 +1,8 @@
 """What defines a training run: ``TrainConfig`` (saved as the run's config.json) with Appendix
 B's HAPPO settings, ``hyperparameters.HAPPOConfig`` (Team A's as ``team_a_happo``; Team B's
-differ where ``wind_happo`` says), and what each network reads (Sec. 3.1): the actors' inputs and the team
-critics' inputs. Torch-free, so that the command line's ``--help`` can name every setting.
+differ where ``wind_happo`` says), and what each network reads (Sec. 3.1): the actors' inputs
+and the team critics' inputs. Torch-free, so that the command line's ``--help`` can name
+every setting.
 
 | paper (Sec. 3.1)                     | code name                      | size |
 |--------------------------------------|--------------------------------|------|
@@ -26,8 +27,6 @@ COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "up
 WIND_HAPPO = {"members": 3, "crowding_coef": 1.0}  # the kit's HARL-AC: Team B 3 wind agents kept apart (DESIGN 13)
 OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale", "wind_happo", "snapshot_every",
                  "sigma_rule")  # a config.json without them: their defaults
-
-
 
 
 @dataclass

@@ -200,7 +200,12 @@ class CatchParallelEnv(ParallelEnv):
         if team not in self.team_state_spaces:
             raise KeyError(f"unknown team {team!r}; the teams of this {self.method} env are "
                            f"{', '.join(self.team_state_spaces)}.")
-        return critic_obs(self._current("state"), self._clock)[team][0].astype(DTYPE)
+        return self._team_states()[team]
+
+    def _team_states(self):
+        """{team: its critic input} of the current step, both teams from one ``critic_obs``."""
+        states = critic_obs(self._current("state"), self._clock)
+        return {k: states[k][0].astype(DTYPE) for k in self.team_state_spaces}
 
     def reward_terms(self, agent):
         """The weighted reward terms (Table 4, its team's) of the last reward ``agent`` got, by
@@ -240,7 +245,7 @@ class CatchParallelEnv(ParallelEnv):
         """The numeric info of each of ``agents``: the step's outcome flags, the wind's decision
         flag and its team's state (module docstring)."""
         wind = {"wind_decides": bool(self._env.wind.decides()[0])} if "wind" in self.possible_agents else {}
-        states = {k: self.team_state(k) for k in self.team_state_spaces}
+        states = self._team_states()
         return {a: {**flags, **wind, "team_state": states[TEAM[a]]} for a in agents}
 
     def _show(self):

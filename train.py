@@ -4,6 +4,7 @@
 the 4-stage curriculum and the bidirectional sigma curriculum; ``dr`` replaces the wind agent
 by the stochastic two-process Dryden wind with sigma fixed per stage (Sec. 4.1);
 ``baseline-ss4`` trains with no curriculum in the sea-state-4 conditions (DESIGN 7).
+``--sigma-rule`` swaps the two sigma rules between harl-ac and dr: the 2 x 2 ablation's cells.
 
 One iteration: ``rollout_steps`` control steps of all ``num_envs`` envs (sampled actions),
 GAE per team, one HAPPO update per team (stage 0: the drone alone), the feature normalisers
