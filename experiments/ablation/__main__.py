@@ -38,10 +38,9 @@ import numpy as np
 
 from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
 from adversary import WORST_CORNER  # noqa: I001
-from attack_rows import final_attack_rows
 from reproduce import ATTACK_SIGMA
 from runs import read_csv, write_csv
-from summary import BOOTSTRAP_RESAMPLES, complete_runs, resample_counts, split_differences
+from summary import BOOTSTRAP_RESAMPLES, complete_runs, resample_counts, run_outcomes, split_differences
 from experiments.stage3_sigma.__main__ import CAP as SIGMA_CAP, stage_rows
 from figures.ablation import ablation_sigma
 
@@ -158,29 +157,22 @@ def stage3_sigma(progress_rows, cap=SIGMA_CAP):
 
 # ----------------------------------------------------------------- reading the runs
 def outcome_values(runs):
-    """{outcome: {cell: [Team A's success per run]}} from the cells' run folders ``runs``."""
+    """{outcome: {cell: [Team A's success per run]}} from the cells' run folders ``runs``
+    (``summary.run_outcomes`` of each), in the order of the sea states, the sweep's sigmas and
+    the attack's winds."""
+    wanted = {**{("sea state", k): f"sea state {k}" for k in SEA_STATES},
+              **{("attack", w): f"attack: {w}" for w in ATTACK_WINDS}}
     out = {}
-
-    def put(outcome, cell, value):
-        out.setdefault(outcome, {c: [] for c in CELLS}).setdefault(cell, []).append(value)
-
     for cell, folders in runs.items():
         for run in folders:
-            for r in read_csv(os.path.join(run, "eval.csv")):
-                if int(r["sea_state"]) in SEA_STATES:
-                    put(f"sea state {r['sea_state']}", cell, float(r["success"]))
-            if os.path.exists(os.path.join(run, "sweep.csv")):
-                for r in read_csv(os.path.join(run, "sweep.csv")):
-                    if float(r["v_max"]) == SWEEP_V_MAX:
-                        put(f"sigma {float(r['sigma']):g} x V_max {SWEEP_V_MAX:g}", cell, float(r["success"]))
-            for r in final_attack_rows(run, ATTACK_SIGMA) if os.path.exists(os.path.join(run, "attack.csv")) else []:
-                if r["wind"] in ATTACK_WINDS:
-                    put(f"attack: {r['wind']}", cell, float(r["success"]))
-    def order(key):  # the sea states, then the sweep's sigmas, each by number; then the attack's winds
-        kind = ("sea state", "sigma", "attack").index(next(k for k in ("sea state", "sigma", "attack") if key.startswith(k)))
-        return (kind, float(key.split()[-1] if kind == 0 else key.split()[1]) if kind < 2 else ATTACK_WINDS.index(key[8:]))
-
-    return {k: out[k] for k in sorted(out, key=order)}
+            for key, success in run_outcomes(run, ATTACK_SIGMA).items():
+                if key[0] == "sweep" and key[2] == SWEEP_V_MAX:
+                    wanted.setdefault(key, f"sigma {key[1]:g} x V_max {SWEEP_V_MAX:g}")
+                if key in wanted:
+                    out.setdefault(key, {c: [] for c in CELLS})[cell].append(success)
+    kinds = ("sea state", "sweep", "attack")
+    order = lambda k: (kinds.index(k[0]), ATTACK_WINDS.index(k[1]) if k[0] == "attack" else k[1])  # noqa: E731
+    return {wanted[k]: out[k] for k in sorted(out, key=order)}
 
 
 def effect_rows(values):

@@ -29,12 +29,11 @@ import math
 import os
 
 from adversary import REPORTED_WINDS
-from attack_rows import final_attack_rows
 from constants import SEA_STATE_SIGMA
 from experiments import data_dir, parser
 from reproduce import ATTACK_SIGMA
-from runs import read_csv, write_csv
-from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs, permutation_p
+from runs import write_csv
+from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs, permutation_p, run_outcomes
 
 A, B = "harl-ac", "dr"  # the default sides' methods
 METHOD_LABELS = {"harl-ac": "HARL-AC", "dr": "DR", "baseline-ss4": "Baseline SS4",
@@ -54,9 +53,15 @@ def side(text, results="results"):
     return folder, method, METHOD_LABELS[method] + ("" if same else f" ({os.path.basename(os.path.normpath(folder))})")
 
 
-def runs_of(s):
-    """The side's trained and evaluated run folders (``summary.complete_runs``, seeds 0-4)."""
-    return complete_runs(s[0], s[1], 5, SEA_STATES)[0]
+def outcomes_of(s):
+    """``summary.run_outcomes`` of each of the side's trained and evaluated run folders
+    (``summary.complete_runs``, seeds 0-4)."""
+    return [run_outcomes(r, ATTACK_SIGMA) for r in complete_runs(s[0], s[1], 5, SEA_STATES)[0]]
+
+
+def values(outcomes, key):
+    """A value per run: ``key``'s success in each run's outcomes that measured it."""
+    return [o[key] for o in outcomes if key in o]
 
 
 def compare(comparison, key, a, b):
@@ -68,27 +73,24 @@ def compare(comparison, key, a, b):
 
 
 def eval_rows(a, b):
-    per = [[read_csv(os.path.join(r, "eval.csv")) for r in runs_of(s)] for s in (a, b)]
-    return [compare("sea state", str(k), *[[float(r["success"]) for e in p for r in e if int(r["sea_state"]) == k]
-                                          for p in per]) for k in SEA_STATES]
+    per = [outcomes_of(s) for s in (a, b)]
+    return [compare("sea state", str(k), *[values(p, ("sea state", k)) for p in per]) for k in SEA_STATES]
 
 
 def sweep_rows(a, b):
-    per = [[r for run in runs_of(s) if os.path.exists(os.path.join(run, "sweep.csv"))
-            for r in read_csv(os.path.join(run, "sweep.csv"))] for s in (a, b)]
-    if not per[0] or not per[1]:
+    per = [outcomes_of(s) for s in (a, b)]
+    cells = [sorted({k[1:] for o in p for k in o if k[0] == "sweep"}) for p in per]
+    if not cells[0] or not cells[1]:
         print("no sweep.csv in the runs of both sides (`python harlac.py sweep RUN`): no robustness comparison")
         return []
-    cells = sorted({(float(r["sigma"]), float(r["v_max"])) for p in per for r in p})
-    value = lambda p, c: [float(r["success"]) for r in p if (float(r["sigma"]), float(r["v_max"])) == c]  # noqa: E731
-    return [compare("sigma x V_max", f"{s:g} x {v:g}", value(per[0], (s, v)), value(per[1], (s, v))) for s, v in cells]
+    return [compare("sigma x V_max", f"{s:g} x {v:g}", *[values(p, ("sweep", s, v)) for p in per])
+            for s, v in sorted(set(cells[0]) | set(cells[1]))]
 
 
 def attack_rows(a, b):
-    per = [[rs for rs in (final_attack_rows(r, ATTACK_SIGMA) for r in runs_of(s)) if rs is not None] for s in (a, b)]
-    winds = [w for w in REPORTED_WINDS if w != "learned" and any(r["wind"] == w for rs in per[0] + per[1] for r in rs)]
-    return [compare("attack", w, *[[float(r["success"]) for rs in p for r in rs if r["wind"] == w] for p in per])
-            for w in winds]
+    per = [outcomes_of(s) for s in (a, b)]
+    winds = [w for w in REPORTED_WINDS if w != "learned" and any(("attack", w) in o for p in per for o in p)]
+    return [compare("attack", w, *[values(p, ("attack", w)) for p in per]) for w in winds]
 
 
 def cell(r):
