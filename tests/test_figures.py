@@ -87,16 +87,18 @@ def test_figures_missing_csv_is_a_clear_error(tmp_path, capsys, victim):
 def test_figures_without_the_scripted_reference_leave_its_line_out(tmp_path, capsys):
     synthetic_results(str(tmp_path / "results"))
     os.remove(tmp_path / "results" / "scripted" / "eval.csv")
-    assert harlac.main(["figures", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "figs")]) == 0
+    results = str(tmp_path / "results")
+    path = make_figures.fig3_sea_states(make_figures.find_runs(results), results, str(tmp_path / "figs"))
     assert "no scripted reference line" in capsys.readouterr().out
-    assert (tmp_path / "figs" / "fig3_sea_states.png").exists()
+    assert os.path.getsize(path) > 10_000
 
 
 def test_a_run_without_training_exposure_is_left_out_of_that_figure(tmp_path, capsys):
     synthetic_results(str(tmp_path / "results"))
     os.remove(tmp_path / "results" / "dr-seed0" / "exposure.csv")
-    assert harlac.main(["figures", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "figs")]) == 0
+    path = make_figures.fig_exposure(make_figures.find_runs(str(tmp_path / "results")), str(tmp_path / "figs"))
     assert "dr-seed0 has no exposure.csv" in capsys.readouterr().out
+    assert os.path.getsize(path) > 10_000
 
 
 def test_fig1_flowchart_alone(tmp_path):
@@ -140,8 +142,10 @@ def test_a_run_still_short_of_its_budget_is_left_out(tmp_path, capsys):
                                        "success": 0.5, "crash": 0.3, "timeout": 0.2}])
     (run / "config.json").write_text(json.dumps({"total_steps": 20_000_000}))
     torch.save({"env_step": 8192}, run / "checkpoint.pt")
-    assert harlac.main(["figures", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "figs")]) == 0
+    runs = make_figures.find_runs(str(tmp_path / "results"))
     assert "baseline-ss4-seed1 is trained 8,192 of 20,000,000 steps: left out" in capsys.readouterr().out
+    assert str(run) not in runs["baseline-ss4"] and len(runs["baseline-ss4"]) == 1
+    assert os.path.getsize(make_figures.fig3_sea_states(runs, str(tmp_path / "results"), str(tmp_path / "figs"))) > 10_000
 
 
 def attack_rows(method, success):
