@@ -144,6 +144,17 @@ def test_every_link_between_the_docs_resolves():
     assert not broken, "broken links:\n" + "\n".join(broken)
 
 
+def test_the_guide_and_the_report_keep_their_length():
+    """The README is a guide of at most 400 lines and RESULTS.md a report of at most 450 that
+    opens with a verdict of at most 20 lines: what grows past that moves beside its data."""
+    readme, results = doc_text("README.md").splitlines(), doc_text("RESULTS.md")
+    assert len(readme) <= 400, f"README.md has {len(readme)} lines"
+    assert len(results.splitlines()) <= 450, f"RESULTS.md has {len(results.splitlines())} lines"
+    verdict = results.split("\n## Verdict\n", 1)[1].split("\n## ", 1)[0].strip().splitlines()
+    assert len(verdict) <= 20, f"the verdict has {len(verdict)} lines"
+    assert results.index("## Verdict") < results.index("## How to read these numbers")
+
+
 # ----------------------------------------------------------------- imports
 def local_modules():
     """Module name -> path of every Python module of the kit (tests aside)."""
