@@ -101,8 +101,9 @@ def cell(r):
 
 
 def table(rows, first, paper=(), labels=("HARL-AC", "DR")):
-    """A Markdown table of comparison rows; ``paper``: the two sides' methods, whose paper numbers
-    to add (one column of the method's where both sides are one method; "-" where it gives none)."""
+    """A Markdown table of comparison rows; ``paper``: the sides' methods whose paper numbers to
+    add (one column of the method's where both sides are one method; "-" where it gives none).
+    The ablation's cells are not in the paper, so they have no column."""
     la, lb = labels
     paper = tuple(dict.fromkeys(paper))  # one method once
     head = f"| {first} | {la} (runs) | {lb} (runs) | {la} - {lb} [95% CI] | p |" + (
@@ -149,7 +150,7 @@ def main(results="results", a=None, b=None):
           "seeds, in bold where it excludes 0 (with few seeds it is too narrow: with 2 a method it spans "
           "little more than the runs themselves); p: the exact two-sided permutation p-value of the "
           "difference (summary.permutation_p; its floor is 2 / C(n_a + n_b, n_a), 0.008 for 5 runs against 5).\n")
-    print(table(ev, "sea state", paper=(a[1], b[1]), labels=labels))
+    print(table(ev, "sea state", paper=[m for m in (a[1], b[1]) if m in PAPER_EVAL_SUCCESS], labels=labels))
     if sw:
         print("\n" + grid(sw, labels))
         ahead = sum(r["ci_low"] > 0 for r in sw)
