@@ -138,11 +138,13 @@ def ci_band(values):
 
 def fig2_training(runs, out):
     """Fig. 2a-c: training success / crash / timeout over env steps, mean and 95% bootstrap
-    CI over seeds, with the mean (line) and 95% Student t CI (band) of each kept stage transition,
-    each labelled in panel (b). Baseline SS4 is not drawn (it has no stages): the title says so."""
-    curves = training_curves({m: r for m, r in runs.items() if m in ("harl-ac", "dr")})
+    CI over seeds, with the mean (marker) and 95% Student t CI (error bar) of each kept stage
+    transition, listed per method in panel (b). Every method with a curriculum is drawn
+    (HARL-AC, DR and the ablation's two cells); Baseline SS4 is not (it has no stages): the
+    title says so."""
+    curves = training_curves({m: runs[m] for m in VARIANTS if m in runs and m != "baseline-ss4"})
     if not curves:
-        raise MissingResults("Fig. 2 needs harl-ac or dr run folders.")
+        raise MissingResults("Fig. 2 needs run folders of a method with a curriculum (harl-ac, dr, ...).")
     fig, axes = plt.subplots(3, 1, figsize=(10, 9.6), sharex=True)
     x_max = max(grid[-1] for grid, _ in curves.values()) / 1e6
     for i, (method, (grid, rates)) in enumerate(curves.items()):
@@ -156,22 +158,24 @@ def fig2_training(runs, out):
                     label=f"{LABELS[method]}, {len(runs[method])} seed(s); transitions kept by "
                           f"{'/'.join(map(str, kept))} of them")
             ax.fill_between(x, stats[:, j, 1], stats[:, j, 2], color=COLORS[method], alpha=0.2, lw=0)
+        listed = []
         for k in range(3):
             mean, lo, hi = mean_ci([t[k] for t in trans])
             if not np.isfinite(mean):
                 continue
+            listed.append(f"{k}\u2192{k + 1} {mean / 1e6:.2f} M")
             xerr = [[mean - lo], [hi - mean]] if np.isfinite(lo) else None
             for ax in axes:  # the transition: a marker at its mean, its t interval as an error bar
                 ax.axvline(mean / 1e6, color=COLORS[method], lw=0.8, ls=":")
-                ax.errorbar(mean / 1e6, 1.07 - 0.05 * i, xerr=None if xerr is None else np.array(xerr) / 1e6,
+                ax.errorbar(mean / 1e6, 1.20 - 0.045 * i, xerr=None if xerr is None else np.array(xerr) / 1e6,
                             fmt="v", color=COLORS[method], ms=6, capsize=4, lw=1.4)
-            # labels one under another (0->1 of both methods lie near 4 M): where the crash rates are low
-            axes[1].text(mean / 1e6 + 0.08, 0.93 - 0.1 * (3 * i + k), f"{method.upper()} {k}\u2192{k + 1}: "
-                         f"{mean / 1e6:.2f} M", color=COLORS[method], fontsize=8, va="center",
-                         bbox=dict(fc="white", ec=COLORS[method], lw=0.6, pad=1.5))
+        # one line a method, where the crash rates are low (right of the transitions)
+        axes[1].text(0.99, 0.93 - 0.1 * i, f"{LABELS[method]}: " + ", ".join(listed), color=COLORS[method],
+                     fontsize=8, va="center", ha="right", transform=axes[1].get_yaxis_transform(),  # x: axes fraction, y: rate
+                     bbox=dict(fc="white", ec=COLORS[method], lw=0.6, pad=1.5))
     for ax, metric, better in zip(axes, METRICS, ("higher", "lower", "lower")):
         ax.set_ylabel(f"{metric} rate\n(last 512 episodes)")
-        ax.set_ylim(-0.02, 1.12)
+        ax.set_ylim(-0.02, 1.24)
         ax.grid(alpha=0.3)
         ax.set_title(f"({'abc'[METRICS.index(metric)]}) training {metric} rate ({better} is better)", fontsize=9)
     axes[0].legend(fontsize=8, loc="lower right")
@@ -180,7 +184,7 @@ def fig2_training(runs, out):
     missing = "" if "baseline-ss4" not in runs else (
         "\nBaseline SS4 is not drawn: it has no curriculum (stage 3 conditions at sea state 4 from the first step)")
     fig.suptitle("Training curves: mean over seeds, band 95% bootstrap CI\ntriangles on top: the stage transitions a "
-                 "run kept (mean, error bar 95% t CI; dotted line at the mean), labelled in (b)" + missing, fontsize=9)
+                 "run kept (mean, error bar 95% t CI; dotted line at the mean), listed in (b)" + missing, fontsize=9)
     fig.tight_layout()
     return save(fig, out, "fig2_training.png")
 
@@ -288,10 +292,8 @@ def read_exposure(runs, methods):
 
 
 def fig_exposure(runs, out):
-    """Sec. 5.1: what Team A was exposed to, HARL-AC vs DR: histograms (summed over seeds)."""
-    methods = [m for m in ("harl-ac", "dr") if m in runs]
-    if not methods:
-        raise MissingResults("the exposure figure needs harl-ac or dr run folders.")
+    """Sec. 5.1: what Team A was exposed to, method by method: histograms (summed over seeds)."""
+    methods = [m for m in VARIANTS if m in runs]
     tables = read_exposure(runs, methods)
     quantities = list(ex.EXPOSURE_BINS)
     fig, axes = plt.subplots(len(EXPOSURE_GROUPS), len(quantities), figsize=(18, 9))
