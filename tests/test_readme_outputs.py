@@ -248,16 +248,16 @@ def test_the_summary_tables_are_what_reproduce_prints(linked, capsys):
 
 def test_the_claim_tables_are_what_experiments_claim_prints(linked, capsys):
     claim = importlib.import_module("experiments.claim.__main__")
-    results = doc("RESULTS.md")
     res = str(linked / "results")
-    for b, shown in ((None, 3), (f"{linked / 'single-wind'}:harl-ac", (0, 2)), ("baseline-ss4", (0, 2))):
+    for b, shown, where in ((None, 3, "RESULTS.md"), ("baseline-ss4", (0, 2), "RESULTS.md"),
+                            (f"{linked / 'single-wind'}:harl-ac", (0, 2), "results/experiments/single-wind/README.md")):
         text = printed(capsys, claim.main, res, None, b)
         made = tables(text)
         assert len(made) == 3
         want = made if shown == 3 else [made[k] for k in shown]
-        assert [t for t in want if t not in results] == [], f"--b {b or 'dr'}: a table not in RESULTS.md"
+        assert [t for t in want if t not in doc(where)] == [], f"--b {b or 'dr'}: a table not in {where}"
         cells = next(line for line in text.splitlines() if line.startswith("Of 25 cells"))
-        assert cells in results, cells
+        assert cells in doc(where), cells
 
 
 @pytest.mark.parametrize("name", ["per_run_table", "stage3_sigma"])
