@@ -20,8 +20,9 @@ file that holds results of other conditions than the ones they would write again
 states, episodes, grid points, runs or checkpoint) unless given ``--overwrite``
 (``other_conditions``, ``refuse_replacing``); for a committed file or run folder (git tracks
 it) they name another ``--out`` or a copy of the run instead (``replacing_advice``). They
-refuse rather than merge because each of their files is one measurement of one checkpoint: ``eval_exposure.csv``'s histograms cannot be
-split by checkpoint, and a figure or a summary reading the file counts every row in it.
+refuse rather than merge because each of their files is one measurement of one checkpoint:
+``eval_exposure.csv``'s histograms cannot be split by checkpoint, and a figure or a summary
+reading the file counts every row in it.
 
 A finished run keeps a policy-only checkpoint (``policy_only``): the actors, critics and
 their normalisers, the curriculum and the counters, without the optimisers' state, which

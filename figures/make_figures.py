@@ -169,9 +169,10 @@ def fig2_training(runs, out):
                 ax.axvline(mean / 1e6, color=COLORS[method], lw=0.8, ls=":")
                 ax.errorbar(mean / 1e6, 1.20 - 0.045 * i, xerr=None if xerr is None else np.array(xerr) / 1e6,
                             fmt="v", color=COLORS[method], ms=6, capsize=4, lw=1.4)
-        # one line a method, where the crash rates are low (right of the transitions)
+        # one line a method, where the crash rates are low (right of the transitions); x in axes
+        # fraction, y in rate
         axes[1].text(0.99, 0.93 - 0.1 * i, f"{LABELS[method]}: " + ", ".join(listed), color=COLORS[method],
-                     fontsize=8, va="center", ha="right", transform=axes[1].get_yaxis_transform(),  # x: axes fraction, y: rate
+                     fontsize=8, va="center", ha="right", transform=axes[1].get_yaxis_transform(),
                      bbox=dict(fc="white", ec=COLORS[method], lw=0.6, pad=1.5))
     for ax, metric, better in zip(axes, METRICS, ("higher", "lower", "lower")):
         ax.set_ylabel(f"{metric} rate\n(last 512 episodes)")

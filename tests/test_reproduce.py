@@ -507,13 +507,14 @@ def test_the_claim_compares_the_methods_runs_and_lays_the_map_out_by_sigma_and_v
                                        for sig in (7.0, 16.0) for v in (13.0, 18.0)])
     a, b = claim.side("harl-ac", str(tmp_path)), claim.side("dr", str(tmp_path))
     assert a == (str(tmp_path), "harl-ac", "HARL-AC") and b[2] == "DR"
-    ev = {r["key"]: r for r in claim.eval_rows(a, b)}
+    per = [claim.outcomes_of(a), claim.outcomes_of(b)]
+    ev = {r["key"]: r for r in claim.eval_rows(per)}
     want = summary.bootstrap_difference_ci([0.6, 0.8], [0.9, 0.95])
     assert (ev["10"]["difference"], ev["10"]["ci_low"], ev["10"]["ci_high"]) == pytest.approx(want)
     assert ev["10"]["difference"] == pytest.approx(0.7 - 0.925) and ev["10"]["n_a"] == 2
     assert ev["10"]["p_permutation"] == pytest.approx(1 / 3)  # 2 of the 6 splits are as far apart
     assert claim.cell(ev["10"]).startswith("**-22.5 [") and claim.cell(ev["4"]) == "+0.0 [+0.0, +0.0]"
-    lines = claim.grid(claim.sweep_rows(a, b)).splitlines()
+    lines = claim.grid(claim.sweep_rows(per)).splitlines()
     assert lines[0] == "| sigma \\ V_max (m/s) | 13 | 18 |"
     assert lines[2].startswith("| 7 | +0.0 [+0.0, +0.0] | +0.0 [+0.0, +0.0] |")
     assert lines[3].startswith("| 16 | +0.0 [+0.0, +0.0] | **-22.5 [")

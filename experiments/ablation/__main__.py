@@ -156,23 +156,30 @@ def stage3_sigma(progress_rows, cap=SIGMA_CAP):
 
 
 # ----------------------------------------------------------------- reading the runs
+def outcome_name(key):
+    """The ablation's name of a ``summary.run_outcomes`` key, None for an outcome it leaves out."""
+    if key[0] == "sea state" and key[1] in SEA_STATES:
+        return f"sea state {key[1]}"
+    if key[0] == "sweep" and key[2] == SWEEP_V_MAX:
+        return f"sigma {key[1]:g} x V_max {SWEEP_V_MAX:g}"
+    if key[0] == "attack" and key[1] in ATTACK_WINDS:
+        return f"attack: {key[1]}"
+    return None
+
+
 def outcome_values(runs):
     """{outcome: {cell: [Team A's success per run]}} from the cells' run folders ``runs``
     (``summary.run_outcomes`` of each), in the order of the sea states, the sweep's sigmas and
     the attack's winds."""
-    wanted = {**{("sea state", k): f"sea state {k}" for k in SEA_STATES},
-              **{("attack", w): f"attack: {w}" for w in ATTACK_WINDS}}
     out = {}
     for cell, folders in runs.items():
         for run in folders:
             for key, success in run_outcomes(run, ATTACK_SIGMA).items():
-                if key[0] == "sweep" and key[2] == SWEEP_V_MAX:
-                    wanted.setdefault(key, f"sigma {key[1]:g} x V_max {SWEEP_V_MAX:g}")
-                if key in wanted:
+                if outcome_name(key):
                     out.setdefault(key, {c: [] for c in CELLS})[cell].append(success)
     kinds = ("sea state", "sweep", "attack")
     order = lambda k: (kinds.index(k[0]), ATTACK_WINDS.index(k[1]) if k[0] == "attack" else k[1])  # noqa: E731
-    return {wanted[k]: out[k] for k in sorted(out, key=order)}
+    return {outcome_name(k): out[k] for k in sorted(out, key=order)}
 
 
 def effect_rows(values):

@@ -72,23 +72,23 @@ def compare(comparison, key, a, b):
             "mean_b": mean(b), "difference": d, "ci_low": lo, "ci_high": hi, "p_permutation": permutation_p(a, b)}
 
 
-def eval_rows(a, b):
-    per = [outcomes_of(s) for s in (a, b)]
+def eval_rows(per):
+    """The paper's protocol: a row per sea state; ``per`` is ``outcomes_of`` of each side."""
     return [compare("sea state", str(k), *[values(p, ("sea state", k)) for p in per]) for k in SEA_STATES]
 
 
-def sweep_rows(a, b):
-    per = [outcomes_of(s) for s in (a, b)]
-    cells = [sorted({k[1:] for o in p for k in o if k[0] == "sweep"}) for p in per]
+def sweep_rows(per):
+    """The robustness map: a row per sigma x V_max that either side swept."""
+    cells = [{k[1:] for o in p for k in o if k[0] == "sweep"} for p in per]
     if not cells[0] or not cells[1]:
         print("no sweep.csv in the runs of both sides (`python harlac.py sweep RUN`): no robustness comparison")
         return []
     return [compare("sigma x V_max", f"{s:g} x {v:g}", *[values(p, ("sweep", s, v)) for p in per])
-            for s, v in sorted(set(cells[0]) | set(cells[1]))]
+            for s, v in sorted(cells[0] | cells[1])]
 
 
-def attack_rows(a, b):
-    per = [outcomes_of(s) for s in (a, b)]
+def attack_rows(per):
+    """The attack: a row per wind either side played (but the run's own learned wind)."""
     winds = [w for w in REPORTED_WINDS if w != "learned" and any(("attack", w) in o for p in per for o in p)]
     return [compare("attack", w, *[values(p, ("attack", w)) for p in per]) for w in winds]
 
@@ -141,11 +141,12 @@ def slug(label):
 def main(results="results", a=None, b=None):
     a, b = side(a or A, results), side(b or B, results)
     labels = (a[2], b[2])
-    ev = eval_rows(a, b)
+    per = [outcomes_of(a), outcomes_of(b)]
+    ev = eval_rows(per)
     empty = [f"{s[1]} in {s[0]}" for s, n in ((a, "n_a"), (b, "n_b")) if not any(r[n] for r in ev)]
     if empty:
         raise SystemExit(f"no evaluated runs of {' or '.join(empty)} (`python harlac.py reproduce` makes them)")
-    sw, at = sweep_rows(a, b), attack_rows(a, b)
+    sw, at = sweep_rows(per), attack_rows(per)
     print("Success in %, mean over seeds; the difference's 95% interval is a percentile bootstrap over "
           "seeds, in bold where it excludes 0 (with few seeds it is too narrow: with 2 a method it spans "
           "little more than the runs themselves); p: the exact two-sided permutation p-value of the "
