@@ -98,7 +98,7 @@ def adversary_stage3(runs, out, sigma=7.0, name="adversary_stage3.png", labels=L
     if not drawn:
         raise MissingResults(f"no attack.csv holds snapshot attacks at sigma {sigma:g}: run `python harlac.py "
                              f"attack RUN --snapshots --sigma {sigma:g}`")
-    fig, axes = plt.subplots(1, len(drawn), figsize=(10, 5.6), sharey=True, squeeze=False)
+    fig, axes = plt.subplots(1, len(drawn), figsize=(max(10, 4 * len(drawn)), 5.6), sharey=True, squeeze=False)
     for ax, (m, series) in zip(axes[0], drawn.items()):
         for line, (label, style) in STAGE3_LINES.items():
             have = [s[line] for s in series if line in s]
@@ -110,10 +110,10 @@ def adversary_stage3(runs, out, sigma=7.0, name="adversary_stage3.png", labels=L
             mean = np.mean([np.interp(grid, s, v) for s, v in have], axis=0)
             ax.plot(grid / 1e6, mean, color=colors[m], ls=style, lw=1.6, label=label)
         ax.plot([], [], color="k", lw=0.6, alpha=0.35, label="thin grey: each run, in the same line style")
-        ax.set_title(f"{labels[m]}: the mean of its {len(series)} runs (coloured)", fontsize=10)
+        ax.set_title(f"{labels[m]}:\nthe mean of its {len(series)} runs (coloured)", fontsize=10)
         ax.set_xlabel("env steps of the snapshot (M)")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=9, loc="lower right")
+        ax.legend(fontsize=8, loc="lower right")
     axes[0, 0].set_ylabel(f"Team A success (%) at sigma {sigma:g}")
     fig.suptitle("Attacks along stage 3: Team A's snapshots, mean actions, 512 episodes a wind", fontsize=11)
     fig.tight_layout()

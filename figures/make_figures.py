@@ -71,7 +71,7 @@ def find_runs(results):
     if not runs:
         raise MissingResults(f"no run folders <method>-seed<k> under {results}; "
                              "`python harlac.py reproduce` (or train + eval) makes them.")
-    return runs
+    return {m: runs[m] for m in VARIANTS if m in runs}  # the paper's methods first, as reproduce lists them
 
 
 # ----------------------------------------------------------------- Fig. 1

@@ -257,5 +257,5 @@ def test_committed_runs_load_with_team_a_s_settings_under_their_old_key(run, mon
 
 def test_the_committed_reproduction_has_nothing_left_to_run(capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
-    assert exit_code(["reproduce", "--list-jobs", "--methods", "harl-ac", "dr", "baseline-ss4"]) == 0
-    assert "0 of 15 jobs listed" in capsys.readouterr().err
+    assert exit_code(["reproduce", "--list-jobs"]) == 0  # the paper's three methods and the 2 x 2's two cells
+    assert "0 of 25 jobs listed" in capsys.readouterr().err

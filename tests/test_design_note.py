@@ -6,7 +6,7 @@ import subprocess
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NOTE = os.path.join(ROOT, "docs", "design.md")
-NUM_SECTIONS = 13
+NUM_SECTIONS = 14
 MIN_CITATIONS = 30  # the kit cites the note about 65 times; fewer means the scan went wrong
 
 # "DESIGN 4", a range "DESIGN 3-4", a pair "DESIGN 4/7"; also "DESIGN.md section 5", "DESIGN.md sec. 2"

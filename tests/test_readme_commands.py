@@ -97,7 +97,7 @@ def test_readme_commands_on_the_committed_results_change_no_tracked_file(tmp_pat
             continue
         if argv[0] == "reproduce" and "--summarize-only" not in argv:
             assert run(argv + ["--list-jobs"]) == 0
-            assert "0 of 15 jobs listed" in capsys.readouterr().err, f"`{shlex.join(argv)}` would train or attack"
+            assert "0 of 25 jobs listed" in capsys.readouterr().err, f"`{shlex.join(argv)}` would train or attack"
         elif shlex.join(["python", "harlac.py", *argv]) in refused:  # the README shows its refusal
             assert run(argv) == 1, f"`{shlex.join(argv)}` was not refused"
         else:

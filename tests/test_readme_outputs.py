@@ -224,8 +224,7 @@ def printed(capsys, fn, *args):
 
 def test_the_summary_tables_are_what_reproduce_prints(linked, capsys):
     argv = ["reproduce", "--summarize-only", "--markdown", "--no-progress"]
-    code, out, _ = run_main(argv + ["--methods", "harl-ac", "dr", "baseline-ss4", "--out", str(linked / "results")],
-                            capsys)
+    code, out, _ = run_main(argv + ["--out", str(linked / "results")], capsys)  # every method of reproduce
     assert code == 0
     results = doc("RESULTS.md")
     made = tables("\n".join(out))
@@ -239,25 +238,40 @@ def test_the_summary_tables_are_what_reproduce_prints(linked, capsys):
         row = next(l for l in lines if l.startswith(f"| {label} "))
         return [c.split()[0] for c in row.strip("|").split(" | ")[1:]]
 
-    for method, name in (("harl-ac", "HARL-AC"), ("dr", "DR"), ("baseline-ss4", "Baseline SS4")):
+    for method, name in claim_labels().items():
         assert f"| {name} (5) | " + " | ".join(means(out, f"{method} (5)")) + " |" in glance, name
     assert "| HARL-AC, single wind agent (5) | " + " | ".join(means(single, "harl-ac (5)")) + " |" in glance
     paper = zip(means(out, "paper, harl-ac"), means(out, "paper, dr"))
     assert "| paper: HARL-AC / DR | " + " | ".join(f"{a} / {b}" for a, b in paper) + " |" in glance
 
 
+def claim_labels():
+    """Method -> its label in the tables (experiments.claim's)."""
+    return importlib.import_module("experiments.claim.__main__").METHOD_LABELS
+
+
 def test_the_claim_tables_are_what_experiments_claim_prints(linked, capsys):
     claim = importlib.import_module("experiments.claim.__main__")
     res = str(linked / "results")
-    for b, shown, where in ((None, 3, "RESULTS.md"), ("baseline-ss4", (0, 2), "RESULTS.md"),
-                            (f"{linked / 'single-wind'}:harl-ac", (0, 2), "results/experiments/single-wind/README.md")):
-        text = printed(capsys, claim.main, res, None, b)
+    for a, b, shown, where in ((None, None, 3, "RESULTS.md"), (None, "baseline-ss4", (0, 2), "RESULTS.md"),
+                               (None, f"{linked / 'single-wind'}:harl-ac", (0, 2),
+                                "results/experiments/single-wind/README.md"),
+                               ("harl-ac-fixed-sigma", None, (0,), "RESULTS.md"),
+                               ("harl-ac-fixed-sigma", None, 3, "results/experiments/ablation/README.md"),
+                               ("dr-bidirectional-sigma", None, 3, "results/experiments/ablation/README.md")):
+        text = printed(capsys, claim.main, res, a, b)
         made = tables(text)
         assert len(made) == 3
         want = made if shown == 3 else [made[k] for k in shown]
-        assert [t for t in want if t not in doc(where)] == [], f"--b {b or 'dr'}: a table not in {where}"
+        assert [t for t in want if t not in doc(where)] == [], f"--a {a} --b {b or 'dr'}: a table not in {where}"
         cells = next(line for line in text.splitlines() if line.startswith("Of 25 cells"))
         assert cells in doc(where), cells
+
+
+def test_the_ablation_tables_are_what_experiments_ablation_prints(linked, capsys, tmp_path):
+    module = importlib.import_module("experiments.ablation.__main__")
+    made = tables(printed(capsys, module.main, str(linked / "results"), str(tmp_path)))
+    assert len(made) == 2 and [t for t in made if t not in doc("RESULTS.md")] == []
 
 
 @pytest.mark.parametrize("name", ["per_run_table", "stage3_sigma"])

@@ -584,9 +584,13 @@ def test_an_ablation_cell_trains_its_method_under_the_other_sigma_rule_in_a_fold
 def test_a_method_without_a_finished_run_has_no_summary_rows(tmp_path, capsys):
     """summary.csv holds only the methods with a finished run: an ablation cell whose runs are
     still training adds no rows of n = 0 to the committed summary."""
-    rows = summary.summarize("results", ["dr", "harl-ac-fixed-sigma"], 5, [0, 4, 5, 7, 8, 10])
+    only_dr = tmp_path / "only-dr"
+    only_dr.mkdir()
+    for k in range(5):
+        os.symlink(os.path.abspath(os.path.join("results", f"dr-seed{k}")), only_dr / f"dr-seed{k}")
+    rows = summary.summarize(str(only_dr), ["dr", "harl-ac-fixed-sigma"], 5, [0, 4, 5, 7, 8, 10])
     assert {r["method"] for r in rows} == {"dr"} and all(r["n"] == 5 for r in rows if r["kind"] == "eval")
-    assert "harl-ac-fixed-sigma: no finished run in results" in capsys.readouterr().err
+    assert f"harl-ac-fixed-sigma: no finished run in {only_dr}" in capsys.readouterr().err
     with pytest.raises(SystemExit) as stop:
         harlac.reproduce_command(["--summarize-only", "--out", str(tmp_path / "none")])
     assert stop.value.code == 2 and "--out " + str(tmp_path / "none") + ": no such folder" in capsys.readouterr().err

@@ -7,9 +7,10 @@ episodes, and raises it back to the cap as Team A learns. For each ``<method>-se
 folder of RESULTS (default ``results``) with a progress.csv it prints, from the rows of stage
 3 (one per iteration, sigma as in force after it): the step of the stage's first row, the last
 step at which sigma was below the cap, the share of the stage's iterations below it, and the
-mean sigma over the stage's iterations; of every method but Baseline SS4 (which has no
-curriculum), the 2 x 2 ablation's cells included, for the runs trained and evaluated
-(``summary.complete_runs``). Reads only; writes nothing.
+mean sigma over the stage's iterations; of every method whose sigma the bidirectional rule
+moves (HARL-AC and the 2 x 2 ablation's ``dr-bidirectional-sigma``; under the fixed rule sigma
+is 7 throughout the stage), for the runs trained and evaluated (``summary.complete_runs``).
+Reads only; writes nothing.
 """
 
 import os
@@ -18,9 +19,9 @@ from experiments import parser
 from constants import SEA_STATE_SIGMA
 from runs import read_csv
 from summary import complete_runs
-from task import VARIANTS
+from task import VARIANTS, variant_parts
 
-METHODS, SEEDS = tuple(v for v in VARIANTS if v != "baseline-ss4"), 5
+METHODS, SEEDS = tuple(v for v in VARIANTS if variant_parts(v)[1] == "bidirectional"), 5
 STAGE = 3
 CAP = 7.0  # Table 1: stage 3's sigma, DR's throughout the stage and the bidirectional rule's cap
 
