@@ -318,9 +318,8 @@ def summary_markdown(rows):
         cells = [" / ".join(pct(by[(m, "eval", k, metric)], metric == "success") for metric in METRICS)
                  for k in states]
         lines.append(f"| {m} ({n}) | " + " | ".join(cells) + " |")
-        published = [paper(by[(m, "eval", k, "success")]) for k in states]
-        if set(published) != {"-"}:  # the paper's methods; the ablation's cells have no published row
-            lines.append(f"| paper, {m} | " + " | ".join(published) + " |")
+        if m in PAPER_EVAL_SUCCESS:  # the paper's methods; the ablation's cells have no published row
+            lines.append(f"| paper, {m} | " + " | ".join(paper(by[(m, "eval", k, "success")]) for k in states) + " |")
     lines += ["", "| method (runs) | training, last 512 episodes | paper (success) | 0->1 | 1->2 | 2->3 |",
               "|---|---|---|---|---|---|"]
     for m in methods:
