@@ -25,6 +25,10 @@ row of the same wind, checkpoint and sigma in attack.csv, and the others are kep
 
 The scripted winds act every control step; the learned and fresh agents decide at the rate
 they learn at (``TrainConfig.wind_decision_steps``, the run's unless ``--decision-steps``).
+Every wind but ``dr`` blows through the adversarial wind model, under the authority the run
+was trained with (``TrainConfig.wind_tau_mean_s``, ``wind_a_max_mps2``; the defaults for a dr
+or baseline-ss4 run) or one named by ``--tau-mean`` and ``--a-max``, so that every method's
+Team A can be attacked under the same physics; each row names it (``tau_mean_s``, ``a_max_mps2``).
 
 A scripted wind is a one-line rule that knows nothing of the policy it plays against; a
 learner that does not get at least as far as the best of them has not learned to attack.
@@ -35,6 +39,7 @@ learner that does not get at least as far as the best of them has not learned to
 | wind action (before the clip to [-1, 1]) | ``push_away``, ``push_along_velocity`` | - |
 """
 
+import dataclasses
 import math
 import os
 import signal
@@ -48,17 +53,18 @@ import adversary
 import catch_env as ce
 from adversary import ATTACK_EPISODES, FRESH_STEPS, FRESH_WIND, REPORTED_WINDS, SNAPSHOT_WINDS, WINDS, WORST_CORNER
 import runs
-from attack_rows import merge_rows, missing_snapshot_winds
+from attack_rows import merge_rows, missing_snapshot_winds, run_authority
 from config import TrainConfig, team_b_agents, team_happo, with_member
 from evaluation import EVAL_STAGE, play_in_stage3
 from happo import load_fitting
 from networks import make_actor
 from progress import adversary_row
 from train import StopRequest, Trainer
+from wind import WIND
 
 ATTACK_STAGE = EVAL_STAGE  # the full task: waves on (Table 1)
 PUSH_GAIN = 3.0  # a scripted wind's raw action: 3 x a unit vector, so its large components saturate
-ATTACK_KEYS = ("method", "wind", "corner", "sigma", "decision_steps", "episodes", "success", "crash", "timeout", "capture_time_s",
+ATTACK_KEYS = ("method", "wind", "corner", "sigma", "tau_mean_s", "a_max_mps2", "decision_steps", "episodes", "success", "crash", "timeout", "capture_time_s",
                *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), *adversary.PLAYED_KEYS, "checkpoint_step")
 ATTACK_PROGRESS_KEYS = ("iteration", "env_step", "success", "crash", "timeout", "episodes", *adversary.DIAGNOSTIC_KEYS,
                         "wind_policy_loss", "wind_entropy", "wind_approx_kl", "value_loss_B", "steps_per_s", "wall_s")
@@ -96,10 +102,10 @@ def actor_wind(actor, members=1):
     return wind
 
 
-def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None, decision_steps=1):
+def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None, decision_steps=1, wind_constants=None):
     """Team A's rates at ``sigma`` in stage 3 against one wind: a function obs -> wind action,
-    or ``"dr"`` for the DR wind; the wind model holds each action ``decision_steps`` steps.
-    Returns play_counted's row."""
+    or ``"dr"`` for the DR wind; the wind model (``wind_constants``, default ``wind.WIND``) holds
+    each action ``decision_steps`` steps. Returns play_counted's row."""
     method = "dr" if wind == "dr" else "harl-ac"
 
     def policy(obs):
@@ -108,27 +114,30 @@ def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None, decis
             actions["wind"] = wind(obs)
         return actions
 
-    return play_in_stage3(policy, sigma, episodes, num_envs, seed, method, wind_decision_steps=decision_steps,
-                          on_step=on_step)
+    return play_in_stage3(policy, sigma, episodes, num_envs, seed, method, wind_constants=wind_constants,
+                          wind_decision_steps=decision_steps, on_step=on_step)
 
 
 def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress_csv=None, progress=True, stop=None,
-                     happo_overrides=None, terminal_time_outs=True, decision_steps=None):
+                     happo_overrides=None, terminal_time_outs=True, decision_steps=None, wind_model=None):
     # A Trainer for the wind alone: its own Team A is replaced by the run's, which only acts.
     """A new wind agent trained with HAPPO (Team B's PPO and critic, the run's HAPPOConfig and
     critic inputs) against the run's Team A, frozen at its mean actions, in stage 3 at a fixed
     sigma (no curriculum). ``happo_overrides``: HAPPOConfig fields the fresh agent learns with
     instead of the run's (an experiment's variants); ``terminal_time_outs``: the time-out rule
     of its critic (today's default, whatever the run was trained with); ``decision_steps``: its
-    decision rate (default: the run's). Returns (the wind actor, the rows of its learning curve);
+    decision rate (default: the run's); ``wind_model``: the authority (tau_mean_s, a_max_mps2) it
+    blows under (default: the run's). Returns (the wind actor, the rows of its learning curve);
     each row also goes to ``progress_csv`` as it is made."""
     run_cfg = runs.read_config(run_dir)
     decision_steps = run_cfg.wind_decision_steps if decision_steps is None else decision_steps
+    tau_mean_s, a_max_mps2 = run_authority(run_dir) if wind_model is None else wind_model
     cfg = TrainConfig(method="harl-ac", seed=seed, num_envs=num_envs, total_steps=steps, rollout_steps=run_cfg.rollout_steps,
                       out=os.path.dirname(progress_csv or "") or ".",  # nothing is saved there
                       drone_sees_ee_velocity=run_cfg.drone_sees_ee_velocity,
                       critic_sees_clock=run_cfg.critic_sees_clock, terminal_time_outs=terminal_time_outs,
-                      wind_decision_steps=decision_steps, team_a_happo=run_cfg.team_a_happo,
+                      wind_decision_steps=decision_steps, wind_tau_mean_s=tau_mean_s, wind_a_max_mps2=a_max_mps2,
+                      team_a_happo=run_cfg.team_a_happo,
                       wind_happo={**run_cfg.wind_happo, **(happo_overrides or {})})
     trainer = Trainer(cfg)
     trainer.teams["A"] = runs.load_team(run_dir, "A", checkpoint)[0]
@@ -176,13 +185,16 @@ def load_fresh_wind(path, happo):
 
 
 def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATTACK_EPISODES, seed=0, num_envs=64,
-           winds=WINDS, out=None, progress=True, decision_steps=None, fresh_wind=None):
+           winds=WINDS, out=None, progress=True, decision_steps=None, fresh_wind=None, wind_model=None):
     """Play every wind of ``winds`` against the run's frozen Team A; write ``attack.csv`` (and the
     fresh agent's ``attack_progress.csv`` and ``fresh_wind.pt``) in ``out`` (default: the run
     folder). Returns the rows. ``decision_steps``: the fresh agent's decision rate (default: the
     run's); ``fresh_wind``: a saved fresh agent to play instead of training one (its own decision
-    rate). A Ctrl-C stops after the current part, keeping the rows already played."""
+    rate); ``wind_model``: the adversarial wind's authority (tau_mean_s, a_max_mps2), default the
+    run's own. A Ctrl-C stops after the current part, keeping the rows already played."""
     run_cfg = runs.read_config(run_dir)
+    wind_model = run_authority(run_dir) if wind_model is None else tuple(map(float, wind_model))
+    constants = dataclasses.replace(WIND, tau_mean_s=wind_model[0], a_max_mps2=wind_model[1])
     run_hold, run_method = run_cfg.wind_decision_steps, run_cfg.method
     run_cfg_members = team_happo(run_cfg, "B").members  # a population of wind agents if > 1
     fresh_hold = run_hold if decision_steps is None else decision_steps
@@ -214,11 +226,12 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
             elif name == "fresh":
                 actor, _ = train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed,
                                             os.path.join(out, "attack_progress.csv"), progress, stop,
-                                            decision_steps=fresh_hold)
+                                            decision_steps=fresh_hold, wind_model=wind_model)
                 if stop.requested:
                     break
                 save_fresh_wind(actor, os.path.join(out, FRESH_WIND), env_step=steps, seed=seed, sigma=sigma,
-                                decision_steps=fresh_hold, checkpoint=checkpoint,
+                                decision_steps=fresh_hold, tau_mean_s=wind_model[0], a_max_mps2=wind_model[1],
+                                checkpoint=checkpoint,
                                 checkpoint_step=team_a_policy.env_step)
                 wind = actor_wind(actor, run_cfg_members)
             elif name in adversary.CORNERS:
@@ -227,9 +240,10 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
                 wind = scripted[name]
             quota = math.ceil(episodes / num_envs) * num_envs
             with tqdm(total=quota, unit="episode", disable=not progress, desc=name) as bar:
-                r = play_wind(team_a_policy, wind, sigma, episodes, num_envs, seed, bar.update, hold)
+                r = play_wind(team_a_policy, wind, sigma, episodes, num_envs, seed, bar.update, hold, constants)
             played = adversary.played_state(np.stack(wind.means), run_cfg_members) if hasattr(wind, "means") else {}
-            rows.append({"method": run_cfg.variant, "wind": name, "corner": "", "sigma": sigma, "decision_steps": hold,
+            rows.append({"method": run_cfg.variant, "wind": name, "corner": "", "sigma": sigma,
+                         "tau_mean_s": wind_model[0], "a_max_mps2": wind_model[1], "decision_steps": hold,
                          **r, **played, "checkpoint_step": team_a_policy.env_step})
             runs.write_csv(path, ATTACK_KEYS, merge_rows(kept, rows))
     finally:
@@ -249,6 +263,7 @@ def attack_snapshots(run_dir, winds=SNAPSHOT_WINDS, **kw):
         print(f"{run_dir} has no snapshot_step<n>.pt, nothing to attack: a run saves one every snapshot_every env "
               "steps of stage 3 (train --snapshot-every)")
     missing = missing_snapshot_winds(run_dir, kw.get("sigma"), kw.get("episodes", ATTACK_EPISODES), winds=winds,
+                                     wind_model=kw.get("wind_model"),
                                      out=kw.get("out"))
     rows = []
     for path in found:

@@ -13,20 +13,38 @@ import os
 import adversary
 import runs
 from adversary import ATTACK_EPISODES, FRESH_STEPS, SNAPSHOT_WINDS, WINDS, WORST_CORNER
+from wind import WIND
+
+
+def authority(row):
+    """The adversarial wind model a row was played under: (tau_mean_s, a_max_mps2); a row written
+    before attack.csv had the columns was played under the defaults (``wind.WIND``)."""
+    return (float(row.get("tau_mean_s") or WIND.tau_mean_s), float(row.get("a_max_mps2") or WIND.a_max_mps2))
+
+
+def run_authority(run_dir):
+    """The authority run ``run_dir`` was trained with (its config.json; the defaults for dr,
+    baseline-ss4, runs older than the keys and a folder of attack rows alone, without a
+    config.json): what its attack plays by default."""
+    if not os.path.exists(os.path.join(run_dir, "config.json")):
+        return WIND.tau_mean_s, WIND.a_max_mps2
+    cfg = runs.read_config(run_dir)
+    return float(cfg.wind_tau_mean_s), float(cfg.wind_a_max_mps2)
 
 
 def row_key(row):
-    """What an attack.csv row measured: (checkpoint step, sigma, wind)."""
-    return int(row["checkpoint_step"]), float(row["sigma"]), row["wind"]
+    """What an attack.csv row measured: (checkpoint step, sigma, authority, wind)."""
+    return int(row["checkpoint_step"]), float(row["sigma"]), authority(row), row["wind"]
 
 
 def with_worst_corner(rows):
-    """``rows`` without their ``worst-corner`` rows, and with one for each (checkpoint, sigma)
-    where all 8 corners were played: a copy of the corner row that left Team A the least success."""
+    """``rows`` without their ``worst-corner`` rows, and with one for each (checkpoint, sigma,
+    authority) where all 8 corners were played: a copy of the corner row that left Team A the
+    least success."""
     played = [r for r in rows if r["wind"] != WORST_CORNER]
     out = list(played)
-    for step, sigma in dict.fromkeys(row_key(r)[:2] for r in played):
-        corners = [r for r in played if row_key(r)[:2] == (step, sigma) and r["wind"] in adversary.CORNERS]
+    for where in dict.fromkeys(row_key(r)[:3] for r in played):
+        corners = [r for r in played if row_key(r)[:3] == where and r["wind"] in adversary.CORNERS]
         if {r["wind"] for r in corners} == set(adversary.CORNERS):  # the worst of all 8, or none
             worst = adversary.worst_corner(corners)
             out.append({**worst, "wind": WORST_CORNER, "corner": worst["wind"]})
@@ -46,28 +64,30 @@ def expected_winds(method):
     return WINDS if method == "harl-ac" else tuple(w for w in WINDS if w != "learned")
 
 
-def played_rows(run_dir, steps, sigma, episodes, fresh_steps, out=None):
+def played_rows(run_dir, steps, sigma, episodes, fresh_steps, out=None, wind_model=None):
     """The rows of the run's attack.csv (in ``out``, default the run folder) for its checkpoint of
-    ``steps`` env steps at ``sigma`` that measured what is asked: at least ``episodes``, and
-    for ``fresh`` a fresh agent trained at least ``fresh_steps`` (its attack_progress.csv).
-    Rows of other checkpoints or sigmas, or of fewer episodes, are left out."""
+    ``steps`` env steps at ``sigma`` under ``wind_model`` ((tau_mean_s, a_max_mps2), default the
+    run's own, ``run_authority``) that measured what is asked: at least ``episodes``, and for
+    ``fresh`` a fresh agent trained at least ``fresh_steps`` (its attack_progress.csv). Rows of
+    other checkpoints, sigmas or wind models, or of fewer episodes, are left out."""
     out = out or run_dir
+    wind_model = run_authority(run_dir) if wind_model is None else tuple(map(float, wind_model))
     path, progress = os.path.join(out, "attack.csv"), os.path.join(out, "attack_progress.csv")
     curve = runs.read_csv(progress) if os.path.exists(progress) else []
     fresh_ok = bool(curve) and int(curve[-1]["env_step"]) >= fresh_steps
     rows = runs.read_csv(path) if os.path.exists(path) else []
     return [r for r in rows if r["checkpoint_step"] == str(steps) and float(r["sigma"]) == float(sigma)
-            and int(r["episodes"]) >= episodes and (fresh_ok or r["wind"] != "fresh")]
+            and authority(r) == wind_model and int(r["episodes"]) >= episodes and (fresh_ok or r["wind"] != "fresh")]
 
 
-def missing_winds(run_dir, steps, sigma, episodes, fresh_steps, out=None, method=None):
+def missing_winds(run_dir, steps, sigma, episodes, fresh_steps, out=None, method=None, wind_model=None):
     """The default winds of a run of ``method`` (default: its config's; ``expected_winds``) that
     ``played_rows`` lacks, in ``WINDS``' order: what an attack of that checkpoint still has to play."""
-    have = {r["wind"] for r in played_rows(run_dir, steps, sigma, episodes, fresh_steps, out)}
+    have = {r["wind"] for r in played_rows(run_dir, steps, sigma, episodes, fresh_steps, out, wind_model)}
     return [w for w in expected_winds(method or runs.read_config(run_dir).method) if w not in have]
 
 
-def missing_snapshot_winds(run_dir, sigma, episodes, method=None, winds=None, out=None):
+def missing_snapshot_winds(run_dir, sigma, episodes, method=None, winds=None, out=None, wind_model=None):
     """{snapshot env step: the winds ``attack --snapshots`` still has to play against it} for each
     of the run's stage-3 snapshots that lacks some: of ``winds`` (default every wind but fresh; no
     ``learned`` where the run has no wind agent), at ``sigma`` (None: each snapshot's own)."""
@@ -77,7 +97,7 @@ def missing_snapshot_winds(run_dir, sigma, episodes, method=None, winds=None, ou
     for path in runs.snapshots(run_dir):
         step = runs.snapshot_step(path)
         at = runs.load_checkpoint(path)["sigma"] if sigma is None else sigma
-        have = {r["wind"] for r in played_rows(run_dir, step, at, episodes, 0, out)}
+        have = {r["wind"] for r in played_rows(run_dir, step, at, episodes, 0, out, wind_model)}
         if [w for w in winds if w not in have]:
             missing[step] = [w for w in winds if w not in have]
     return missing

@@ -20,13 +20,15 @@ import numpy as np
 
 import task
 from constants import BASELINE_SEA_STATE, SEA_STATE_SIGMA
+from curriculum import RETREAT_RULES
 from hyperparameters import HAPPO_KEYS, HAPPOConfig, happo_config_from_json  # noqa: F401  (config.HAPPOConfig too)
 
 COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "update_threads", "checkpoint_every",
                 "snapshot_every", "wind_decision_steps")
 WIND_HAPPO = {"members": 3, "crowding_coef": 1.0}  # the kit's HARL-AC: Team B 3 wind agents kept apart (DESIGN 13)
 OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale", "wind_happo", "snapshot_every",
-                 "sigma_rule")  # a config.json without them: their defaults
+                 "sigma_rule", "retreat_rule", "wind_tau_mean_s",
+                 "wind_a_max_mps2")  # a config.json without them: their defaults
 
 
 @dataclass
@@ -86,6 +88,20 @@ class TrainConfig:
     # fixed for dr and baseline-ss4. The other two pairs are the ablation's cells
     # (``task.ABLATION_CELLS``). A config.json without the key: the method's own.
     sigma_rule: str = ""
+    # An option, "literal" by default (Sec. 3.4 as written): which batches with r_bar < 0.3 make
+    # the stage curriculum retreat (``curriculum.RETREAT_RULES``, ``curriculum.may_retreat``):
+    # "literal", every one; "falling", only one whose success rate is below r_bar (the EMA falls);
+    # "restart", as falling, and after a retreat's warm-up r_bar restarts from the lower stage's
+    # first batch (r_bar := r) instead of climbing from just under 0.3.
+    # A config.json without the key: literal, as every run before the option was trained.
+    retreat_rule: str = "literal"
+    # The adversarial wind's authority (harl-ac; Appendix A, step 1, ``wind.WindConstants``): the
+    # mean wind's filter time constant tau_mean (s) and the limit of its change a_max (m/s^2).
+    # With the defaults (4 s, 4 m/s^2) a held target is 56 % reached after 3.3 s, the length of a
+    # successful episode; with 0.5 s and 16 m/s^2 a gust reaches 13 m/s in under a second. The DR
+    # and evaluation winds do not read them. A config.json without the keys: the defaults.
+    wind_tau_mean_s: float = 4.0
+    wind_a_max_mps2: float = 4.0
     # Team B's overrides of ``team_a_happo``: the HAPPOConfig fields in which the wind agents'
     # learning differs from Team A's (``team_happo``; ``--wind-happo KEY=VALUE ...``, which
     # replaces them all; the keys: ``HAPPO_KEYS``). Implementation detail (DESIGN 13):
@@ -116,10 +132,16 @@ class TrainConfig:
         if self.method == "baseline-ss4" and self.sigma_rule != "fixed":
             raise ValueError("--sigma-rule bidirectional needs a curriculum: baseline-ss4 trains at sea state 4's "
                              "fixed sigma; use --method harl-ac or dr.")
+        if self.retreat_rule not in RETREAT_RULES:
+            raise ValueError(f"--retreat-rule must be one of {', '.join(RETREAT_RULES)}; got {self.retreat_rule!r}.")
+        if self.method == "baseline-ss4" and self.retreat_rule != "literal":
+            raise ValueError(f"--retreat-rule {self.retreat_rule} needs a curriculum: baseline-ss4 has no stages; "
+                             "use --method harl-ac or dr.")
         if self.method == "harl-ac" and self.rollout_steps < self.wind_decision_steps:
             raise ValueError(f"--rollout-steps ({self.rollout_steps}) must be at least --wind-decision-steps "
                              f"({self.wind_decision_steps}): the wind agent learns from the decisions whose held "
                              "steps lie within one rollout.")
+        wind_constants(self)  # the authority must make a WindConstants
         if self.wind_happo is None:
             self.wind_happo = dict(WIND_HAPPO) if self.method == "harl-ac" else {}
         if isinstance(self.team_a_happo, dict):
@@ -136,6 +158,17 @@ class TrainConfig:
     def variant(self):
         """The run's name in ``task.VARIANTS``: its method, or the ablation cell it trains."""
         return task.variant_name(self.method, self.sigma_rule)
+
+
+def wind_constants(cfg):
+    """The wind model of run ``cfg`` (``wind.WindConstants``): the kit's, with the adversarial mean
+    wind's authority ``wind_tau_mean_s`` and ``wind_a_max_mps2``; a bad value is a ValueError
+    naming the flag."""
+    from wind import WIND  # NumPy only: --help stays light
+    for name in ("wind_tau_mean_s", "wind_a_max_mps2"):
+        if not getattr(cfg, name) > 0.0:
+            raise ValueError(f"--{name.replace('_', '-')} must be a positive number; got {getattr(cfg, name)}.")
+    return dataclasses.replace(WIND, tau_mean_s=float(cfg.wind_tau_mean_s), a_max_mps2=float(cfg.wind_a_max_mps2))
 
 
 def team_happo(cfg, team):
@@ -223,12 +256,22 @@ HELP = {
     "sigma_rule": "how sigma moves in stages 2-3: bidirectional (Sec. 3.5: up or down by 5 %% a batch to keep "
                   "Team A's failure rate near 30 %%, within [sigma/2, sigma] of Table 1) or fixed (Table 1's sigma, "
                   "as DR); default: the method's own (harl-ac bidirectional, dr and baseline-ss4 fixed)",
+    "retreat_rule": "which batches with r_bar < 0.3 make the stage curriculum retreat (Sec. 3.4): literal, "
+                    "every one (the paper's rule as written); falling, only one whose success rate is below "
+                    "r_bar (the EMA falls), so that a batch that raises r_bar never demotes the team; or restart, "
+                    "as falling, and after a retreat's 5-batch warm-up r_bar restarts from the lower stage's first "
+                    "batch (r_bar := its success rate) instead of climbing from just under 0.3 at beta 0.02, so "
+                    "that a team that masters the lower stage advances again on that batch",
     "wind_happo": "harl-ac: Team B's overrides of Team A's HAPPO settings (config.json: wind_happo beside "
                   "team_a_happo), the fields in which the wind agents learn differently, as KEY=VALUE pairs, "
                   "replacing the default (a population of 3 wind agents, env i played by member i mod 3, whose "
                   "means a crowding penalty keeps apart); members=1 is the paper's single wind agent; e.g. also "
                   "distribution=beta (a Beta policy inside the action box; the paper's is a Gaussian whose draws "
                   f"the env clips) or entropy_coef=0.06. The keys: {', '.join(HAPPO_KEYS)}",
+    "wind_tau_mean_s": "harl-ac: the time constant (s) of the filter the adversarial mean wind follows its "
+                       "target through (Alg. 1's tau_mean; default L / V); the DR and evaluation winds ignore it",
+    "wind_a_max_mps2": "harl-ac: the limit (m/s^2) of the adversarial mean wind's change per axis (Alg. 1's "
+                       "a_max); the DR and evaluation winds ignore it",
     "wind_decision_steps": "the wind agent takes a new action every this many control steps (and at "
                            "each episode's start) and holds it in between; 1: every step",
 }

@@ -5,7 +5,10 @@ Three pieces, read in this order:
 1. ``STAGES``: Table 1 as data (one frozen ``Stage`` row per stage).
 2. Stage progression (Sec. 3.4): an asymmetric EMA of the success rate over batches of 512
    finished episodes; advance at r_bar > 0.6, retreat at r_bar < 0.3, and a 5-batch warm-up
-   without EMA updates after every transition. ``StageCurriculum`` holds the state.
+   without EMA updates after every transition. ``StageCurriculum`` holds the state; its
+   ``retreat_rule`` (``RETREAT_RULES``) is the paper's literal retreat, the option of
+   retreating only on a falling EMA (``may_retreat``), or that option with an EMA that
+   restarts from the lower stage's first batch after a retreat's warm-up.
 3. Bidirectional sigma update (Sec. 3.5): the Dryden sigma is scaled by (1 +- eta) to keep
    the adversary's win rate near 30 %, clamped to the stage's [sigma_min, sigma_max].
 
@@ -34,6 +37,24 @@ RETREAT_THRESHOLD = 0.3  # Sec. 3.4: retreat when r_bar < 0.3
 WARMUP_BATCHES = 5  # Sec. 3.4: "a 5-batch warm-up suppresses EMA updates"
 BETA_UP = 0.02  # Sec. 3.4: beta when r_t > r_bar_t (slow rise)
 BETA_DOWN = 0.10  # Sec. 3.4: beta when r_t <= r_bar_t (fast fall)
+# Sec. 3.4: which batches with r_bar < 0.3 retreat (``may_retreat``) and where the EMA starts after
+# a retreat: "literal", every one (the paper's rule as written; the default), or the options
+# "falling" and "restart".
+# Implementation detail: "falling" retreats only on a batch whose success rate r is below the
+# r_bar it meets (the EMA falls, beta = 0.10). r_bar is not reset at a transition, so a retreat
+# leaves it under 0.3; under 0.28 / 0.98 = 0.2857 the literal rule retreats again on the first
+# batch after the warm-up even at 100 % success, where the paper gives "a fast EMA decline" as
+# a retreat's reason.
+# Implementation detail: "restart" is "falling" (a batch that raises or holds r_bar never
+# demotes) plus, after a retreat only, r_bar := r on the first batch after the warm-up instead
+# of the EMA update, so that advancing again rests on the lower stage's own batches. Left just
+# under 0.3, r_bar climbs to 0.6 at beta = 0.02 in 28-29 batches even at 100 % success, a stint
+# in a stage the team masters that the paper's "stage retreat is rapid" does not call for.
+# The guard is kept because the restart's batch would otherwise retreat again wherever r < 0.3
+# (r_bar := r), however far it rose from the r_bar it met. After an advance r_bar is carried
+# over as under the literal rule: it guards a harder stage's first poor batches from an
+# immediate retreat.
+RETREAT_RULES = ("literal", "falling", "restart")
 ADV_TARGET = 0.30  # Sec. 3.5: T_adv, target adversary win rate
 ADV_BAND = 0.10  # Sec. 3.5: delta, tolerance band around T_adv
 SIGMA_ETA = 0.05  # Sec. 3.5: eta, fractional step of the sigma update
@@ -108,13 +129,35 @@ def ema_update(r_bar, r):
     return (1.0 - beta) * r_bar + beta * r
 
 
-def stage_step(stage, r_bar, advance=ADVANCE_THRESHOLD, retreat=RETREAT_THRESHOLD):
-    """Sec. 3.4, Stage progression: advance when r_bar > 0.6, retreat when r_bar < 0.3, within 0-3."""
+def stage_step(stage, r_bar, advance=ADVANCE_THRESHOLD, retreat=RETREAT_THRESHOLD, can_retreat=True):
+    """Sec. 3.4, Stage progression: advance when r_bar > 0.6, retreat when r_bar < 0.3, within 0-3;
+    no retreat where ``can_retreat`` is false (``may_retreat``)."""
     if r_bar > advance and stage < NUM_STAGES - 1:
         return stage + 1
-    if r_bar < retreat and stage > 0:
+    if can_retreat and r_bar < retreat and stage > 0:
         return stage - 1
     return stage
+
+
+def may_retreat(r, r_bar, rule="literal"):
+    """Sec. 3.4, "stage retreat is rapid, reflected by a fast EMA decline": may a batch of success
+    rate r, meeting the EMA at r_bar (before its update), retreat? "literal": yes, whenever the
+    updated r_bar is below 0.3. "falling" and "restart" (``RETREAT_RULES``): only if r < r_bar, the
+    batch that lowers r_bar (beta = 0.10, or r_bar := r under "restart"); one with r >= r_bar raises
+    or holds it and never retreats.
+
+    "literal" and "falling" differ only on a batch that meets r_bar already below 0.3 at a stage above 0: the
+    first after a retreat's warm-up (r_bar is not reset), or a fresh curriculum's above stage 0.
+    Anywhere else a retreat needs r_bar to cross 0.3 downwards, which only a falling batch does.
+    """
+    return check_retreat_rule(rule) == "literal" or r < r_bar
+
+
+def check_retreat_rule(rule):
+    """``rule`` if it is one of ``RETREAT_RULES``; a ValueError naming them otherwise."""
+    if rule not in RETREAT_RULES:
+        raise ValueError(f"retreat_rule must be one of {', '.join(RETREAT_RULES)}, got {rule!r}.")
+    return rule
 
 
 def sigma_update(sigma, adv_win_rate, sigma_min, sigma_max, target=ADV_TARGET, band=ADV_BAND, eta=SIGMA_ETA):
@@ -140,18 +183,24 @@ class StageCurriculum:
     Feed it the outcomes of finished episodes with ``record``. Episodes are buffered until
     ``batch_episodes`` have arrived; each full batch, in order, gives one success rate r.
     During a warm-up batch the EMA is not updated and no transition is checked; otherwise
-    r_bar = ema_update(r_bar, r) and then stage_step decides. After a transition the warm-up
+    r_bar = ema_update(r_bar, r) and then stage_step decides, retreating only where
+    ``may_retreat`` allows it under ``retreat_rule``. After a transition the warm-up
     restarts and the still-buffered episodes are dropped: they were played in the old stage.
+    Under "restart" a retreat also sets ``restart_pending``: the first batch after its warm-up
+    sets r_bar := r instead of the EMA update (an advance leaves r_bar to the EMA).
 
     r_bar is not reset at a transition: the paper does not say to, and this is its literal
-    reading (so a policy that keeps r > r_bar can advance again right after a warm-up).
+    reading (so a policy that keeps r > r_bar can advance again right after a warm-up); only
+    "restart" sets it anew, once, after a retreat's warm-up.
     A curriculum built with start_stage > 0 also starts from r_bar = 0, so without a loaded
-    checkpoint its first EMA update retreats; use load_state_dict to resume.
+    checkpoint its first EMA update retreats (under the literal rule); use load_state_dict to
+    resume. ``retreat_rule``: one of ``RETREAT_RULES``, "literal" (the paper's) by default.
     """
 
     def __init__(self, start_stage=0, batch_episodes=BATCH_EPISODES, advance=ADVANCE_THRESHOLD,
-                 retreat=RETREAT_THRESHOLD, warmup_batches=WARMUP_BATCHES):
+                 retreat=RETREAT_THRESHOLD, warmup_batches=WARMUP_BATCHES, retreat_rule="literal"):
         get_stage(start_stage)
+        check_retreat_rule(retreat_rule)
         if batch_episodes < 1 or warmup_batches < 0:
             raise ValueError(f"need batch_episodes >= 1 and warmup_batches >= 0, got {batch_episodes} and "
                              f"{warmup_batches}.")
@@ -161,10 +210,12 @@ class StageCurriculum:
         self.advance = float(advance)
         self.retreat = float(retreat)
         self.warmup_batches = int(warmup_batches)
+        self.retreat_rule = retreat_rule
         self.stage = int(start_stage)
         self.r_bar = 0.0
         self.batch_index = 0  # completed batches
         self.warmup_left = 0
+        self.restart_pending = False  # "restart": the next EMA-updated batch sets r_bar := r
         self.transitions = []  # dicts: batch, env_step, from_stage, to_stage, r_bar
         self.history = []  # one dict per batch: batch, env_step, stage, success_rate, r_bar, warmup
         self.pending = np.zeros(0, dtype=bool)  # finished episodes not yet in a batch
@@ -193,15 +244,18 @@ class StageCurriculum:
     def _process_batch(self, r, env_step):
         self.batch_index += 1
         warmup = self.warmup_left > 0
+        can_retreat = may_retreat(r, self.r_bar, self.retreat_rule)  # against r_bar before the update
         if warmup:
             self.warmup_left -= 1
+        elif self.restart_pending:
+            self.r_bar, self.restart_pending = r, False
         else:
             self.r_bar = ema_update(self.r_bar, r)
         self.history.append(dict(batch=self.batch_index, env_step=env_step, stage=self.stage,
                                  success_rate=r, r_bar=self.r_bar, warmup=warmup))
         if warmup:
             return None
-        new_stage = stage_step(self.stage, self.r_bar, self.advance, self.retreat)
+        new_stage = stage_step(self.stage, self.r_bar, self.advance, self.retreat, can_retreat)
         if new_stage == self.stage:
             return None
         change = dict(batch=self.batch_index, env_step=env_step, from_stage=self.stage,
@@ -209,27 +263,33 @@ class StageCurriculum:
         self.transitions.append(change)
         self.stage = new_stage
         self.warmup_left = self.warmup_batches
+        self.restart_pending = self.retreat_rule == "restart" and new_stage < change["from_stage"]
         return change
 
     def _config(self):
         return dict(batch_episodes=self.batch_episodes, advance=self.advance, retreat=self.retreat,
-                    warmup_batches=self.warmup_batches)
+                    warmup_batches=self.warmup_batches, retreat_rule=self.retreat_rule)
 
     def state_dict(self):
         """A plain, JSON-serialisable dict of the whole state (buffered episodes included)."""
         return dict(config=self._config(), stage=self.stage, r_bar=self.r_bar, batch_index=self.batch_index,
-                    warmup_left=self.warmup_left, transitions=[dict(t) for t in self.transitions],
+                    warmup_left=self.warmup_left, restart_pending=self.restart_pending,
+                    transitions=[dict(t) for t in self.transitions],
                     history=[dict(h) for h in self.history], pending=self.pending.tolist())
 
     def load_state_dict(self, d):
-        """Restore a state saved by state_dict; raises ValueError if it came from another config."""
-        if d["config"] != self._config():
-            raise ValueError(f"This checkpoint's curriculum config {d['config']} differs from this run's "
+        """Restore a state saved by state_dict; raises ValueError if it came from another config.
+        A state saved before ``retreat_rule`` existed was the literal rule's, and one saved before
+        ``restart_pending`` existed had no restart pending."""
+        saved = {"retreat_rule": "literal", **d["config"]}
+        if saved != self._config():
+            raise ValueError(f"This checkpoint's curriculum config {saved} differs from this run's "
                              f"{self._config()}; build the StageCurriculum with the checkpoint's settings.")
         self.stage = int(get_stage(d["stage"]).index)
         self.r_bar = float(d["r_bar"])
         self.batch_index = int(d["batch_index"])
         self.warmup_left = int(d["warmup_left"])
+        self.restart_pending = bool(d.get("restart_pending", False))
         self.transitions = [dict(t) for t in d["transitions"]]
         self.history = [dict(h) for h in d["history"]]
         self.pending = np.array(d["pending"], dtype=bool)

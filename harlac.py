@@ -27,11 +27,15 @@ from flags import (ROUND_UP, Parser, add_eval_flags, check_run_folder, count, fa
                    show_progress)
 from config import COUNT_FIELDS, HELP, WIND_HAPPO, TrainConfig, default_update_threads
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
+from curriculum import RETREAT_RULES
 from task import METHODS, SIGMA_RULES
 
 # Only light modules above (NumPy at most): the heavy ones (torch through runs, happo and
 # attack; PyBullet through catch_env; matplotlib through the figures) are imported inside the
 # command that needs them, so that --help and a misused flag answer at once.
+
+CHOICES = {"method": METHODS, "sigma_rule": SIGMA_RULES, "retreat_rule": RETREAT_RULES}  # flags that take one of these
+
 
 def parse_train_args(argv):
     parser = Parser(prog="harlac.py train", description="Train HARL-AC, DR or Baseline SS4 "
@@ -48,8 +52,7 @@ def parse_train_args(argv):
             continue
         kind = type(f.default)  # every other field but team_a_happo has a plain default
         kind = count if f.name in COUNT_FIELDS else non_negative if f.name == "seed" else kind
-        extra = {"choices": {"method": METHODS, "sigma_rule": SIGMA_RULES}[f.name]} \
-            if f.name in ("method", "sigma_rule") else {}
+        extra = {"choices": CHOICES[f.name]} if f.name in CHOICES else {}
         shown = "" if f.name in ("out", "update_threads", "sigma_rule") else f" (default: {f.default})"
         if kind is bool:  # --x / --no-x; not given leaves the default (or the run's)
             parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=None,
@@ -248,6 +251,17 @@ def play_command(argv):
     return 0
 
 
+def wind_model_flags(args):
+    """(tau_mean_s, a_max_mps2) from attack's --tau-mean and --a-max, the run's value where one is
+    not given; None where neither is (the run's own wind model)."""
+    if args.tau_mean is None and args.a_max is None:
+        return None
+    import runs
+    cfg = runs.read_config(args.run_dir)
+    return (cfg.wind_tau_mean_s if args.tau_mean is None else args.tau_mean,
+            cfg.wind_a_max_mps2 if args.a_max is None else args.a_max)
+
+
 def attack_command(argv):
     """`python harlac.py attack RUN_DIR`: how far each wind lowers a frozen Team A -> attack.csv."""
     import adversary  # the winds and defaults that name the flags, without torch (attack.py loads it)
@@ -275,17 +289,26 @@ def attack_command(argv):
                         help="control steps the fresh wind holds each action (default: the run's wind_decision_steps)")
     parser.add_argument("--fresh-wind", default=None, help=f"a fresh agent's {adversary.FRESH_WIND} (which attack "
                         "saves beside attack.csv) to play as `fresh` instead of training one")
+    parser.add_argument("--tau-mean", type=float, default=None, metavar="S",
+                        help="the adversarial mean wind's filter time constant in s, for every wind but dr "
+                             "(default: the run's wind_tau_mean_s; 4 for dr and baseline-ss4 runs)")
+    parser.add_argument("--a-max", type=float, default=None, metavar="A",
+                        help="the limit of the adversarial mean wind's change per axis in m/s^2 (default: the run's "
+                             "wind_a_max_mps2; 4 for dr and baseline-ss4 runs)")
     parser.add_argument("--out", default=None, help=f"where attack.csv and {adversary.FRESH_WIND} go (default RUN_DIR)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     if args.sigma is not None and args.sigma < 0:
         parser.error(f"argument --sigma: must be >= 0, got {args.sigma}")
+    for flag, value in (("--tau-mean", args.tau_mean), ("--a-max", args.a_max)):
+        if value is not None and not value > 0:
+            parser.error(f"argument {flag}: must be > 0, got {value}")
     if args.snapshots and args.checkpoint:
         parser.error("argument --snapshots: not allowed with --checkpoint (it attacks every snapshot)")
     check_run_folder("attack", args.run_dir)
     common = dict(steps=args.steps, sigma=args.sigma, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs,
                   out=args.out, progress=show_progress(args), decision_steps=args.decision_steps,
-                  fresh_wind=args.fresh_wind)
+                  fresh_wind=args.fresh_wind, wind_model=wind_model_flags(args))
     import attack
     import evaluation
     try:

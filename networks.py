@@ -30,6 +30,10 @@ from constants import ACTOR_DISTRIBUTIONS
 SIGMOID_STD_MAX, SIGMOID_STD_P0 = 0.5, 1.0  # PKU HARL's DiagGaussian: std_y_coef 0.5, std_x_coef 1
 MEAN_BOUND = 2.0  # tanh(2) = 0.964: where ``Actor.mean_excess`` begins; tanh' is 0.07 there, not 0
 BETA_EDGE = 1e-6  # a Beta draw is kept this far inside [0, 1] when its log-probability is taken
+# Implementation detail: a matrix product of 1-3 rows takes another of MKL's kernels, whose last
+# bits differ from those of the same rows in a larger batch; from 4 rows on, each row's result is
+# the larger batch's bit for bit (measured on this kit's CPUs). ``on_rows`` pads to this many.
+MIN_ROWS = 4
 
 
 class RunningNorm(nn.Module):
@@ -102,6 +106,17 @@ def run_mlp(net, x):
     return x
 
 
+def on_rows(fn, rows, *tensors):
+    """``fn(*tensors)[rows]``, computed on those rows alone: ``fn`` maps (B, ...) tensors to a
+    (B, ...) result row by row, ``rows`` is an int index array (numpy). Fewer than ``MIN_ROWS``
+    rows are padded with copies of the first, so each row's result is what the whole batch gives it."""
+    n = len(rows)
+    if 0 < n < MIN_ROWS:
+        rows = np.concatenate([rows, np.repeat(rows[:1], MIN_ROWS - n)])
+    index = torch.from_numpy(np.asarray(rows, dtype=np.int64))
+    return fn(*(t[index] for t in tensors))[:n]
+
+
 class Actor(nn.Module):
     """One agent's policy (no parameter sharing): diagonal Gaussian, state-independent log-std."""
 
@@ -165,6 +180,17 @@ class Actor(nn.Module):
             return mean
         return mean + self.std() * torch.randn_like(mean)
 
+    @torch.inference_mode()
+    def sample_rows(self, obs, rows, deterministic=False):
+        """``sample(obs, deterministic)[rows]`` ((R, act), ``rows`` an int index array), the network
+        run on those rows alone: the noise of all B rows is drawn as ``sample`` draws it, so the
+        random stream after the call is the same as after ``sample``."""
+        noise = None if deterministic else torch.randn(obs.shape[0], self.log_std.numel())  # (B, act)
+        if not len(rows):
+            return torch.empty(0, self.log_std.numel())
+        mean = on_rows(self.mean, rows, obs)  # (R, act)
+        return mean if deterministic else mean + self.std() * noise[torch.from_numpy(rows)]
+
     @torch.no_grad()
     def act(self, obs, deterministic=False):
         """A sample of the policy (or its mean) and its log-probability, from the same noise:
@@ -217,6 +243,11 @@ class DistActor(nn.Module):
         """An action for each row of ``obs``, (B, act): a draw, or the mean."""
         d = self.dist(obs)
         return d.mean if deterministic else d.sample()
+
+    def sample_rows(self, obs, rows, deterministic=False):
+        """``sample(obs, deterministic)[rows]``: a Beta's draw takes as many random numbers as
+        its shapes ask for (rejection sampling), so every row is computed to keep the stream."""
+        return self.sample(obs, deterministic)[torch.from_numpy(np.asarray(rows, dtype=np.int64))]
 
 
 class BetaActor(DistActor):
@@ -319,10 +350,63 @@ class PopulationActor(DistActor):
         x, weights = self.split(obs, normalized)
         return MemberDist([m.dist(x, normalized=True) for m in self.members], weights)
 
+    @torch.inference_mode()
+    def sample_rows(self, obs, rows, deterministic=False):
+        """``sample(obs, deterministic)[rows]`` ((R, act), ``rows`` an int index array), each member
+        run on its own rows among them alone, all members in one batched product per layer
+        (``members_mean``); each Gaussian member's noise is drawn over all B rows, in member
+        order, as ``MemberDist.sample`` draws it (a population of Beta members is computed whole,
+        ``DistActor.sample_rows``)."""
+        if not all(isinstance(m, Actor) for m in self.members):
+            return super().sample_rows(obs, rows, deterministic)
+        act = self.members[0].log_std.numel()
+        noise = [None if deterministic else torch.randn(obs.shape[0], act) for _ in self.members]  # K x (B, act)
+        if not len(rows):
+            return torch.empty(0, act)
+        member = obs.numpy()[rows, -self.k:].argmax(-1)  # (R,) the member that plays each row
+        counts = np.bincount(member, minlength=self.k)  # (K,)
+        pos = np.empty(len(rows), dtype=np.int64)  # each row's place among its member's rows
+        pos[np.argsort(member, kind="stable")] = np.arange(len(rows)) - np.repeat(np.cumsum(counts) - counts, counts)
+        slots = np.full((self.k, max(MIN_ROWS, counts.max())), rows[0])  # (K, width) rows of obs, padded
+        slots[member, pos] = rows
+        x = obs[torch.from_numpy(slots)]  # (K, width, obs)
+        z = (self.obs_norm.normalize(x) if self.feature_norm else x)[..., :-self.k]  # the common inputs, as ``split``
+        weights, std = self.stacked()
+        who, pos = torch.from_numpy(member), torch.from_numpy(pos)
+        mean = members_mean(weights, z, self.members[0].bounded_mean)[who, pos]  # (R, act)
+        if deterministic:
+            return mean
+        return mean + std[who] * torch.stack(noise)[who, torch.from_numpy(rows)]
+
+    def stacked(self):
+        """The Gaussian members' layers as [(weight^T (K, in, out), bias (K, 1, out)), ...] and their stds
+        (K, act), stacked once for every change of the parameters (their version counters)."""
+        if not hasattr(self, "_params"):  # load_state_dict copies into these tensors: the list stays theirs
+            self._params = list(self.parameters())
+        versions = tuple(p._version for p in self._params)
+        if getattr(self, "_stacked", (None,))[0] != versions:
+            with torch.no_grad():
+                layers = [(torch.stack([m.mean_net[j].weight for m in self.members]).transpose(1, 2),  # (K, in, out)
+                           torch.stack([m.mean_net[j].bias for m in self.members]).unsqueeze(1))  # (K, 1, out)
+                          for j, layer in enumerate(self.members[0].mean_net) if isinstance(layer, nn.Linear)]
+                self._stacked = (versions, layers, torch.stack([m.std() for m in self.members]))
+        return self._stacked[1:]
+
     def mean_excess(self, obs, normalized=False):
         """Each row's member's ``Actor.mean_excess``, (B, act)."""
         x, weights = self.split(obs, normalized)
         return MemberDist(None, weights)._pick([m.mean_excess(x, normalized=True) for m in self.members])
+
+
+def members_mean(layers, x, bounded_mean):
+    """Gaussian actors' means (``Actor.mean`` of normalised inputs), member k on ``x[k]``: (K, R, in)
+    -> (K, R, act), one batched matrix product per layer for all K (``PopulationActor.stacked``'s
+    layers; the same numbers as each member's layers on its own rows, ``MIN_ROWS``)."""
+    for j, (weight_t, bias) in enumerate(layers):
+        x = torch.baddbmm(bias, x, weight_t)  # (K, R, out)
+        if j < len(layers) - 1:
+            x = torch.relu(x)
+    return torch.tanh(x) if bounded_mean else x
 
 
 def make_actor(obs_dim, act_dim, cfg):

@@ -30,6 +30,7 @@ import torch
 from tqdm import tqdm
 
 import catch_env as ce
+import networks
 import runs
 from config import (
     BASELINE_SIGMA,
@@ -40,6 +41,7 @@ from config import (
     team_a_agents,
     team_b_agents,
     team_happo,
+    wind_constants,
     wind_members,
 )
 from curriculum import StageCurriculum, get_stage, sigma_update
@@ -71,6 +73,15 @@ def passes_multiple(step, stride, every):
     return step // every > (step - stride) // every
 
 
+def on_decisions(fn, rows, *tensors):
+    """``fn(*tensors)`` (one row per sample of a (T * N) rollout) at the samples ``rows`` alone
+    (``networks.on_rows``), NaN at the others: what a held wind needs at its decisions only."""
+    out = networks.on_rows(fn, rows, *tensors)
+    full = torch.full((len(tensors[0]), *out.shape[1:]), float("nan"))
+    full[torch.from_numpy(rows)] = out
+    return full
+
+
 class Trainer:
     """Holds the envs, the teams, the curricula and the run folder of one training run."""
 
@@ -87,11 +98,11 @@ class Trainer:
         self.teams = {"A": Team("A", team_a, dims["A"], cfg.team_a_happo)}
         if self.adversarial:
             self.teams["B"] = Team("B", team_b_agents(self.members), dims["B"], team_happo(cfg, "B"))
-        self.curriculum = None if cfg.method == "baseline-ss4" else StageCurriculum()
+        self.curriculum = None if cfg.method == "baseline-ss4" else StageCurriculum(retreat_rule=cfg.retreat_rule)
         self.stage = BASELINE_STAGE if self.curriculum is None else self.curriculum.stage
         self.sigma = BASELINE_SIGMA if self.curriculum is None else get_stage(self.stage).sigma
-        self.env = ce.CatchEnv(cfg.num_envs, stage=self.stage, method=cfg.method, seed=cfg.seed,
-                               sigma=self.sigma, wind_decision_steps=cfg.wind_decision_steps)
+        self.env = ce.CatchEnv(cfg.num_envs, stage=self.stage, method=cfg.method, seed=cfg.seed, sigma=self.sigma,
+                               wind_constants=wind_constants(cfg), wind_decision_steps=cfg.wind_decision_steps)
         self.holds = {"B"} if self.adversarial and cfg.wind_decision_steps > 1 else set()  # decisions.py
         self.iteration, self.env_step = 0, 0
         self.window = deque(maxlen=WINDOW_EPISODES)
@@ -100,11 +111,31 @@ class Trainer:
         self.frozen = set()  # teams that act at their means and do not learn (``attack.py``)
 
     # ------------------------------------------------------------- acting
+    def wind_acts(self):
+        """(N,) bool: the envs whose wind action counts at the next step (``AdversarialWind.decides``),
+        none where the stage has no wind; None where the wind takes a new action every step."""
+        if not self.holds:
+            return None
+        return self.env.wind.decides() & get_stage(self.stage).adversary
+
     def act(self, obs, deterministic=False):
-        """Every agent's action for a dict of (N, obs) arrays: sampled, or the mean."""
-        return {name: actor.sample(torch.as_tensor(obs[name], dtype=torch.float32),
-                                   deterministic or k in self.frozen).numpy()
-                for k, team in self.teams.items() for name, actor in team.actors.items()}
+        """Every agent's action for a dict of (N, obs) arrays: sampled, or the mean.
+
+        A wind that holds its action (``holds``) runs its actor only in the envs where it decides
+        (``wind_acts``); the others get the held action, which the wind model uses there anyway.
+        Its noise is drawn for every env as before, so the random stream the next step's actors
+        draw from is what computing every env would leave (``networks.Actor.sample_rows``)."""
+        acts, actions = self.wind_acts(), {}
+        for k, team in self.teams.items():
+            for name, actor in team.actors.items():
+                x, det = torch.as_tensor(obs[name], dtype=torch.float32), deterministic or k in self.frozen
+                if k in self.holds:
+                    held, rows = self.env.wind.held.astype(np.float32), np.flatnonzero(acts)  # (N, 3), (R,)
+                    held[rows] = actor.sample_rows(x, rows, det).numpy()
+                    actions[name] = held
+                else:
+                    actions[name] = actor.sample(x, det).numpy()
+        return actions
 
     @torch.no_grad()
     def evaluate(self, batch):
@@ -116,15 +147,17 @@ class Trainer:
         """
         flat = lambda x: torch.as_tensor(x.reshape(-1, x.shape[-1]), dtype=torch.float32)  # noqa: E731
         shape = batch["done"].shape  # (T, N)
-        for team in self.teams.values():
+        rows = np.flatnonzero(batch["acts"]) if self.holds else None  # the held wind's decisions, in T * N
+        at_rows = lambda fn, k, *x: fn(*x) if k not in self.holds else on_decisions(fn, rows, *x)  # noqa: E731
+        for k, team in self.teams.items():
             for name, actor in team.actors.items():
-                logp = actor.log_prob(flat(batch["obs"][name]), flat(batch["act"][name]))
+                logp = at_rows(actor.log_prob, k, flat(batch["obs"][name]), flat(batch["act"][name]))
                 batch["logp"][name] = logp.numpy().reshape(shape)
         if "B" in self.teams and get_stage(self.stage).adversary:  # the adversary's state (adversary.py)
-            wind = self.teams["B"].actors["wind"]
-            batch["wind_mean"] = wind.mean(flat(batch["obs"]["wind"])).numpy().reshape(*shape, -1)  # (T, N, 3)
+            mean = at_rows(self.teams["B"].actors["wind"].mean, "B", flat(batch["obs"]["wind"]))
+            batch["wind_mean"] = mean.numpy().reshape(*shape, -1)  # (T, N, 3)
         for k, team in self.teams.items():
-            batch["value"][k] = team.critic.value(flat(batch["critic_obs"][k])).numpy().reshape(shape)
+            batch["value"][k] = at_rows(team.critic.value, k, flat(batch["critic_obs"][k])).numpy().reshape(shape)
             last = team.critic.value(flat(batch["last_critic_obs"][k])).numpy()
             boot = np.zeros(shape, dtype=np.float32)
             t_idx, n_idx = np.nonzero(batch["truncated"])
@@ -150,13 +183,14 @@ class Trainer:
         agents = [a for t in self.teams.values() for a in t.actors]
         obs_buf, act_buf = {k: [] for k in obs}, {a: [] for a in agents}
         rew_buf, final_cobs, clock_buf = {k: [] for k in self.teams}, {k: [] for k in self.teams}, []
-        done_buf, trunc_buf, term_buf, outcomes, decides = [], [], {}, [], []
+        done_buf, trunc_buf, term_buf, outcomes, decides, acts = [], [], {}, [], [], []
         group = f"stage {self.stage}"
         for _ in range(T):
             if clocked:
                 clock_buf.append(self.env.episode_clock())  # the clock of obs: read before the step
             if self.holds:
                 decides.append(self.env.wind.decides())  # whether the wind's action this step is new
+                acts.append(self.wind_acts())  # whether it counts (none where the stage has no wind)
             actions = self.act(actor_inputs(obs, self.cfg.drone_sees_ee_velocity, self.members))
             next_obs, rewards, terminated, truncated, info = self.env.step(actions)
             self.exposure.record(group, info)
@@ -191,6 +225,7 @@ class Trainer:
                                       for k, v in final_cobs.items()},
                  "done": np.array(done_buf, dtype=np.float32), "truncated": np.array(trunc_buf),
                  "decides": np.array(decides), "last_decides": self.env.wind.decides() if self.holds else None,
+                 "acts": np.array(acts),
                  "logp": {}, "value": {}, "next_value": {}, "team_reward": {}, "team_done": {}, "learn": {},
                  "terms": mean_terms(term_buf, T)}
         self.evaluate(batch)

@@ -14,6 +14,7 @@ the world frame (X, Y, Z). Randomness comes in as a numpy.random.Generator or a 
 | w_target = V_max tanh(a_adv)       | target                        | m/s          |
 | mu_wind (mean wind)                | mu                            | m/s          |
 | tau = L / V                        | tau, tau_s                    | s            |
+| tau_mean (Alg. 1's filter constant)| tau_mean_s                    | s            |
 | alpha_ctrl = exp(-dt / tau)        | a_ctrl                        | 1            |
 | a_max (mean-wind change limit)     | a_max, a_max_mps2             | m/s^2        |
 | x_turb (Dryden turbulence)         | x, x_turb, x_slow, x_fast     | m/s          |
@@ -43,6 +44,11 @@ class WindConstants:
 
     length_scale_m: float = 20.0  # L, Sec. 3.2; DESIGN 5: documented choice
     airspeed_mps: float = 5.0  # V, Sec. 3.2; DESIGN 5: documented choice (tau = 4 s)
+    # The adversarial mean wind's authority (Appendix A, step 1; only ``AdversarialWind`` reads
+    # them): tau_mean, which Alg. 1 names apart from the text's tau = L / V, 4 s by default
+    # (tau_s); a_max, the limit of its change, 4 m/s^2 (DESIGN 5). Per run:
+    # ``TrainConfig.wind_tau_mean_s``, ``wind_a_max_mps2``.
+    tau_mean_s: float = 4.0
     a_max_mps2: float = 4.0  # a_max, Appendix A; DESIGN 5: documented choice
     # V_max per stage 0..3, Sec. 3.2; DESIGN 5: documented choice (about 10 m/s in
     # stage 2, 12-14 m/s in stage 3; 0 in stages 0-1, which have no wind, Appendix A).
@@ -55,6 +61,9 @@ class WindConstants:
         if len(self.v_max_mps) != 4 or min(self.v_max_mps) < 0.0:
             raise ValueError(f"v_max_mps = {self.v_max_mps} must hold 4 non-negative speeds "
                              "in m/s, one per curriculum stage 0..3 (Table 1).")
+        if not self.tau_mean_s > 0.0:
+            raise ValueError(f"tau_mean_s = {self.tau_mean_s} must be positive: it is the mean wind's filter "
+                             "time constant in s (Appendix A).")
         if not self.a_max_mps2 > 0.0:
             raise ValueError(f"a_max_mps2 = {self.a_max_mps2} must be positive: it bounds how "
                              "fast the mean wind may change (Appendix A).")
@@ -264,7 +273,7 @@ class AdversarialWind:
         action = np.where(self.decides()[:, None], action, self.held)
         self.held, self.since = action, self.since + 1
         target = target_wind(action, v_max)
-        self.mu = mean_wind_step(self.mu, target, c.dt_s, c.tau_s, c.a_max_mps2)
+        self.mu = mean_wind_step(self.mu, target, c.dt_s, c.tau_mean_s, c.a_max_mps2)
         noise = rng.standard_normal((self.num_envs, 3))
         self.x_turb = dryden_step(self.x_turb, noise, sigma, c.alpha_dryden)
         return clamp_magnitude(self.mu + self.x_turb, v_max)

@@ -1,9 +1,11 @@
 """Benchmark: a training iteration against the ceiling this machine allows it.
 
 Run by hand: ``python bench/bench_train.py [--iterations 4] [--stage 3] [--method harl-ac]
-[--torch-threads N] [--update-threads N] [--repeats 3] [--minibatches K]`` (``--num-envs 4
---rollout-steps 32 --iterations 1 --repeats 1``: a check in seconds that it runs, whose figures
-mean little).
+[--vs dr] [--torch-threads N] [--update-threads N] [--repeats 3] [--minibatches K]``
+(``--num-envs 4 --rollout-steps 32 --iterations 1 --repeats 1``: a check in seconds that it
+runs, whose figures mean little). ``--vs M`` times method M's run too, its rounds alternating
+with the first method's in the same process, and prints the two rollouts' overheads and
+shares of the ceiling side by side.
 
 It builds the default training run (``TrainConfig()``; for harl-ac, Team B a population of
 wind agents, every member of which reads every row in the update, as the crowding penalty
@@ -26,7 +28,9 @@ Each figure is the median over ``--repeats`` rounds, each round a fresh set of i
 Then where the time beyond the ceiling goes, timed where the loop calls it:
 
 - the rollout: the per-step actions (``Trainer.act``), the batched log-probs and values after
-  it (``Trainer.evaluate``), the exposure histograms (``Exposure.record``), the rest;
+  it (``Trainer.evaluate``), the exposure histograms (``Exposure.record``), the rest; and, on a
+  line of its own, the wind actor's share of the first two (its samples, log-probs and means:
+  only where it decides, when it holds its actions, ``Trainer.wind_acts``);
   beside ``Trainer.act`` a bare reference of its arithmetic (the actors' MLPs on the same
   (N, obs) inputs, layer functions only, T times), which no rollout can go below;
 - the update: HAPPO's factor M (one forward of each updated actor over the whole batch
@@ -173,15 +177,40 @@ def trained_shapes(trainer, stage, samples):
     return shapes
 
 
-def one_round(args):
+WIND_CALLS = ("sample", "sample_rows", "log_prob", "mean")  # the wind actor's methods the rollout calls
+
+
+def one_round(args, method):
     hp = HAPPOConfig() if args.minibatches is None else HAPPOConfig(num_minibatches=args.minibatches)
-    cfg = config.TrainConfig(method=args.method, out=tempfile.mkdtemp(), torch_threads=args.torch_threads,
+    cfg = config.TrainConfig(method=method, out=tempfile.mkdtemp(), torch_threads=args.torch_threads,
                              update_threads=args.update_threads or args.torch_threads, team_a_happo=hp,
                              num_envs=args.num_envs, rollout_steps=args.rollout_steps)
     trainer = train.Trainer(cfg)
     trainer.stage = args.stage
     obs = trainer.env.set_stage(args.stage)
     parts = Parts()
+    wind = trainer.teams["B"].actors["wind"] if "B" in trainer.teams else None
+    with contextlib.ExitStack() as stack:
+        for attr in WIND_CALLS if wind is not None else ():
+            stack.enter_context(parts.timing(wind, attr, "wind"))
+        t_roll, t_upd, samples = timed_iterations(args, trainer, parts)
+    trainer.env.close()
+    inputs = config.actor_inputs(trainer.last_obs, cfg.drone_sees_ee_velocity, trainer.members)
+    t_act_ref = reference_inference(trainer, inputs, cfg.rollout_steps)
+    t_roll_alg = reference_rollout(trainer, inputs, cfg.rollout_steps)
+    torch.set_num_threads(cfg.update_threads)
+    shapes = trained_shapes(trainer, args.stage, {k: int(np.mean(v)) for k, v in samples.items()})
+    t_ref = reference_update(shapes, cfg.team_a_happo, repeats=3)
+    t_upd_alg = reference_happo(shapes, cfg.team_a_happo, repeats=3)
+    part = parts.means()
+    return cfg, np.mean(t_roll), np.mean(t_upd), part["env"], t_ref, part, t_act_ref, t_roll_alg, t_upd_alg
+
+
+def timed_iterations(args, trainer, parts):
+    """``args.iterations`` timed iterations after one that warms up; (rollout s, update s,
+    samples per update of each team), each a list over the iterations."""
+    cfg = trainer.cfg
+    obs = trainer.env.set_stage(args.stage)
     with parts.timing(trainer.env, "step", "env"), parts.timing(trainer, "act", "act"), \
             parts.timing(trainer, "evaluate", "evaluate"), parts.timing(trainer.exposure, "record", "exposure"), \
             parts.timing(nn.utils, "clip_grad_norm_", "grad clip"), \
@@ -202,32 +231,32 @@ def one_round(args):
                 for team in trainer.teams:
                     learn = batch["learn"].get(team)
                     samples[team].append(cfg.steps_per_iter if learn is None else int(learn.sum()))
-    trainer.env.close()
-    inputs = config.actor_inputs(obs, cfg.drone_sees_ee_velocity, trainer.members)
-    t_act_ref = reference_inference(trainer, inputs, cfg.rollout_steps)
-    t_roll_alg = reference_rollout(trainer, inputs, cfg.rollout_steps)
-    torch.set_num_threads(cfg.update_threads)
-    shapes = trained_shapes(trainer, args.stage, {k: int(np.mean(v)) for k, v in samples.items()})
-    t_ref = reference_update(shapes, cfg.team_a_happo, repeats=3)
-    t_upd_alg = reference_happo(shapes, cfg.team_a_happo, repeats=3)
-    part = parts.means()
-    return cfg, np.mean(t_roll), np.mean(t_upd), part["env"], t_ref, part, t_act_ref, t_roll_alg, t_upd_alg
+    trainer.last_obs = obs
+    trainer.wind_share = float(np.mean(batch["acts"])) if trainer.holds else 1.0  # the rows the wind runs on
+    return t_roll, t_upd, samples
 
 
 class Parts:
     """Seconds per iteration spent in named functions of the loop, timed by wrapping them."""
 
     def __init__(self):
-        self.now, self.kept = {}, []
+        self.now, self.kept, self.active = {}, [], set()
 
     @contextlib.contextmanager
     def timing(self, owner, attr, name, when=None):
-        """Wrap ``owner.attr`` for the block; count only calls where ``when(*args, **kw)``."""
+        """Wrap ``owner.attr`` for the block; count only calls where ``when(*args, **kw)``, and
+        only the outermost of nested calls of one name (a wrapped method calling another)."""
         original = getattr(owner, attr)
 
         def timed(*args, **kwargs):
+            if name in self.active:
+                return original(*args, **kwargs)
+            self.active.add(name)
             t0 = time.perf_counter()
-            out = original(*args, **kwargs)
+            try:
+                out = original(*args, **kwargs)
+            finally:
+                self.active.discard(name)
             if when is None or when(*args, **kwargs):
                 self.now[name] = self.now.get(name, 0.0) + time.perf_counter() - t0
             return out
@@ -249,15 +278,24 @@ class Parts:
         return {n: float(np.mean([k.get(n, 0.0) for k in self.kept])) for n in names}
 
 
+def share_of_rows(trainer, team, x):
+    """The rows of a step's (N, obs) input ``x`` that team ``team``'s actors run on: all of them,
+    or for a wind that holds its actions the share it decided at in the timed rollouts (at least
+    one row)."""
+    if team not in trainer.holds:
+        return x
+    return x[:max(1, round(trainer.wind_share * len(x)))]
+
+
 def reference_inference(trainer, inputs, steps, repeats=3):
     """Seconds of the rollout's per-step actor arithmetic alone: every actor's MLP (each
     member's of a population) on its (N, obs) input, layer functions only, in inference mode,
     ``steps`` times (the best of ``repeats``)."""
     nets = []
-    for team in trainer.teams.values():
+    for k, team in trainer.teams.items():
         for a, actor in team.actors.items():
             normalise, heads = gaussians(actor)
-            x = normalise(torch.as_tensor(inputs[a], dtype=torch.float32)).detach()
+            x = normalise(torch.as_tensor(share_of_rows(trainer, k, inputs[a]), dtype=torch.float32)).detach()
             nets += [(x, net) for net, _ in heads]
     def once():
         for _ in range(steps):
@@ -272,11 +310,11 @@ def reference_rollout(trainer, inputs, steps, repeats=3):
     actor's sampled action from its (N, obs) input (feature normalisation, MLP, tanh, mean +
     std * noise), then, over the T * N samples at once, every actor's log-probability and
     every critic's value of its normalised input (the best of ``repeats``)."""
-    actors = [(torch.as_tensor(inputs[a], dtype=torch.float32), *gaussians(actor))
-              for team in trainer.teams.values() for a, actor in team.actors.items()]
+    actors = [(torch.as_tensor(share_of_rows(trainer, k, inputs[a]), dtype=torch.float32), *gaussians(actor))
+              for k, team in trainer.teams.items() for a, actor in team.actors.items()]
     cdims = config.critic_dims(trainer.cfg.critic_sees_clock, trainer.members)
-    n = steps * actors[0][0].shape[0]
-    flat = [(x.repeat(steps, 1), torch.randn(n, heads[0][1].numel()), normalise, heads)  # (T * N, obs), (T * N, act)
+    n = steps * len(inputs["drone"])
+    flat = [(x.repeat(steps, 1), torch.randn(steps * len(x), heads[0][1].numel()), normalise, heads)  # (T * R, ...)
             for x, normalise, heads in actors]
     critics = [(torch.randn(n, cdims[k]), team.critic) for k, team in trainer.teams.items()]
 
@@ -314,12 +352,29 @@ def main():
     parser.add_argument("--rollout-steps", type=int, default=config.TrainConfig.rollout_steps,
                         help=f"control steps per env per iteration (default {config.TrainConfig.rollout_steps}, the "
                              "default config's; at least the wind's decision steps for harl-ac)")
+    parser.add_argument("--vs", default=None, choices=ce.METHODS, metavar="METHOD",
+                        help="also time METHOD's run, its rounds alternating with --method's in this process, "
+                             f"and compare the two ({', '.join(ce.METHODS)})")
     args = parser.parse_args()
-    rounds = [one_round(args) for _ in range(args.repeats)]
+    methods = [args.method] + ([args.vs] if args.vs else [])
+    rounds = {m: [] for m in methods}
+    for _ in range(args.repeats):  # alternating: both methods see the machine's same moments
+        for m in methods:
+            rounds[m].append(one_round(args, m))
+    figures = {m: report(args, r) for m, r in rounds.items()}
+    if args.vs:
+        (a, fa), (b, fb) = figures.items()
+        print(f"{a} against {b}, in this process: rollout overhead {fa['overhead']:.1%} against {fb['overhead']:.1%} "
+              f"({fa['overhead'] / fb['overhead']:.2f}x), share of the ceiling {fa['share']:.1%} against "
+              f"{fb['share']:.1%} ({(fa['share'] - fb['share']) * 100:+.1f} points)")
+
+
+def report(args, rounds):
+    """Print one method's figures (medians over its rounds); returns its overhead and share."""
     cfg = rounds[0][0]
     roll, upd, env, ref, act_ref, roll_alg, upd_alg = (float(np.median([r[k] for r in rounds]))
                                                        for k in (1, 2, 3, 4, 6, 7, 8))
-    part = {n: float(np.median([r[5].get(n, 0.0) for r in rounds])) for n in rounds[0][5]}
+    part = {n: float(np.median([r[5].get(n, 0.0) for r in rounds])) for n in {n for r in rounds for n in r[5]}}
     n = cfg.steps_per_iter
     print(f"config: {cfg.num_envs} envs x {cfg.rollout_steps} steps = {n} samples per iteration, "
           f"{cfg.team_a_happo.epochs} epochs x {cfg.team_a_happo.num_minibatches} minibatches; method {cfg.method}, "
@@ -336,6 +391,10 @@ def main():
     print("rollout beyond its env steps, ms/iter: " + ", ".join(
         f"{label} {part.get(n, 0.0) * 1e3:.0f}" for n, label in rollout_parts)
         + f", rest {rest * 1e3:.0f}; the actors' bare arithmetic alone {act_ref * 1e3:.0f}")
+    wind = part.get("wind", 0.0)
+    print(f"the wind actor in the rollout (its samples, log-probs, means): {wind * 1e3:.0f} ms/iter, "
+          f"{wind / (roll - env):.1%} of the rollout beyond its env steps" if roll > env else
+          f"the wind actor in the rollout: {wind * 1e3:.0f} ms/iter")
     update_parts = [("factor M", "factor M forward"), ("grad clip", "gradient clipping"), ("normalisers", "normalisers")]
     rest = upd - sum(part.get(n, 0.0) for n, _ in update_parts)
     print("update, ms/iter: " + ", ".join(f"{label} {part.get(n, 0.0) * 1e3:.0f}" for n, label in update_parts)
@@ -348,6 +407,7 @@ def main():
     for k, (_, r, u, e, f, _, a, _, _) in enumerate(rounds):
         print(f"  round {k}: rollout {r * 1e3:.0f} (env {e * 1e3:.0f}, actors' arithmetic {a * 1e3:.0f}) "
               f"update {u * 1e3:.0f} (ref {f * 1e3:.0f}) ms")
+    return {"overhead": roll / env - 1, "share": (env + ref) / (roll + upd)}
 
 
 if __name__ == "__main__":

@@ -108,9 +108,14 @@ def test_attack_rows_merge_keeping_other_winds_checkpoints_and_sigmas():
     keys = [attack_rows.row_key(r) for r in merged]
     assert len(keys) == len(set(keys))  # every condition once
     by = {attack_rows.row_key(r): r for r in merged}
-    assert by[(100, 7.0, "corner---")]["success"] == 0.95 and by[(100, 7.0, "zero")]["success"] == 0.9
-    assert by[(50, 7.0, "zero")]["success"] == 0.5
-    assert by[(100, 7.0, attack.WORST_CORNER)]["corner"] == "corner+-+"
+    kit = (4.0, 4.0)  # rows without the wind model's columns: the kit's default model
+    assert by[(100, 7.0, kit, "corner---")]["success"] == 0.95 and by[(100, 7.0, kit, "zero")]["success"] == 0.9
+    assert by[(50, 7.0, kit, "zero")]["success"] == 0.5
+    assert by[(100, 7.0, kit, attack.WORST_CORNER)]["corner"] == "corner+-+"
+    gusty = [{**r, "tau_mean_s": 0.5, "a_max_mps2": 16.0, "success": 0.5} for r in corners]  # another wind model
+    both = attack_rows.merge_rows(merged, gusty)
+    assert len(both) == len(merged) + 9  # its 8 corners and its own worst corner, beside the others
+    assert {attack_rows.row_key(r): r for r in both}[(100, 7.0, kit, "corner---")]["success"] == 0.95
 
 
 @given(arrays(np.float32, (6, 3), elements=st.floats(-0.99, 0.99).map(np.float32)), SEEDS)

@@ -91,6 +91,38 @@ def test_attack_end_to_end_writes_every_wind_and_the_fresh_agents_curve(tiny_run
         assert not attack_rows.attack_covers(str(tiny_run), *asked, out=str(out))
 
 
+def test_attack_plays_under_the_runs_wind_model_or_a_named_one_beside_it(tmp_path):
+    """attack blows every wind but dr through the run's own authority (its config.json's
+    wind_tau_mean_s, wind_a_max_mps2) unless --tau-mean / --a-max name another; each row names
+    its model, and rows of two models live side by side in one attack.csv, each read by its own."""
+    run = tmp_path / "run"
+    assert harlac.main(["train", "--num-envs", "4", "--rollout-steps", "16", "--wind-decision-steps", "4",
+                        "--total-steps", "64", "--wind-tau-mean-s", "1.0", "--wind-a-max-mps2", "8",
+                        "--out", str(run), "--no-progress"]) == 0
+    assert runs.read_config(str(run)).wind_tau_mean_s == 1.0 and attack_rows.run_authority(str(run)) == (1.0, 8.0)
+    common = ["--winds", "corner+++", "zero", "--episodes", "4", "--num-envs", "4", "--sigma", "7", "--no-progress"]
+    assert harlac.main(["attack", str(run), *common]) == 0
+    assert harlac.main(["attack", str(run), *common, "--tau-mean", "0.5", "--a-max", "16"]) == 0
+    rows = runs.read_csv(run / "attack.csv")
+    assert sorted((r["wind"], r["tau_mean_s"], r["a_max_mps2"]) for r in rows) == [
+        ("corner+++", "0.5", "16.0"), ("corner+++", "1.0", "8.0"), ("zero", "0.5", "16.0"), ("zero", "1.0", "8.0")]
+    steps = runs.trained_steps(str(run))
+    own = attack_rows.played_rows(str(run), steps, 7.0, 4, 0)
+    named = attack_rows.played_rows(str(run), steps, 7.0, 4, 0, wind_model=(0.5, 16.0))
+    assert {r["tau_mean_s"] for r in own} == {"1.0"} and {r["tau_mean_s"] for r in named} == {"0.5"}
+    with pytest.raises(SystemExit) as e:  # a one-line error naming the flag
+        harlac.main(["attack", str(run), *common, "--tau-mean", "0"])
+    assert e.value.code == 2
+
+
+def test_an_attack_csv_row_without_the_wind_models_columns_was_played_under_the_defaults():
+    """Rows written before attack.csv named the wind model count as the kit's default model, so the
+    committed runs' attacks are read as they were."""
+    old = {"checkpoint_step": "10", "sigma": "7.0", "wind": "zero"}
+    assert attack_rows.authority(old) == (4.0, 4.0) == attack_rows.authority({**old, "tau_mean_s": ""})
+    assert attack_rows.row_key(old) == (10, 7.0, (4.0, 4.0), "zero")
+
+
 def test_attack_of_a_run_without_a_wind_agent_leaves_out_the_learned_row(tmp_path, capsys):
     run = tmp_path / "dr"
     assert harlac.main(["train", "--method", "dr", "--num-envs", "4", "--rollout-steps", "16", "--total-steps", "64",

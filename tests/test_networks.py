@@ -248,3 +248,64 @@ def test_the_sigmoid_std_is_bounded_and_its_log_prob_is_the_gaussians(p):
 def test_an_unknown_std_param_is_a_clear_error():
     with pytest.raises(ValueError, match="std_param"):
         networks.Actor(5, 3, happo.HAPPOConfig(std_param="softplus"))
+
+
+WIND_ACTORS = st.sampled_from([(1, "gaussian"), (3, "gaussian"), (3, "beta"), (1, "beta")])
+
+
+@given(WIND_ACTORS, st.integers(1, 70), st.floats(0.0, 1.0), st.booleans(), SEEDS)
+@example((3, "gaussian"), 64, 0.04, False, 0)
+@example((1, "gaussian"), 64, 0.02, False, 1)
+def test_an_actor_sampled_on_some_rows_gives_those_rows_of_a_whole_sample(kind, n, share, deterministic, seed):
+    """``sample_rows(obs, rows)`` (the wind between its decisions, train.py) is ``sample(obs)[rows]``
+    and leaves the random stream where ``sample`` leaves it, so the actors that draw after it see
+    the same noise. The rows' numbers agree to float32 rounding (bit for bit on the kit's CPUs,
+    ``networks.MIN_ROWS``; the rows' own test is experiments.same_rows)."""
+    members, distribution = kind
+    from config import with_member
+    from hyperparameters import HAPPOConfig
+    torch.manual_seed(seed)
+    actor = networks.make_actor(19 + (members if members > 1 else 0), 3,
+                                HAPPOConfig(members=members, distribution=distribution))
+    with torch.no_grad():
+        for p in actor.parameters():  # means well away from 0, as a trained wind's
+            p += 0.3 * torch.randn_like(p)
+    rng = np.random.default_rng(seed)
+    obs = torch.as_tensor(with_member(rng.normal(0.0, 3.0, (n, 19)), members), dtype=torch.float32)
+    rows = np.flatnonzero(rng.random(n) < share)
+    state = torch.get_rng_state()
+    whole, after_whole = actor.sample(obs, deterministic), torch.randn(8)
+    torch.set_rng_state(state)
+    some, after_some = actor.sample_rows(obs, rows, deterministic), torch.randn(8)
+    assert some.shape == (len(rows), 3)
+    assert torch.equal(after_whole, after_some)
+    torch.testing.assert_close(some, whole[torch.from_numpy(rows)], rtol=1e-6, atol=1e-6)
+
+
+def test_a_population_restacks_its_members_after_an_update():
+    """``PopulationActor.stacked`` caches the members' stacked layers; a step of the optimiser (or a
+    load) changes the parameters, and the next sample must use the new ones."""
+    from hyperparameters import HAPPOConfig
+    torch.manual_seed(0)
+    actor = networks.make_actor(22, 3, HAPPOConfig(members=3))
+    obs = torch.cat([torch.randn(6, 19), torch.eye(3).repeat(2, 1)], dim=1)
+    rows = np.arange(6)
+    before = actor.sample_rows(obs, rows, deterministic=True)
+    with torch.no_grad():
+        actor.members[1].mean_net[-1].bias += 0.5
+    after = actor.sample_rows(obs, rows, deterministic=True)
+    torch.testing.assert_close(after, actor.sample(obs, deterministic=True), rtol=1e-6, atol=1e-6)
+    assert not torch.allclose(before[1::3], after[1::3]) and torch.equal(before[0::3], after[0::3])
+
+
+@given(st.integers(0, 9), SEEDS)
+def test_on_rows_is_the_whole_batchs_rows_for_any_count_of_rows(count, seed):
+    """``on_rows(fn, rows, x)`` is ``fn(x)[rows]`` for 0 rows, for fewer than ``MIN_ROWS`` (padded)
+    and for more."""
+    torch.manual_seed(seed)
+    net = networks.mlp(5, [16], 2, 1.0)
+    x = torch.randn(12, 5)
+    rows = np.sort(np.random.default_rng(seed).permutation(12)[:count])
+    out = networks.on_rows(lambda z: networks.run_mlp(net, z), rows, x)
+    assert out.shape == (count, 2)
+    torch.testing.assert_close(out, networks.run_mlp(net, x)[torch.from_numpy(rows)], rtol=1e-6, atol=1e-6)

@@ -18,6 +18,7 @@ import openmp
 import progress
 import runs
 import train
+from curriculum import StageCurriculum
 
 TINY = ["--num-envs", "4", "--rollout-steps", "16", "--wind-decision-steps", "4", "--checkpoint-every", "1"]
 
@@ -464,6 +465,50 @@ def test_a_config_json_without_the_sigma_rule_reads_as_its_methods_own():
         assert cfg.sigma_rule == rule and cfg.variant == cfg.method
 
 
+def test_the_retreat_rule_reaches_the_stage_curriculum(tmp_path):
+    """Sec. 3.4's retreat, literal by default, or the options ``--retreat-rule falling`` and ``restart``: a batch
+    at 100 % that meets r_bar 0.285 in stage 2 (as after a retreat's warm-up) demotes the team only under the
+    literal rule; under "restart", with the restart pending that a retreat leaves, it sets r_bar := 1 and
+    advances the team to stage 3."""
+    for rule, pending, stage in (("literal", False, 1), ("falling", False, 2), ("restart", False, 2),
+                                 ("restart", True, 3)):
+        flags = [] if rule == "literal" else ["--retreat-rule", rule]  # literal: the default
+        cfg = harlac.parse_train_args(TINY + ["--out", str(tmp_path / f"{rule}-{pending}"), *flags])[0]
+        trainer = train.Trainer(cfg)
+        try:
+            assert cfg.retreat_rule == trainer.curriculum.retreat_rule == rule
+            trainer.curriculum.stage = trainer.stage = 2
+            trainer.curriculum.r_bar, trainer.curriculum.restart_pending = 0.285, pending
+            trainer.advance_curriculum([(1, 0, 0, 0)] * 512)
+            assert trainer.stage == trainer.curriculum.stage == stage
+        finally:
+            trainer.env.close()
+
+
+@pytest.mark.parametrize("settings, message", [
+    ({"method": "baseline-ss4", "retreat_rule": "falling"}, "--retreat-rule falling needs a curriculum"),
+    ({"method": "baseline-ss4", "retreat_rule": "restart"}, "--retreat-rule restart needs a curriculum"),
+    ({"retreat_rule": "never"}, "--retreat-rule must be one of literal, falling, restart")])
+def test_a_retreat_rule_that_cannot_apply_is_a_one_line_error(settings, message):
+    with pytest.raises(ValueError, match=message):
+        config.TrainConfig(**settings)
+
+
+def test_a_run_saved_without_the_retreat_rule_reads_and_resumes_as_literal():
+    """The committed runs' config.json and checkpoint.pt predate the key: the literal rule they trained with."""
+    for run in ("results/harl-ac-seed0", "results/dr-seed0"):
+        saved = runs.read_config_dict(run)
+        assert "retreat_rule" not in saved and config.train_config_from_json(saved).retreat_rule == "literal"
+        state = runs.load_checkpoint(os.path.join(run, "checkpoint.pt"))["curriculum"]
+        assert "retreat_rule" not in state["config"]
+        literal = StageCurriculum()
+        literal.load_state_dict(state)
+        assert literal.transitions == state["transitions"] and literal.history == state["history"]
+        assert "restart_pending" not in state and not literal.restart_pending
+        with pytest.raises(ValueError, match="differs from this run"):
+            StageCurriculum(retreat_rule="falling").load_state_dict(state)
+
+
 def test_each_teams_advantages_use_its_own_discount(tmp_path, monkeypatch):
     """``--wind-happo gamma=... lam=...`` reaches Team B's GAE; Team A keeps Appendix B's 0.99 / 0.95."""
     seen = {}
@@ -484,3 +529,32 @@ def test_each_teams_advantages_use_its_own_discount(tmp_path, monkeypatch):
     finally:
         trainer.env.close()
     assert seen == {False: (0.99, 0.95), True: (0.9, 0.8)}
+
+
+@pytest.mark.parametrize("stage", [1, 3])
+def test_the_held_wind_is_computed_only_where_it_decides(tmp_path, stage, monkeypatch):
+    """The wind's actor runs on the envs whose wind decides at a step, and on none in a stage
+    without wind (``Trainer.wind_acts``); its log-probs, means and its critic's values are taken
+    at those samples alone (NaN elsewhere), and the held action is what the env gets between."""
+    cfg = config.TrainConfig(num_envs=6, rollout_steps=12, total_steps=72, out=str(tmp_path), wind_decision_steps=4)
+    trainer = train.Trainer(cfg)
+    trainer.stage = stage
+    obs = trainer.env.set_stage(stage, 7.0 if stage == 3 else 0.0)
+    wind, seen, real = trainer.teams["B"].actors["wind"], [], trainer.teams["B"].actors["wind"].sample_rows
+    monkeypatch.setattr(wind, "sample_rows", lambda o, rows, d=False: seen.append(rows.copy()) or real(o, rows, d))
+    try:
+        batch, _, _ = trainer.rollout(obs)
+    finally:
+        trainer.env.close()
+    acts = batch["acts"]  # (T, N)
+    assert [list(r) for r in seen] == [list(np.flatnonzero(a)) for a in acts]
+    if stage == 1:
+        assert not acts.any() and np.isnan(batch["logp"]["wind"]).all() and "wind_mean" not in batch
+        return
+    assert (acts == batch["decides"]).all() and acts[0].all() and 0 < acts.mean() < 1
+    for got in (batch["logp"]["wind"], batch["value"]["B"], batch["wind_mean"][..., 0]):
+        assert np.isfinite(got[acts]).all() and np.isnan(got[~acts]).all()
+    held = batch["act"]["wind"]  # between decisions: the action of the env's last decision, as the env clipped it
+    for t, n in zip(*np.nonzero(~acts)):
+        assert np.array_equal(held[t, n], np.clip(held[t - 1, n], -1.0, 1.0))
+    assert np.isfinite(batch["next_value"]["B"][batch["learn"]["B"]]).all()

@@ -307,11 +307,13 @@ SMALL_V_MAX = replace(WIND, v_max_mps=(0.0, 0.0, 1.0, 2.0))  # so that the clamp
 STAGES = [2] * 10 + [3] * 10 + [1] + [3] * 9  # one calm step in the middle
 
 
-def test_adversarial_wind_batched_equals_loop():
+@pytest.mark.parametrize("c", [SMALL_V_MAX, replace(SMALL_V_MAX, tau_mean_s=0.5, a_max_mps2=16.0)])
+def test_adversarial_wind_batched_equals_loop(c):
     """Appendix A: the batched AdversarialWind equals a plain per-environment loop of the
-    pure functions in Appendix A's order (target, mean wind, Dryden, clamp), with the same
-    noise drawn from a second generator of the same seed."""
-    n_envs, sigma, c = 5, 7.0, SMALL_V_MAX
+    pure functions in Appendix A's order (target, mean wind with Alg. 1's tau_mean, Dryden,
+    clamp), with the same noise drawn from a second generator of the same seed; also under
+    another authority (tau_mean, a_max) than the default."""
+    n_envs, sigma = 5, 7.0
     wind = AdversarialWind(n_envs, c)
     rng, rng_oracle = np.random.default_rng(3), np.random.default_rng(3)  # same noise
     actions = np.random.default_rng(4).uniform(-2.0, 2.0, (len(STAGES), n_envs, 3))  # past the clip
@@ -326,7 +328,7 @@ def test_adversarial_wind_batched_equals_loop():
             v_max, noise = c.v_max(stage), rng_oracle.standard_normal((n_envs, 3))
             for i in range(n_envs):
                 target = target_wind(action[i:i + 1], v_max)
-                mu[i] = mean_wind_step(mu[i], target, c.dt_s, c.tau_s, c.a_max_mps2)
+                mu[i] = mean_wind_step(mu[i], target, c.dt_s, c.tau_mean_s, c.a_max_mps2)
                 x[i] = dryden_step(x[i], noise[i:i + 1], sigma, c.alpha_dryden)
                 expected[i] = clamp_magnitude(mu[i] + x[i], v_max)[0]
                 clamped += norm(mu[i] + x[i])[0] > v_max
@@ -412,3 +414,42 @@ def test_adversarial_wind_rejects_bad_action(action):
     """Sec. 3.1: the wind agent's action is one 3-D vector per environment."""
     with pytest.raises(ValueError, match=r"shape \(4, 3\)"):
         AdversarialWind(4).step(action, 7.0, 2, np.random.default_rng(0))
+
+
+def test_the_default_authority_is_the_texts_tau_and_appendix_as_a_max():
+    """Alg. 1's tau_mean defaults to Sec. 3.2's tau = L / V (4 s) and a_max to 4 m/s^2 (DESIGN 5)."""
+    assert WIND.tau_mean_s == WIND.tau_s == 4.0 and WIND.a_max_mps2 == 4.0
+    with pytest.raises(ValueError, match="tau_mean_s"):
+        replace(WIND, tau_mean_s=0.0)
+
+
+@given(st.sampled_from([(4.0, 4.0), (1.0, 4.0), (0.5, 16.0), (0.5, 4.0)]), st.integers(1, 150))
+def test_a_held_target_is_followed_at_the_authoritys_pace(authority, steps):
+    """Appendix A, step 1 under authority (tau_mean, a_max): from mu = 0 towards a held target
+    the mean wind is the filter's target (1 - a_c^k) while its change stays under a_max dt, and
+    never changes faster than a_max dt a step (turbulence off: sigma 0)."""
+    tau, a_max = authority
+    c = replace(WIND, tau_mean_s=tau, a_max_mps2=a_max)
+    wind, rng = AdversarialWind(1, c), np.random.default_rng(0)
+    target = c.v_max(3) * np.tanh(1.0)
+    a_c, mu, free = np.exp(-c.dt_s / tau), 0.0, True
+    for _ in range(steps):
+        before = wind.mean_wind[0, 0]
+        wind.step(np.array([[1.0, 0.0, 0.0]]), 0.0, 3, rng)
+        step = wind.mean_wind[0, 0] - before
+        assert step <= a_max * c.dt_s + 1e-12
+        free &= (1 - a_c) * (target - before) <= a_max * c.dt_s
+        mu = a_c * mu + (1 - a_c) * target
+    if free:  # the change limit never bound: the plain filter
+        assert wind.mean_wind[0, 0] == pytest.approx(target * (1 - a_c**steps), rel=1e-9)
+
+
+def test_the_dr_and_evaluation_winds_ignore_the_adversarial_winds_authority():
+    """tau_mean and a_max belong to the adversarial mean wind alone: the DR wind (training and
+    evaluation) draws and blows the same numbers under any authority."""
+    fast = replace(WIND, tau_mean_s=0.5, a_max_mps2=16.0)
+    out = []
+    for c in (WIND, fast):
+        wind, rng = StochasticWind(4, c), np.random.default_rng(7)
+        out.append(np.array([wind.step(16.0, 3, rng) for _ in range(300)]))
+    np.testing.assert_array_equal(out[0], out[1])
