@@ -28,7 +28,8 @@ COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "up
 WIND_HAPPO = {"members": 3, "crowding_coef": 1.0}  # the kit's HARL-AC: Team B 3 wind agents kept apart (DESIGN 13)
 OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale", "wind_happo", "snapshot_every",
                  "sigma_rule", "retreat_rule", "wind_tau_mean_s",
-                 "wind_a_max_mps2")  # a config.json without them: their defaults
+                 "wind_a_max_mps2", "authority_rule")  # a config.json without them: their defaults
+AUTHORITY_RULES = ("fixed", "bidirectional")  # TrainConfig.authority_rule
 
 
 @dataclass
@@ -102,6 +103,13 @@ class TrainConfig:
     # and evaluation winds do not read them. A config.json without the keys: the defaults.
     wind_tau_mean_s: float = 4.0
     wind_a_max_mps2: float = 4.0
+    # How that authority is used in stages 2-3 (``AUTHORITY_RULES``): "fixed", the run's at every
+    # batch; or "bidirectional", the kit's option (not the paper's): Sec. 3.5's rule moves an
+    # authority level from 0 (the kit's default wind model) at each stage's start towards 1 (the
+    # run's authority) while Team A wins, and back while the wind wins (``curriculum.
+    # authority_update``, ``wind_constants``); sigma then holds Table 1's (``sigma_rule`` fixed),
+    # so the rule regulates the difficulty the mean wind makes. A config.json without the key: fixed.
+    authority_rule: str = "fixed"
     # Team B's overrides of ``team_a_happo``: the HAPPOConfig fields in which the wind agents'
     # learning differs from Team A's (``team_happo``; ``--wind-happo KEY=VALUE ...``, which
     # replaces them all; the keys: ``HAPPO_KEYS``). Implementation detail (DESIGN 13):
@@ -142,6 +150,12 @@ class TrainConfig:
                              f"({self.wind_decision_steps}): the wind agent learns from the decisions whose held "
                              "steps lie within one rollout.")
         wind_constants(self)  # the authority must make a WindConstants
+        if self.authority_rule not in AUTHORITY_RULES:
+            raise ValueError(f"--authority-rule must be one of {', '.join(AUTHORITY_RULES)}; "
+                             f"got {self.authority_rule!r}.")
+        if self.authority_rule == "bidirectional" and (self.method != "harl-ac" or self.sigma_rule != "fixed"):
+            raise ValueError("--authority-rule bidirectional moves the learned wind's authority in place of sigma: it "
+                             "needs --method harl-ac and --sigma-rule fixed.")
         if self.wind_happo is None:
             self.wind_happo = dict(WIND_HAPPO) if self.method == "harl-ac" else {}
         if isinstance(self.team_a_happo, dict):
@@ -160,15 +174,19 @@ class TrainConfig:
         return task.variant_name(self.method, self.sigma_rule)
 
 
-def wind_constants(cfg):
+def wind_constants(cfg, level=1.0):
     """The wind model of run ``cfg`` (``wind.WindConstants``): the kit's, with the adversarial mean
-    wind's authority ``wind_tau_mean_s`` and ``wind_a_max_mps2``; a bad value is a ValueError
+    wind's authority ``wind_tau_mean_s`` and ``wind_a_max_mps2`` at ``level`` 1, the kit's default
+    model at 0, and between them geometrically (tau = tau_0^(1 - g) tau_1^g, a_max likewise: the
+    two ends differ by factors, 8 and 4 for 0.5 s and 16 m/s^2); a bad value is a ValueError
     naming the flag."""
     from wind import WIND  # NumPy only: --help stays light
     for name in ("wind_tau_mean_s", "wind_a_max_mps2"):
         if not getattr(cfg, name) > 0.0:
             raise ValueError(f"--{name.replace('_', '-')} must be a positive number; got {getattr(cfg, name)}.")
-    return dataclasses.replace(WIND, tau_mean_s=float(cfg.wind_tau_mean_s), a_max_mps2=float(cfg.wind_a_max_mps2))
+    g = float(level)
+    return dataclasses.replace(WIND, tau_mean_s=WIND.tau_mean_s ** (1.0 - g) * float(cfg.wind_tau_mean_s) ** g,
+                               a_max_mps2=WIND.a_max_mps2 ** (1.0 - g) * float(cfg.wind_a_max_mps2) ** g)
 
 
 def team_happo(cfg, team):
@@ -272,6 +290,10 @@ HELP = {
                        "target through (Alg. 1's tau_mean; default L / V); the DR and evaluation winds ignore it",
     "wind_a_max_mps2": "harl-ac: the limit (m/s^2) of the adversarial mean wind's change per axis (Alg. 1's "
                        "a_max); the DR and evaluation winds ignore it",
+    "authority_rule": "harl-ac with --sigma-rule fixed: fixed (the run's --wind-tau-mean-s and --wind-a-max-mps2 "
+                      "at every batch) or bidirectional (an option, not the paper's: Sec. 3.5's rule moves the wind's "
+                      "authority from the default model at each stage's start towards the run's, 0.05 of the way a "
+                      "batch, up while Team A wins and down while the wind does)",
     "wind_decision_steps": "the wind agent takes a new action every this many control steps (and at "
                            "each episode's start) and holds it in between; 1: every step",
 }

@@ -58,6 +58,10 @@ RETREAT_RULES = ("literal", "falling", "restart")
 ADV_TARGET = 0.30  # Sec. 3.5: T_adv, target adversary win rate
 ADV_BAND = 0.10  # Sec. 3.5: delta, tolerance band around T_adv
 SIGMA_ETA = 0.05  # Sec. 3.5: eta, fractional step of the sigma update
+# Implementation detail (an option, ``TrainConfig.authority_rule``): Sec. 3.5's rule moving the
+# adversarial wind's authority level in [0, 1] instead of sigma, by this much a batch (20
+# batches from the kit's default wind model to the run's full authority).
+AUTHORITY_STEP = 0.05
 # Implementation detail: the bounds box must contain every spawn point with this much room,
 # so that no episode starts (nearly) out of bounds (DESIGN 4).
 BOUNDS_MARGIN_M = 0.3
@@ -170,11 +174,24 @@ def sigma_update(sigma, adv_win_rate, sigma_min, sigma_max, target=ADV_TARGET, b
     """
     if sigma_min > sigma_max:
         raise ValueError(f"sigma_min={sigma_min} must not exceed sigma_max={sigma_max}; check the stage table.")
-    if adv_win_rate < target - band:
-        sigma = sigma * (1.0 + eta)
-    elif adv_win_rate > target + band:
-        sigma = sigma * (1.0 - eta)
+    move = band_move(adv_win_rate, target, band)
+    if move:
+        sigma = sigma * (1.0 + eta) if move > 0 else sigma * (1.0 - eta)
     return float(min(max(sigma, sigma_min), sigma_max))
+
+
+def band_move(adv_win_rate, target=ADV_TARGET, band=ADV_BAND):
+    """Sec. 3.5: which way the bidirectional rule moves the adversary's strength: +1 when it wins
+    too rarely (R_adv < T_adv - delta), -1 when too often (R_adv > T_adv + delta), 0 in the band."""
+    return 1 if adv_win_rate < target - band else -1 if adv_win_rate > target + band else 0
+
+
+def authority_update(level, adv_win_rate, step=AUTHORITY_STEP):
+    """Sec. 3.5's rule on the adversarial wind's authority instead of sigma (the kit's option,
+    ``TrainConfig.authority_rule``): the level in [0, 1] (0 the kit's default wind model, 1 the
+    run's full authority, ``config.wind_constants``) rises by ``step`` when the adversary wins
+    too rarely, falls by it when it wins too often, and is clamped to [0, 1]."""
+    return float(min(max(level + step * band_move(adv_win_rate), 0.0), 1.0))
 
 
 class StageCurriculum:

@@ -25,7 +25,7 @@ import openmp  # noqa: F401  (first of the kit's modules: it must precede torch'
 import sweep
 from flags import (ROUND_UP, Parser, add_eval_flags, check_run_folder, count, fail, key_value, nearest, non_negative,
                    show_progress)
-from config import COUNT_FIELDS, HELP, WIND_HAPPO, TrainConfig, default_update_threads
+from config import AUTHORITY_RULES, COUNT_FIELDS, HELP, WIND_HAPPO, TrainConfig, default_update_threads
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
 from curriculum import RETREAT_RULES
 from task import METHODS, SIGMA_RULES
@@ -34,7 +34,8 @@ from task import METHODS, SIGMA_RULES
 # attack; PyBullet through catch_env; matplotlib through the figures) are imported inside the
 # command that needs them, so that --help and a misused flag answer at once.
 
-CHOICES = {"method": METHODS, "sigma_rule": SIGMA_RULES, "retreat_rule": RETREAT_RULES}  # flags that take one of these
+CHOICES = {"method": METHODS, "sigma_rule": SIGMA_RULES, "retreat_rule": RETREAT_RULES,
+           "authority_rule": AUTHORITY_RULES}  # flags that take one of these
 
 
 def parse_train_args(argv):

@@ -109,7 +109,8 @@ def run_mlp(net, x):
 def on_rows(fn, rows, *tensors):
     """``fn(*tensors)[rows]``, computed on those rows alone: ``fn`` maps (B, ...) tensors to a
     (B, ...) result row by row, ``rows`` is an int index array (numpy). Fewer than ``MIN_ROWS``
-    rows are padded with copies of the first, so each row's result is what the whole batch gives it."""
+    rows are padded with copies of the first, so each row's result is what a whole batch of
+    ``MIN_ROWS`` rows or more gives it."""
     n = len(rows)
     if 0 < n < MIN_ROWS:
         rows = np.concatenate([rows, np.repeat(rows[:1], MIN_ROWS - n)])

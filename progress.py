@@ -15,6 +15,14 @@ PROGRESS_KEYS = (("iteration", "env_step", "stage", "sigma", "r_bar", "success",
                  + CRASH_KEYS + ("episodes",) + tuple(f"r_{t}" for t in ce.rewards.TEAM_A_TERMS + ce.rewards.TEAM_B_TERMS)
                  + LOSS_KEYS + adversary.DIAGNOSTIC_KEYS + TIMING_KEYS)
 TRANSITION_KEYS = ("batch", "env_step", "from_stage", "to_stage", "r_bar")
+AUTHORITY_KEYS = ("authority", "wind_tau_mean_s", "wind_a_max_mps2")  # a run whose rule moves the wind's authority
+
+
+def progress_keys(cfg):
+    """progress.csv's columns for run ``cfg``: ``PROGRESS_KEYS``, and where the bidirectional rule
+    moves the wind's authority (``TrainConfig.authority_rule``) its level and wind model after the
+    iteration (the other runs' files keep the columns they were written with)."""
+    return PROGRESS_KEYS + (AUTHORITY_KEYS if cfg.authority_rule == "bidirectional" else ())
 
 
 def mean_terms(term_buf, T):
@@ -43,6 +51,9 @@ def progress_row(trainer, batch, logs, outcomes, iter_s, wall_s):
     row["r_A"] = float(batch["reward"]["A"].mean())
     row.update(logs)
     row.update(adversary_row(trainer, batch))
+    if trainer.moves_authority:
+        c = trainer.env.wind.constants
+        row.update(authority=trainer.authority, wind_tau_mean_s=c.tau_mean_s, wind_a_max_mps2=c.a_max_mps2)
     return row
 
 

@@ -14,6 +14,7 @@ figures read it. What it holds:
 | ``snapshot_step<n>.pt``      | ``train``             | the actors every ``snapshot_every`` env steps of stage 3 (``actors_only``) |
 | ``eval.csv``, ``eval_exposure.csv`` | ``eval``       | Sec. 4.3 rates per sea state |
 | ``sweep.csv``                | ``sweep``             | rates over the sigma x V_max grid |
+| ``heldout.csv``              | ``eval --wind``       | rates under the held-out winds (``heldout.py``) |
 
 Results are never silently replaced: ``eval``, ``sweep`` and ``play`` refuse to write over a
 file that holds results of other conditions than the ones they would write again (other sea
@@ -213,7 +214,8 @@ def actors_only(state):
     stage-3 snapshot, enough to play or attack the policy as it was then."""
     teams = {k: {name: v for name, v in team.items() if name.startswith("actor_")}
              for k, team in state["teams"].items()}
-    return {**{k: state[k] for k in ("stage", "sigma", "iteration", "env_step")}, "teams": teams,
+    kept = {k: state[k] for k in ("stage", "sigma", "authority", "iteration", "env_step") if k in state}
+    return {**kept, "teams": teams,
             POLICY_ONLY: True, ACTORS_ONLY: True}
 
 

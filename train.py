@@ -44,11 +44,11 @@ from config import (
     wind_constants,
     wind_members,
 )
-from curriculum import StageCurriculum, get_stage, sigma_update
+from curriculum import StageCurriculum, authority_update, get_stage, sigma_update
 from decisions import held_action_steps
 from exposure import Exposure
 from happo import Team, gae, happo_update, load_fitting
-from progress import PROGRESS_KEYS, TRANSITION_KEYS, WINDOW_EPISODES, mean_terms, progress_row
+from progress import TRANSITION_KEYS, WINDOW_EPISODES, mean_terms, progress_keys, progress_row
 
 
 SNAPSHOT_STAGE = 3  # the stage whose actors are snapshotted every ``snapshot_every`` env steps
@@ -101,8 +101,11 @@ class Trainer:
         self.curriculum = None if cfg.method == "baseline-ss4" else StageCurriculum(retreat_rule=cfg.retreat_rule)
         self.stage = BASELINE_STAGE if self.curriculum is None else self.curriculum.stage
         self.sigma = BASELINE_SIGMA if self.curriculum is None else get_stage(self.stage).sigma
+        self.moves_authority = cfg.authority_rule == "bidirectional"  # the rule moves the wind's authority
+        self.authority = 0.0 if self.moves_authority else 1.0  # its level (config.wind_constants)
         self.env = ce.CatchEnv(cfg.num_envs, stage=self.stage, method=cfg.method, seed=cfg.seed, sigma=self.sigma,
-                               wind_constants=wind_constants(cfg), wind_decision_steps=cfg.wind_decision_steps)
+                               wind_constants=wind_constants(cfg, self.authority),
+                               wind_decision_steps=cfg.wind_decision_steps)
         self.holds = {"B"} if self.adversarial and cfg.wind_decision_steps > 1 else set()  # decisions.py
         self.iteration, self.env_step = 0, 0
         self.window = deque(maxlen=WINDOW_EPISODES)
@@ -289,24 +292,30 @@ class Trainer:
         before = len(self.curriculum.history)
         changes = self.curriculum.record(np.array([o[0] for o in outcomes], dtype=bool), self.env_step)
         stage_cfg = get_stage(self.stage)
-        if self.bidirectional and stage_cfg.adversary:
-            for batch in self.curriculum.history[before:]:
-                if batch["stage"] == self.stage:
-                    self.sigma = sigma_update(self.sigma, 1.0 - batch["success_rate"],
-                                              stage_cfg.sigma_min, stage_cfg.sigma_max * self.cfg.sigma_cap_scale)
+        for batch in self.curriculum.history[before:] if stage_cfg.adversary else ():
+            if batch["stage"] != self.stage:
+                continue
+            if self.bidirectional:
+                self.sigma = sigma_update(self.sigma, 1.0 - batch["success_rate"],
+                                          stage_cfg.sigma_min, stage_cfg.sigma_max * self.cfg.sigma_cap_scale)
+            if self.moves_authority:
+                self.authority = authority_update(self.authority, 1.0 - batch["success_rate"])
         self.env.sigma = self.sigma
         if self.curriculum.stage != self.stage:
             self.stage = self.curriculum.stage
             self.sigma = get_stage(self.stage).sigma
+            self.authority = 0.0 if self.moves_authority else 1.0  # each stage starts at the default model
             self.exposure.new_episodes()
+            self.env.wind.constants = wind_constants(self.cfg, self.authority)
             return changes, self.env.set_stage(self.stage, self.sigma)
+        self.env.wind.constants = wind_constants(self.cfg, self.authority)
         return changes, None
 
     # ------------------------------------------------------------- checkpoints
     def state_dict(self):
         return {"teams": {k: t.state_dict() for k, t in self.teams.items()},
                 "curriculum": None if self.curriculum is None else self.curriculum.state_dict(),
-                "stage": self.stage, "sigma": self.sigma, "iteration": self.iteration,
+                "stage": self.stage, "sigma": self.sigma, "authority": self.authority, "iteration": self.iteration,
                 "env_step": self.env_step, "window": [list(o) for o in self.window],
                 "torch_rng": torch.get_rng_state(), "gen": self.gen.get_state(),
                 "env_rng": json.dumps(self.env.rng.bit_generator.state), "exposure": self.exposure.state_dict()}
@@ -317,6 +326,8 @@ class Trainer:
         if self.curriculum is not None:
             self.curriculum.load_state_dict(state["curriculum"])
         self.stage, self.sigma = state["stage"], state["sigma"]
+        self.authority = float(state.get("authority", self.authority))  # a checkpoint older than the key: the start's
+        self.env.wind.constants = wind_constants(self.cfg, self.authority)
         self.iteration, self.env_step = state["iteration"], state["env_step"]
         self.window = deque((tuple(o) for o in state["window"]), maxlen=WINDOW_EPISODES)  # (s, c, t, cause)
         torch.set_rng_state(state["torch_rng"])
@@ -405,7 +416,7 @@ def train(cfg, resume=False, progress=True, overwrite=False, stop_when=None):
             obs = next_obs if reset_obs is None else reset_obs
             row = progress_row(trainer, batch, logs, outcomes, time.perf_counter() - t0,
                                wall_before + time.perf_counter() - start)
-            runs.append_csv(os.path.join(cfg.out, "progress.csv"), PROGRESS_KEYS, row)
+            runs.append_csv(os.path.join(cfg.out, "progress.csv"), progress_keys(cfg), row)
             for change in changes:
                 runs.append_csv(os.path.join(cfg.out, "transitions.csv"), TRANSITION_KEYS, change)
                 trainer.save(f"checkpoint_stage{change['to_stage']}_step{change['env_step']}.pt", policy_only=True)

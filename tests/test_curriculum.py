@@ -542,3 +542,15 @@ def test_sigma_update_tracks_the_target_win_rate():
         s = cur.sigma_update(s, 0.1, cur.STAGES[3].sigma_min, cur.STAGES[3].sigma_max)
     assert s == min(3.5 * 1.05 ** 15, 7.0) == 7.0
     assert cur.sigma_update(7.0, 0.5, 3.5, 10.5) == pytest.approx(6.65)
+
+
+@given(st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+def test_the_authority_rule_moves_as_the_sigma_rule_does(level, adv_win_rate):
+    """The kit's option of Sec. 3.5's rule on the wind's authority: the level moves by 0.05 the way
+    sigma_update moves sigma (up while the adversary wins under 20%, down over 40%, else held),
+    and stays in [0, 1]."""
+    new = cur.authority_update(level, adv_win_rate)
+    sigma_way = np.sign(cur.sigma_update(5.0, adv_win_rate, 0.0, 100.0) - 5.0)
+    assert 0.0 <= new <= 1.0
+    assert new == pytest.approx(min(max(level + cur.AUTHORITY_STEP * sigma_way, 0.0), 1.0))
+    assert cur.band_move(adv_win_rate) == sigma_way

@@ -253,14 +253,15 @@ def test_an_unknown_std_param_is_a_clear_error():
 WIND_ACTORS = st.sampled_from([(1, "gaussian"), (3, "gaussian"), (3, "beta"), (1, "beta")])
 
 
-@given(WIND_ACTORS, st.integers(1, 70), st.floats(0.0, 1.0), st.booleans(), SEEDS)
+@given(WIND_ACTORS, st.integers(networks.MIN_ROWS, 70), st.floats(0.0, 1.0), st.booleans(), SEEDS)
 @example((3, "gaussian"), 64, 0.04, False, 0)
 @example((1, "gaussian"), 64, 0.02, False, 1)
 def test_an_actor_sampled_on_some_rows_gives_those_rows_of_a_whole_sample(kind, n, share, deterministic, seed):
     """``sample_rows(obs, rows)`` (the wind between its decisions, train.py) is ``sample(obs)[rows]``
     and leaves the random stream where ``sample`` leaves it, so the actors that draw after it see
     the same noise. The rows' numbers agree to float32 rounding (bit for bit on the kit's CPUs,
-    ``networks.MIN_ROWS``; the rows' own test is experiments.same_rows)."""
+    ``networks.MIN_ROWS``; the rows' own test is experiments.same_rows), for batches of at least
+    ``MIN_ROWS`` rows (a smaller whole batch takes the small-matrix kernel itself)."""
     members, distribution = kind
     from config import with_member
     from hyperparameters import HAPPOConfig

@@ -558,3 +558,45 @@ def test_the_held_wind_is_computed_only_where_it_decides(tmp_path, stage, monkey
     for t, n in zip(*np.nonzero(~acts)):
         assert np.array_equal(held[t, n], np.clip(held[t - 1, n], -1.0, 1.0))
     assert np.isfinite(batch["next_value"]["B"][batch["learn"]["B"]]).all()
+
+
+def test_the_authority_rule_moves_the_winds_model_and_each_stage_starts_at_the_default(tmp_path):
+    """--authority-rule bidirectional (the kit's option): with every episode a success the rule
+    raises the wind's authority level 0.05 a batch up to 1, the wind model following
+    ``config.wind_constants`` (the run's tau_mean and a_max at 1); a stage change starts the next
+    stage at level 0; a checkpoint keeps the level, and progress.csv logs it."""
+    cfg = config.TrainConfig(num_envs=2, rollout_steps=25, total_steps=50, out=str(tmp_path), sigma_rule="fixed",
+                             authority_rule="bidirectional", wind_tau_mean_s=0.5, wind_a_max_mps2=16.0)
+    trainer = train.Trainer(cfg)
+    assert trainer.authority == 0.0 and trainer.env.wind.constants.tau_mean_s == 4.0
+    trainer.curriculum.stage = trainer.stage = 3
+    trainer.curriculum.r_bar = 0.6  # a curriculum that reached stage 3 (no retreat)
+    trainer.sigma, seen = 7.0, []
+    for _ in range(25):
+        trainer.advance_curriculum([(1, 0, 0, 0)] * 512)
+        seen.append((trainer.authority, trainer.env.wind.constants.tau_mean_s, trainer.env.wind.constants.a_max_mps2))
+    assert [round(g, 10) for g, _, _ in seen[:3]] == [0.05, 0.1, 0.15] and seen[-1] == (1.0, 0.5, 16.0)
+    assert all(t1 <= t0 and a1 >= a0 for (_, t0, a0), (_, t1, a1) in zip(seen, seen[1:]))
+    assert trainer.sigma == 7.0  # sigma holds Table 1's
+    state = trainer.state_dict()
+    again = train.Trainer(cfg)
+    again.env.close()
+    again.load_state_dict(state)
+    assert again.authority == 1.0 and again.env.wind.constants.a_max_mps2 == 16.0
+    trainer.curriculum.r_bar = 0.0  # the next batch retreats to stage 2
+    trainer.advance_curriculum([(0, 1, 0, 1)] * 512)
+    trainer.env.close()
+    assert trainer.stage == 2 and trainer.authority == 0.0 and trainer.env.wind.constants.tau_mean_s == 4.0
+    assert progress.progress_keys(cfg)[-3:] == progress.AUTHORITY_KEYS
+    assert progress.progress_keys(config.TrainConfig()) == progress.PROGRESS_KEYS
+
+
+def test_the_authority_rule_needs_the_learned_wind_and_a_fixed_sigma():
+    for bad in ({"sigma_rule": "bidirectional"}, {"method": "dr", "sigma_rule": "fixed"}):
+        with pytest.raises(ValueError, match="--authority-rule bidirectional"):
+            config.TrainConfig(authority_rule="bidirectional", **bad)
+    with pytest.raises(ValueError, match="--authority-rule must be one of"):
+        config.TrainConfig(authority_rule="sometimes")
+    saved = json.loads(runs.config_to_json(config.TrainConfig()))
+    del saved["authority_rule"]
+    assert config.train_config_from_json(saved).authority_rule == "fixed"  # a config.json without the key
