@@ -103,13 +103,21 @@ def main():
                      f"({FRESH_STEPS:,} env steps) under each wind model")
     cli.add_argument("--runs", nargs="+", default=RUNS, metavar="RUN", help="run folders (default: "
                      "harl-ac and dr seeds 0-2 of results/)")
+    cli.add_argument("--wind-models", nargs="+", default=None, metavar="TAU:A_MAX",
+                     help="with --play, play only these wind models of the map (e.g. 0.5:16)")
     cli.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = cli.parse_args()
+    try:
+        chosen = AUTHORITIES if args.wind_models is None else [tuple(map(float, m.split(":"))) for m in args.wind_models]
+    except ValueError:
+        cli.error(f"--wind-models: each must be TAU:A_MAX (e.g. 0.5:16), got {' '.join(args.wind_models)}")
+    if not set(chosen) <= set(AUTHORITIES):
+        cli.error(f"--wind-models: the map's are {' '.join(f'{t:g}:{a:g}' for t, a in AUTHORITIES)}")
     for run in args.runs:
         if not os.path.exists(os.path.join(run, "config.json")):
             cli.error(f"--runs: {run} holds no run (no config.json)")
     if args.play:
-        for wind_model in AUTHORITIES:
+        for wind_model in chosen:
             for run in args.runs:
                 winds = to_play(run, wind_model, args.fresh)
                 if winds and play(run, wind_model, winds, not args.no_progress):

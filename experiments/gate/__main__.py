@@ -1,0 +1,93 @@
+"""Is a run's own wind at least as hard as every constant wind, snapshot by snapshot along stage 3?
+
+Run from the repo root: ``python -m experiments.gate RUN [RUN ...] [--play] [--episodes 512]``.
+A Ctrl-C while playing keeps what was played; the same command goes on from there.
+
+For each of a run's stage-3 snapshots (``snapshot_step<n>.pt``, one every 2 M env steps) the
+wind model in force at that snapshot is the run's authority at the snapshot's level
+(``config.wind_constants``: the run's own tau_mean and a_max for a run with the fixed authority
+rule; the level the bidirectional authority rule had reached for the others). ``--play`` runs
+
+    python harlac.py attack RUN --checkpoint SNAPSHOT --winds corner+++ ... corner--- learned
+        --sigma 7 --episodes E --tau-mean T --a-max A
+
+into the run's attack.csv (rows already there, of that snapshot, sigma, wind model and at least
+E episodes, are not played again). The gate: the run's learned wind at its means leaves Team A
+no more success than the worst of the 8 held corners (``learned <= worst-corner``) at >= 6 of
+the run's 8 snapshots. Prints a row per snapshot and the count, and writes
+``results/experiments/gate/<run>.csv``.
+"""
+
+import os
+
+from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
+from adversary import CORNERS, WORST_CORNER  # noqa: I001
+from attack_rows import played_rows
+from config import wind_constants
+import runs
+
+SIGMA = 7.0
+GATE_SNAPSHOTS = 6  # of a run's 8 stage-3 snapshots
+KEYS = ("run", "checkpoint_step", "authority", "tau_mean_s", "a_max_mps2", "learned", "worst_corner", "corner", "holds")
+
+
+def snapshot_wind_model(cfg, state):
+    """(level, (tau_mean_s, a_max_mps2)) in force at a snapshot: the bidirectional authority rule's
+    level at it (0 for a snapshot without the key), or 1 (the run's own authority)."""
+    level = float(state.get("authority", 0.0)) if cfg.authority_rule == "bidirectional" else 1.0
+    c = wind_constants(cfg, level)
+    return level, (c.tau_mean_s, c.a_max_mps2)
+
+
+def snapshot_rows(run, episodes, play=False, progress=True):
+    """A row per stage-3 snapshot of ``run`` (``KEYS``), playing what is missing with ``play``;
+    returns (rows, stopped)."""
+    cfg = runs.read_config(run)
+    out = []
+    for path in runs.snapshots(run):
+        step = runs.snapshot_step(path)
+        level, model = snapshot_wind_model(cfg, runs.load_checkpoint(path))
+        have = {r["wind"]: r for r in played_rows(run, step, SIGMA, episodes, 0, wind_model=model)}
+        todo = tuple(w for w in (*CORNERS, "learned") if w not in have)
+        if todo and play:
+            import attack  # torch only when something is played
+            if attack.attack(run, checkpoint=path, sigma=SIGMA, episodes=episodes, winds=todo,
+                             progress=progress, wind_model=model)[1]:
+                return out, True
+            have = {r["wind"]: r for r in played_rows(run, step, SIGMA, episodes, 0, wind_model=model)}
+        learned, worst = have.get("learned"), have.get(WORST_CORNER)
+        pct = lambda r: f"{100 * float(r['success']):.1f}" if r else ""  # noqa: E731
+        out.append({"run": os.path.basename(os.path.normpath(run)), "checkpoint_step": step, "authority": f"{level:.2f}",
+                    "tau_mean_s": f"{model[0]:.3g}", "a_max_mps2": f"{model[1]:.3g}", "learned": pct(learned),
+                    "worst_corner": pct(worst), "corner": worst["corner"] if worst else "",
+                    "holds": "" if not (learned and worst) else
+                    "yes" if float(learned["success"]) <= float(worst["success"]) else "no"})
+    return out, False
+
+
+def main():
+    cli = parser(__spec__.name, __doc__)
+    cli.add_argument("runs", nargs="+", metavar="RUN", help="run folders of `harlac.py train` with stage-3 snapshots")
+    cli.add_argument("--play", action="store_true", help="play the snapshots' missing winds (else only read them)")
+    cli.add_argument("--episodes", type=int, default=512, help="episodes a wind (default 512, attack's)")
+    cli.add_argument("--no-progress", action="store_true", help="no progress bars")
+    args = cli.parse_args()
+    for run in args.runs:
+        if not os.path.exists(os.path.join(run, "config.json")):
+            cli.error(f"RUN: {run} holds no run (no config.json)")
+    for run in args.runs:
+        rows, stopped = snapshot_rows(run, args.episodes, args.play, not args.no_progress)
+        runs.write_csv(os.path.join(data_dir("gate"), f"{os.path.basename(os.path.normpath(run))}.csv"), KEYS, rows)
+        print(f"{'run':<28} {'step':>10} {'level':>5} {'tau':>5} {'a_max':>5} {'learned':>7} {'worst corner':>18} holds")
+        for r in rows:
+            print(f"{r['run']:<28} {r['checkpoint_step']:>10} {r['authority']:>5} {r['tau_mean_s']:>5} "
+                  f"{r['a_max_mps2']:>5} {r['learned']:>7} {r['worst_corner'] + ' ' + r['corner']:>18} {r['holds']}")
+        held = sum(r["holds"] == "yes" for r in rows)
+        print(f"{rows[0]['run'] if rows else run}: the learned wind at or below the worst corner at {held} of "
+              f"{len(rows)} snapshots (gate: >= {GATE_SNAPSHOTS} of 8)" + (" (stopped)" if stopped else ""))
+        if stopped:
+            return
+
+
+if __name__ == "__main__":
+    main()
