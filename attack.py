@@ -205,6 +205,12 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
     if "learned" in winds and "B" not in state["teams"]:
         winds = tuple(w for w in winds if w != "learned")  # dr and baseline-ss4 runs have no wind agent
         print(f"{checkpoint} has no wind agent (a {run_method} run): no `learned` row")
+    if int(state["stage"]) < ATTACK_STAGE and sigma == 0.0:
+        print(f"{checkpoint} is a stage-{state['stage']} checkpoint (sigma 0): its winds blow without turbulence; "
+              "give --sigma to attack it at a sea state's")
+    fresh = f", a fresh wind agent trained {steps:,} steps" if "fresh" in winds and not fresh_wind else ""
+    print(f"attack {checkpoint}: {len(winds)} wind(s) at sigma {sigma:g}, {episodes} episodes each{fresh}, "
+          f"wind model tau_mean {wind_model[0]:g} s, a_max {wind_model[1]:g} m/s^2", flush=True)
     out = out or run_dir
     os.makedirs(out, exist_ok=True)
     scripted = {"zero": zero_wind, "dr": "dr", "push-away": push_away, "push-along-velocity": push_along_velocity}
@@ -246,6 +252,9 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
                          "tau_mean_s": wind_model[0], "a_max_mps2": wind_model[1], "decision_steps": hold,
                          **r, **played, "checkpoint_step": team_a_policy.env_step})
             runs.write_csv(path, ATTACK_KEYS, merge_rows(kept, rows))
+            if not progress:  # no bars (not a terminal): a line a wind
+                print(f"  {name}: success {r['success']:.3f}, crash {r['crash']:.3f}, timeout {r['timeout']:.3f}",
+                      flush=True)
     finally:
         signal.signal(signal.SIGINT, previous)
     if stop.requested:

@@ -13,6 +13,7 @@ every setting.
 """
 
 import dataclasses
+import difflib
 import os
 from dataclasses import dataclass, field
 
@@ -197,7 +198,9 @@ def team_happo(cfg, team):
         return cfg.team_a_happo
     unknown = [k for k in cfg.wind_happo if k not in HAPPO_KEYS]
     if unknown:
-        raise ValueError(f"--wind-happo: no key {', '.join(unknown)}; the keys (HAPPOConfig's fields): "
+        near = [n for k in unknown for n in difflib.get_close_matches(k, HAPPO_KEYS, n=1)]
+        hint = f" (did you mean {', '.join(near)}?)" if near else ""
+        raise ValueError(f"--wind-happo: no key {', '.join(unknown)}{hint}; the keys (HAPPOConfig's fields): "
                          f"{', '.join(HAPPO_KEYS)}.")
     try:
         return dataclasses.replace(cfg.team_a_happo, **cfg.wind_happo)

@@ -50,14 +50,17 @@ def evaluate_sea_state(policy, sea_state, episodes, num_envs, seed, on_step=None
 
 
 def play_in_stage3(policy, sigma, episodes, num_envs, seed, method="dr", wind_constants=None, wind_decision_steps=1,
-                   **play):
+                   wind_model=None, **play):
     """``play_counted`` in fresh stage-3 scenes (waves on) at ``sigma``: the DR wind, or with
     ``method="harl-ac"`` the adversarial wind model driven by the policy's wind action, held
     ``wind_decision_steps`` steps; the wind's constants (``wind.WIND`` by default) may be
-    replaced. The scenes are closed after."""
+    replaced, and so may the DR wind itself: ``wind_model(num_envs)`` gives a wind with its
+    interface (``heldout_winds.py``). The scenes are closed after."""
     kw = {} if wind_constants is None else {"wind_constants": wind_constants}
     env = ce.CatchEnv(num_envs, stage=EVAL_STAGE, method=method, seed=seed, sigma=sigma,
                       wind_decision_steps=wind_decision_steps, **kw)
+    if wind_model is not None:
+        env.wind = wind_model(num_envs)  # play_counted's reset starts every episode in it
     try:
         return play_counted(policy, env, episodes, **play)
     finally:

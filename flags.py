@@ -9,6 +9,7 @@ import decimal
 import difflib
 import json
 import os
+import re
 import sys
 
 from constants import SEA_STATE_SIGMA
@@ -73,10 +74,14 @@ def non_negative(text):
 
 
 def int_value(text):
-    """A whole number written as one (1000000, 1_000_000) or in scientific notation (1e6,
-    2.5e5); a fraction (1.5, 1e-3) is an error. Read exactly (``decimal``), not through a float."""
+    """A whole number written as one (1000000, 1_000_000, 1,000,000 as the docs print it) or in
+    scientific notation (1e6, 2.5e5); a fraction (1.5, 1e-3) is an error. Read exactly
+    (``decimal``), not through a float."""
+    digits = text.strip()
+    if re.fullmatch(r"[+-]?\d{1,3}(,\d{3})+", digits):  # thousands grouped by commas
+        digits = digits.replace(",", "")
     try:
-        value = decimal.Decimal(text.strip())
+        value = decimal.Decimal(digits)
     except decimal.InvalidOperation:
         value = None
     if value is None or not value.is_finite() or value != value.to_integral_value():
@@ -84,6 +89,17 @@ def int_value(text):
     if value.adjusted() > 18:  # 1e999999999 would be a billion-digit int
         raise argparse.ArgumentTypeError(f"must be below 1e19, got {text!r}")
     return int(value)
+
+
+def speed(text):
+    """argparse type of a speed or an intensity in m/s (sigma, V_max): a number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in m/s, e.g. 7, got {text!r}") from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 (m/s), got {text!r}")
+    return value
 
 
 def fail(prog, message):
@@ -118,10 +134,11 @@ def show_progress(args):
     return not args.no_progress and sys.stderr.isatty()
 
 
-def add_eval_flags(parser):
-    """The flags `eval` and `reproduce` share: episodes per sea state and the sea states."""
+def add_eval_flags(parser, default_states="all"):
+    """The flags `eval` and `reproduce` share: episodes per sea state and the sea states
+    (``default_states``: how --help names their default)."""
     parser.add_argument("--episodes", type=count, default=1024,
                         help=f"eval episodes per sea state (default 1024); {ROUND_UP}")
     parser.add_argument("--sea-states", type=int, nargs="+", default=sorted(SEA_STATE_SIGMA),
                         choices=sorted(SEA_STATE_SIGMA), metavar="S",
-                        help="sea states to evaluate, of 0 4 5 7 8 10 (default: all)")
+                        help=f"sea states to evaluate, of 0 4 5 7 8 10 (default: {default_states})")

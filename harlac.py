@@ -22,9 +22,10 @@ import os
 import sys
 
 import openmp  # noqa: F401  (first of the kit's modules: it must precede torch's import)
+import heldout_winds
 import sweep
 from flags import (ROUND_UP, Parser, add_eval_flags, check_run_folder, count, fail, key_value, nearest, non_negative,
-                   show_progress)
+                   show_progress, speed)
 from config import AUTHORITY_RULES, COUNT_FIELDS, HELP, WIND_HAPPO, TrainConfig, default_update_threads
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
 from curriculum import RETREAT_RULES
@@ -126,17 +127,28 @@ def eval_command(argv):
                     "DR wind, no adversary, waves where the wind blows) at each sea state "
                     "(Sec. 4.3, Table 2; sigmas of DESIGN 8) and write eval.csv.")
     parser.add_argument("run_dir", nargs="?", help="run folder of `harlac.py train` (its checkpoint.pt)")
-    add_eval_flags(parser)
+    add_eval_flags(parser, "all; with a held-out --wind, its battery's: "
+                   + " ".join(map(str, heldout_winds.BATTERY_SEA_STATES)))
+    parser.set_defaults(sea_states=None)  # a held-out wind has sea states of its own
+    parser.add_argument("--wind", nargs="+", default=["dr"], choices=("dr", *heldout_winds.FAMILIES, "all"),
+                        metavar="WIND", help="dr (default): the paper's DR wind at each sea state, into eval.csv; "
+                        "or winds no method trains on (DESIGN 8, heldout_winds.py), into heldout.csv: "
+                        f"{', '.join(heldout_winds.FAMILIES)}, or all of them; a rerun plays only the conditions "
+                        "heldout.csv lacks")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the evaluation envs (default 0)")
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
     parser.add_argument("--policy", choices=("learned", "scripted"), default="learned",
                         help="the run's learned Team A, or the classical scripted controller")
-    parser.add_argument("--out", default=None, help="where eval.csv goes (default: RUN_DIR; for "
+    parser.add_argument("--out", default=None, help="where eval.csv (heldout.csv) goes (default: RUN_DIR; for "
                         "--policy scripted without RUN_DIR: results/scripted)")
     parser.add_argument("--overwrite", action="store_true", help="write over an eval.csv of other sea states, "
-                        "episodes or checkpoint (without it, eval refuses; the same conditions are written again)")
+                        "episodes or checkpoint (without it, eval refuses; the same conditions are written again); "
+                        "a heldout.csv of other episodes, checkpoint or seed, playing the asked conditions again")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    if "dr" in args.wind and len(args.wind) > 1:
+        parser.error("argument --wind: dr (eval.csv) and the held-out winds (heldout.csv) are two evaluations; "
+                     "give one or the other")
     if args.policy == "learned":
         if not args.run_dir:
             parser.error("RUN_DIR is needed to evaluate a learned policy.")
@@ -155,6 +167,11 @@ def eval_command(argv):
         except (FileNotFoundError, ValueError) as e:
             fail("eval", str(e))
         out = args.out or args.run_dir
+    if args.wind != ["dr"]:
+        import heldout
+
+        return heldout.command(args, policy, out)
+    args.sea_states = args.sea_states or sorted(SEA_STATE_SIGMA)
     step = getattr(policy, "env_step", "scripted")  # which policy: reproduce re-evaluates a run trained further
     if not args.overwrite:
         try:
@@ -276,7 +293,7 @@ def attack_command(argv):
                         "e.g. a checkpoint_stage3_step<n>.pt")
     parser.add_argument("--steps", type=count, default=adversary.FRESH_STEPS,
                         help=f"env steps to train the fresh wind (default {adversary.FRESH_STEPS:,})")
-    parser.add_argument("--sigma", type=float, default=None, help="Dryden sigma (default: the checkpoint's)")
+    parser.add_argument("--sigma", type=speed, default=None, help="Dryden sigma in m/s (default: the checkpoint's)")
     parser.add_argument("--episodes", type=count, default=adversary.ATTACK_EPISODES,
                         help=f"episodes per wind (default {adversary.ATTACK_EPISODES}); {ROUND_UP}")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the envs and the fresh wind (default 0)")
@@ -299,8 +316,6 @@ def attack_command(argv):
     parser.add_argument("--out", default=None, help=f"where attack.csv and {adversary.FRESH_WIND} go (default RUN_DIR)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
-    if args.sigma is not None and args.sigma < 0:
-        parser.error(f"argument --sigma: must be >= 0, got {args.sigma}")
     for flag, value in (("--tau-mean", args.tau_mean), ("--a-max", args.a_max)):
         if value is not None and not value > 0:
             parser.error(f"argument {flag}: must be > 0, got {value}")
@@ -333,9 +348,9 @@ def sweep_command(argv):
                     "actions, DR wind, stage 3, waves on) at every Dryden sigma x wind-speed cap "
                     "V_max of a grid (sweep.py) and write sweep.csv.")
     parser.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run folders of `harlac.py train`")
-    parser.add_argument("--sigma", type=float, nargs="+", default=list(sweep.SWEEP_SIGMAS),
+    parser.add_argument("--sigma", type=speed, nargs="+", default=list(sweep.SWEEP_SIGMAS),
                         help=f"sigmas in m/s (default {' '.join(map(str, sweep.SWEEP_SIGMAS))})")
-    parser.add_argument("--v-max", type=float, nargs="+", default=list(sweep.SWEEP_V_MAX),
+    parser.add_argument("--v-max", type=speed, nargs="+", default=list(sweep.SWEEP_V_MAX),
                         help=f"wind-speed caps in m/s (default {' '.join(map(str, sweep.SWEEP_V_MAX))})")
     parser.add_argument("--episodes", type=count, default=sweep.SWEEP_EPISODES,
                         help=f"episodes per grid point (default {sweep.SWEEP_EPISODES}); {ROUND_UP}")

@@ -274,7 +274,7 @@ def command(argv):
                     "bootstrap for the rates, Student t for the stage-transition steps) beside the "
                     "paper's numbers. Finished jobs are skipped: rerun it to continue, or run the "
                     "jobs elsewhere with --list-jobs.")
-    parser.add_argument("--methods", nargs="+", choices=VARIANTS, default=list(VARIANTS),
+    parser.add_argument("--methods", nargs="+", choices=VARIANTS, default=list(VARIANTS), metavar="METHOD",
                         help=f"methods to train: the paper's three ({', '.join(METHODS)}) and the 2 x 2 ablation's "
                              "other cells (harl-ac-fixed-sigma: the learned wind at Table 1's fixed sigma; "
                              "dr-bidirectional-sigma: DR's wind under HARL-AC's bidirectional sigma rule) "

@@ -221,14 +221,18 @@ def complete_runs(out, method, seeds, sea_states, total_steps=None, episodes=1):
 
 def run_outcomes(run, attack_sigma):
     """Team A's success in one finished run folder, by what measured it:
-    ``{("sea state", k): s, ("sweep", sigma, v_max): s, ("attack", wind): s}`` from its eval.csv,
-    its sweep.csv (if any) and the attack rows of its final checkpoint at ``attack_sigma``
-    (``attack_rows.final_attack_rows``; none where it was not attacked). What the claim and the
-    ablation compare, run by run."""
+    ``{("sea state", k): s, ("sweep", sigma, v_max): s, ("attack", wind): s, ("heldout", wind,
+    sea state, v_max): s}`` from its eval.csv, its sweep.csv (if any), the attack rows of its
+    final checkpoint at ``attack_sigma`` (``attack_rows.final_attack_rows``; none where it was not
+    attacked) and its heldout.csv (if any: ``eval --wind``, ``heldout.py``). What the claim, the
+    ablation and the held-out winds' experiment compare, run by run."""
     out = {("sea state", int(r["sea_state"])): float(r["success"]) for r in read_csv(os.path.join(run, "eval.csv"))}
     if os.path.exists(os.path.join(run, "sweep.csv")):
         out.update({("sweep", float(r["sigma"]), float(r["v_max"])): float(r["success"])
                     for r in read_csv(os.path.join(run, "sweep.csv"))})
+    if os.path.exists(os.path.join(run, "heldout.csv")):
+        out.update({("heldout", r["wind"], int(r["sea_state"]), float(r["v_max"])): float(r["success"])
+                    for r in read_csv(os.path.join(run, "heldout.csv"))})
     out.update({("attack", r["wind"]): float(r["success"]) for r in final_attack_rows(run, attack_sigma)})
     return out
 

@@ -39,17 +39,23 @@ def wind_with_cap(v_max):
     return dataclasses.replace(WIND, v_max_mps=tuple(caps))
 
 
+def play_capped(policy, sigma, v_max, episodes, num_envs=64, seed=0, on_step=None):
+    """``evaluation.play_counted``'s rates of ``policy`` at one (sigma, V_max): DR wind, stage 3
+    (a grid point here, the ``strong`` winds of ``heldout.py``)."""
+    from evaluation import play_in_stage3
+
+    return play_in_stage3(policy, sigma, episodes, num_envs, seed, wind_constants=wind_with_cap(v_max), on_step=on_step)
+
+
 def sweep_run(run_dir, sigmas, v_maxes, episodes, num_envs=64, seed=0, on_step=None):
     """One run's rows: its Team A at every (sigma, V_max), DR wind, stage 3."""
     import runs
-    from evaluation import play_in_stage3
 
     cfg, policy = runs.read_config(run_dir), runs.load_policy(run_dir)
     rows = []
     for sigma in sigmas:
         for v_max in v_maxes:
-            r = play_in_stage3(policy, sigma, episodes, num_envs, seed, wind_constants=wind_with_cap(v_max),
-                               on_step=on_step)
+            r = play_capped(policy, sigma, v_max, episodes, num_envs, seed, on_step)
             rows.append({"run": run_dir, "method": cfg.variant, "seed": cfg.seed, "sigma": sigma, "v_max": v_max,
                          **{k: r[k] for k in ("episodes", "success", "crash", "timeout")},
                          "checkpoint_step": policy.env_step})

@@ -25,3 +25,12 @@ def parser(module, doc):
     first, _, rest = doc.strip().partition("\n")
     return argparse.ArgumentParser(prog=f"python -m {name}", description=first, epilog=rest.strip(),
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def results_and_figures(module, doc):
+    """The parsed flags of an experiment that reads the run folders and draws a figure:
+    ``--results`` (default results) and ``--figures`` (default figures)."""
+    cli = parser(module, doc)
+    cli.add_argument("--results", default="results", help="folder of the run folders (default results)")
+    cli.add_argument("--figures", default="figures", help="folder of the figure (default figures)")
+    return cli.parse_args()

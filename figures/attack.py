@@ -6,6 +6,7 @@ dot per run, from each run's ``attack.csv``: ``figures/attack.png``."""
 import os
 
 import numpy as np
+from matplotlib.ticker import MultipleLocator
 
 from adversary import REPORTED_WINDS
 from figures.common import COLORS, LABELS, MissingResults, plt, read_needed_csv, save
@@ -47,11 +48,20 @@ def attack_figure(run_dirs, out, name="attack.png"):
     ax.set_xticks(np.arange(len(winds)), winds, fontsize=8)
     ax.set_ylabel("Team A success (%): bar mean, dots runs")
     ax.set_ylim(floor, 101)
+    cut = ""
+    if floor > 0:  # the bars start at the floor, not at 0: a broken-axis mark at the foot of the y axis
+        cut = f"; the axis is cut at {floor:g}%"
+        for x in (0.0, 1.0):
+            ax.plot([x - 0.006, x + 0.006], [-0.012, 0.012], color="k", lw=1, transform=ax.transAxes, clip_on=False)
+            ax.plot([x - 0.006, x + 0.006], [0.008, 0.032], color="k", lw=1, transform=ax.transAxes, clip_on=False)
+    ax.yaxis.set_major_locator(MultipleLocator(5))  # a tick at the floor, where the axis is cut
+    ax.yaxis.set_minor_locator(MultipleLocator(1))
     ax.grid(axis="y", alpha=0.3)
+    ax.grid(axis="y", which="minor", alpha=0.12)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=len(methods), frameon=False)
     sig = ", ".join(f"{s:g}" for s in sorted(sigmas))
     span = f"{min(steps) / 1e6:.1f}" + ("" if min(steps) == max(steps) else f"-{max(steps) / 1e6:.1f}")
-    ax.set_title(f"attack: frozen Team A (mean actions), stage 3, sigma {sig}; checkpoints at {span} M steps",
+    ax.set_title(f"attack: frozen Team A (mean actions), stage 3, sigma {sig}; checkpoints at {span} M steps{cut}",
                  fontsize=9)
     fig.tight_layout()
     return save(fig, out, name)

@@ -38,6 +38,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import exposure as ex  # noqa: E402
 from task import VARIANTS  # noqa: E402
 from figures.common import COLORS, LABELS, MissingResults, made_by_eval, made_by_train, plt, read_needed_csv, save  # noqa: E402
+from figures.ablation import ablation_cells  # noqa: E402
 from figures.adversary import adversary_stage3, adversary_training  # noqa: E402
 from figures.attack import attack_figure  # noqa: E402
 from figures.robustness import robustness  # noqa: E402
@@ -192,10 +193,11 @@ def fig2_training(runs, out):
 
 # ----------------------------------------------------------------- Fig. 3
 def fig3_sea_states(runs, results, out):
-    """Fig. 3: per sea state, (a) box plots over seeds of each method's eval success on an axis
-    zoomed to the runs, the paper's success rates (Sec. 5.2) as diamonds beside the boxes and the
-    scripted controller as a reference line; (b) each run's success minus DR's mean at the same
-    sea state, in points, with each method's mean; (c, d) crash and timeout rates as boxes."""
+    """Fig. 3: per sea state, (a) box plots over seeds of each method's eval success (%) on an
+    axis zoomed to the runs, the paper's success rates (Sec. 5.2) as diamonds beside the boxes
+    (below the axis: a triangle at its edge, the value written above it) and the scripted
+    controller as a reference line; (b) each run's success minus DR's mean at the same sea
+    state, in points, with each method's mean; (c, d) crash and timeout rates (%) as boxes."""
     evals = {m: [read_needed_csv(os.path.join(r, "eval.csv"), made_by_eval(r)) for r in folders]
              for m, folders in runs.items()}
     scripted_path = os.path.join(results, "scripted", "eval.csv")
@@ -207,12 +209,13 @@ def fig3_sea_states(runs, results, out):
               "Fig. 3 has no scripted reference line")
     states = sorted({int(r["sea_state"]) for e in evals.values() for t in e for r in t})
     methods = [m for m in VARIANTS if m in evals]
-    rates = {(m, metric): [[float(r[metric]) for t in evals[m] for r in t if int(r["sea_state"]) == s] for s in states]
-             for m in methods for metric in METRICS}
+    rates = {(m, metric): [[100 * float(r[metric]) for t in evals[m] for r in t if int(r["sea_state"]) == s]
+                           for s in states] for m in methods for metric in METRICS}  # in %
     width = 0.8 / len(methods)
     pos = {m: np.arange(len(states)) + (i - (len(methods) - 1) / 2) * width for i, m in enumerate(methods)}
-    fig, axes = plt.subplots(2, 2, figsize=(11, 9.6))
+    fig, axes = plt.subplots(2, 2, figsize=(11, 10.2))
     boxes = dict(zip(METRICS, (axes[0, 0], axes[1, 0], axes[1, 1])))
+    paper_points = []  # (x, value %, method) of Sec. 5.2's success rates
     for metric, ax in boxes.items():
         for m in methods:
             # Sec. 5.2: "Boxes use a 95% CI to determine outliers": whiskers at the 2.5 and
@@ -225,23 +228,33 @@ def fig3_sea_states(runs, results, out):
             ax.plot([], [], color=COLORS[m], lw=8, alpha=0.5, label=f"{LABELS[m]}, box over its {n} runs")
             paper = PAPER_EVAL_SUCCESS.get(m, {})
             if metric == "success" and paper:  # Sec. 5.2's numbers (medians at 7/8/10), beside our boxes
-                ax.plot(pos[m], [paper.get(s, np.nan) / 100 for s in states], "D", color=COLORS[m], mec="k", ms=6,
-                        label=f"paper, {LABELS[m]} (off the axis where below it)")
+                paper_points += [(x, paper[s], m) for x, s in zip(pos[m], states) if s in paper]
+                ax.plot(pos[m], [paper.get(s, np.nan) for s in states], "D", color=COLORS[m], mec="k", ms=6,
+                        label=f"paper, {LABELS[m]} (Sec. 5.2)")
         ax.plot([], [], color="k", lw=1.5, label="median of the runs")
         runs_values = [v for m in methods for per_state in rates[(m, metric)] for v in per_state]
-        low, high = (min(runs_values), 1.0) if metric == "success" else (0.0, max(runs_values))
-        margin = 0.08 * (high - low) + 0.005
-        ax.set_ylim(low - margin, high + margin)  # zoomed to the runs: where the methods differ
+        low, high = (min(runs_values), 100.0) if metric == "success" else (0.0, max(runs_values))
+        margin = 0.08 * (high - low) + 0.5
+        below = [p for p in paper_points if p[1] < low - margin] if metric == "success" else []
+        strip = 0.14 * (high - low) if below else 0.0  # room under the runs for the paper's values below the axis
+        ax.set_ylim(low - margin - strip, high + margin)  # zoomed to the runs: where the methods differ
+        edge = ax.get_xaxis_transform()  # x in data, y in axes fraction
+        for x, value, m in below:
+            ax.plot(x, 0.0, "v", color=COLORS[m], mec="k", ms=7, transform=edge, clip_on=False)
+            ax.text(x, 0.035, f"{value:.1f}", color=COLORS[m], fontsize=8, rotation=90, ha="center", va="bottom",
+                    fontweight="bold", transform=edge)
+        if below:
+            ax.plot([], [], "v", color="0.6", mec="k", ms=7, label="paper, below the axis: at its edge, value above")
         if scripted:
-            ref = [float(scripted[s][metric]) if s in scripted else np.nan for s in states]
+            ref = [100 * float(scripted[s][metric]) if s in scripted else np.nan for s in states]
             ax.plot(np.arange(len(states)), ref, "k:", marker="x", label="scripted controller (off the axis where it "
                     "leaves it)")
-        ax.set_ylabel(f"eval {metric} rate")
-        ax.set_title(f"({'acd'[METRICS.index(metric)]}) eval {metric} rate, the axis zoomed to the runs", fontsize=10)
+        ax.set_ylabel(f"eval {metric} rate (%)")
+        ax.set_title(f"({'acd'[METRICS.index(metric)]}) eval {metric} rate (%), the axis zoomed to the runs", fontsize=10)
     ax = axes[0, 1]
     dr_mean = [np.mean(v) if v else np.nan for v in rates.get(("dr", "success"), [[] for _ in states])]
     for m in methods:
-        diffs = [[100 * (v - d) for v in per_state] for per_state, d in zip(rates[(m, "success")], dr_mean)]
+        diffs = [[v - d for v in per_state] for per_state, d in zip(rates[(m, "success")], dr_mean)]
         for x, ds in zip(pos[m], diffs):
             ax.plot([x] * len(ds), ds, "o", color=COLORS[m], ms=5, alpha=0.6, mec="none")
         ax.plot(pos[m], [np.mean(d) if d else np.nan for d in diffs], "_", color=COLORS[m], ms=18, mew=2.5)
@@ -260,7 +273,7 @@ def fig3_sea_states(runs, results, out):
     fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=2, fontsize=10, frameon=False)
     fig.suptitle("Eval rates per sea state: boxes over each method's runs, whiskers at the 2.5 and 97.5 percentiles",
                  fontsize=11)
-    fig.tight_layout(rect=(0, 0.13, 1, 1))
+    fig.tight_layout(rect=(0, 0.145, 1, 1))
     return save(fig, out, "fig3_sea_states.png")
 
 
@@ -344,7 +357,7 @@ def make_all(results="results", out="figures", sweep_csv=None, attack_runs=None)
     else:
         print(f"no {default_sweep} (`python harlac.py reproduce` sweeps every run into it; or `python harlac.py "
               f"sweep RUN_DIR... --out {default_sweep}`): no robustness.png")
-    for figure in (adversary_training, adversary_stage3):  # drawn where the runs hold what they read
+    for figure in (adversary_training, adversary_stage3, ablation_cells):  # drawn where the runs hold what they read
         try:
             paths.append(figure(runs, out))
         except MissingResults as e:

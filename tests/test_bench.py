@@ -26,6 +26,9 @@ BENCHES = {
     "bench_scene_layout.py": (["--steps", "2", "--sizes", "4", "--groups", "4", "--clients", "2"],
                               [rf"^ +4 +4 +{NUMBER} +{NUMBER} +{NUMBER} +{NUMBER}$", rf"^ +4 +2 +{NUMBER} +{NUMBER}$",
                                rf"^ +4 +welded\+merged +{NUMBER} +{NUMBER}$"]),
+    "bench_torchrl.py": (["--num-envs", "4", "--steps", "5", "--repeats", "1", "--pettingzoo-steps", "5"],
+                         [rf"^{name} +{NUMBER} +{NUMBER} +{NUMBER}$" for name in
+                          ("CatchEnv.step", "rollout", "collector", "PettingZooWrapper")]),
     "bench_train.py": (["--stage", "3", "--num-envs", "4", "--rollout-steps", "32", "--iterations", "1",
                         "--repeats", "1"],
                        [r"method harl-ac, stage 3", rf"rollout +{NUMBER} ms/iter +env steps alone +{NUMBER} ms",

@@ -123,15 +123,25 @@ def test_every_count_flag_takes_whole_numbers_in_scientific_notation(monkeypatch
     for prog, parser in parsers(monkeypatch).items():
         for action in (a for a in parser._actions if a.type is flags.count):
             flag, counted = action.option_strings[0], counted + 1
-            for text, value in (("1e6", 10 ** 6), ("2.5e5", 250_000), ("64", 64)):
+            for text, value in (("1e6", 10 ** 6), ("2.5e5", 250_000), ("64", 64), ("100,000", 100_000)):
                 got = getattr(parser.parse_args(positionals(parser) + [flag, text]), action.dest)
                 assert got == value, (prog, flag, text)
-            for text in ("1.5", "1e-3"):
+            for text in ("1.5", "1e-3", "1,00"):
                 with pytest.raises(SystemExit) as stop:
                     parser.parse_args(positionals(parser) + [flag, text])
                 assert stop.value.code == 2
                 assert one_line(capsys) == f"{prog}: argument {flag}: must be a whole number, got {text!r}"
     assert counted >= 20
+
+
+def test_a_speed_flag_that_is_not_a_number_says_what_it_takes(monkeypatch, capsys):
+    """attack's --sigma and sweep's --sigma / --v-max take m/s: a word or a negative number is a
+    one-line error naming the flag and the unit."""
+    for argv, flag in ((["attack", "results/harl-ac-seed0", "--sigma", "seven"], "--sigma"),
+                       (["sweep", "results/harl-ac-seed0", "--v-max", "-3"], "--v-max")):
+        assert exit_code(argv) == 2
+        line = one_line(capsys)
+        assert f"argument {flag}: must be" in line and "m/s" in line, line
 
 
 def test_train_takes_its_budget_as_1e6():
@@ -145,7 +155,7 @@ def test_wind_happo_names_the_keys_it_takes_in_its_error_and_help(command, capsy
     argv = [command, "--wind-happo", "member=3"] + (["--list-jobs", "--out", str(tmp_path)] * (command == "reproduce"))
     assert exit_code(argv) == 2
     line = one_line(capsys)
-    assert "--wind-happo: no key member; the keys (HAPPOConfig's fields): " in line, line
+    assert "--wind-happo: no key member (did you mean members?); the keys (HAPPOConfig's fields): " in line, line
     assert all(key in line for key in config.HAPPO_KEYS) and "unexpected keyword" not in line
     text = help_text([command], capsys)
     assert f"The keys: {', '.join(config.HAPPO_KEYS)}" in text

@@ -420,9 +420,9 @@ def test_after_an_advance_the_restart_carries_r_bar_as_the_literal_rule_does(war
     assert [h["r_bar"] for h in restart.history[back:back + end]] == [h["r_bar"] for h in literal.history[:end]]
     assert [(t["batch"] - back, t["to_stage"]) for t in restart.transitions[5:] if t["batch"] <= back + end] == [
         (t["batch"], t["to_stage"]) for t in literal.transitions if t["batch"] <= end]
-    if tail == [0.0] * 6:
+    if warmup == 5 and tail == [0.0] * 6:  # the examples' warm-up: 5 batches held, then one update
         assert restart.stage == 3 and restart.r_bar == pytest.approx(0.9)
-    if tail == [0.0] * 20:
+    if warmup == 5 and tail == [0.0] * 20:
         assert restart.transitions[5]["batch"] - back == 5 + 12 and restart.transitions[5]["to_stage"] == 2
 
 

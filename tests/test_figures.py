@@ -196,3 +196,43 @@ def test_the_adversary_figures_draw_the_diagnostics_and_the_snapshot_attacks(tmp
     for figure in (adversary_training, adversary_stage3):
         with pytest.raises(make_figures.MissingResults, match="harlac.py|train"):
             figure({"dr": [bare]}, str(out))
+
+
+def test_ablation_cells_plots_the_ablations_cell_means_from_the_committed_runs(tmp_path, monkeypatch):
+    """ablation_cells.png on the committed runs: a panel per outcome of experiments.ablation but
+    the attack's (eval at sea states 7 / 8 / 10, the sweep's V_max 18 m/s column), each with the 4
+    cells' means, in %, equal to the experiment's (effects.csv), and each cell's 5 runs as dots,
+    on an axis zoomed to them."""
+    from figures import ablation as figure
+    from runs import read_csv
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    effects = {r["outcome"]: r for r in read_csv(os.path.join(root, "results", "experiments", "ablation", "effects.csv"))
+               if not r["outcome"].startswith("attack")}
+    drawn, save = [], figure.save
+    monkeypatch.setattr(figure, "save", lambda fig, out, name: drawn.append(fig) or save(fig, out, name))
+    path = figure.ablation_cells(make_figures.find_runs(os.path.join(root, "results")), str(tmp_path))
+    assert os.path.basename(path) == "ablation_cells.png" and png_size(path)[0] >= 800
+    panels = {ax.get_gid(): ax for ax in drawn[0].get_axes() if ax.get_gid()}
+    assert list(panels) == list(effects) and len(panels) == 8
+    cells = {"learned": ("harl-ac-fixed-sigma", "harl-ac"), "random": ("dr", "dr-bidirectional-sigma")}  # fixed, bidir
+    for outcome, ax in panels.items():
+        lines = {line.get_gid(): line for line in ax.get_lines() if line.get_gid()}
+        means = [lines[f"means {w}"] for w in cells]
+        assert sum(len(line.get_ydata()) for line in means) == 4, outcome
+        for wind, methods in cells.items():
+            expected = [100 * float(effects[outcome][f"mean_{m}"]) for m in methods]
+            np.testing.assert_allclose(lines[f"means {wind}"].get_ydata(), expected, err_msg=outcome)
+            for rule, mean in zip(("fixed", "bidirectional"), expected):
+                dots = lines[f"runs {wind} {rule}"].get_ydata()
+                assert len(dots) == 5 and np.mean(dots) == pytest.approx(mean)
+                low, high = ax.get_ylim()
+                assert low < min(dots) and max(dots) < high and high - low < 40, outcome  # zoomed to the runs
+
+
+def test_ablation_cells_without_the_cells_runs_names_them(tmp_path):
+    synthetic_results(str(tmp_path / "results"))
+    from figures.ablation import ablation_cells
+
+    with pytest.raises(make_figures.MissingResults, match="harl-ac-fixed-sigma, dr-bidirectional-sigma.*reproduce"):
+        ablation_cells(make_figures.find_runs(str(tmp_path / "results")), str(tmp_path / "figs"))

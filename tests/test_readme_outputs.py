@@ -8,7 +8,8 @@ and ``env_step`` of every row and the run's last line's steps; ``eval``'s sea st
 episodes exactly and its rates within three binomial standard errors; a refusal's line exactly;
 the env example's counts exactly and its rewards within 1%. The headline tables of the README
 and RESULTS.md are what ``reproduce --summarize-only --markdown``, ``experiments.claim``,
-``experiments.per_run_table`` and ``experiments.stage3_sigma`` print from the committed CSVs,
+``experiments.per_run_table`` and ``experiments.stage3_sigma`` print from the committed CSVs
+(and the held-out winds' README what ``experiments.heldout`` prints),
 run on a folder of links to the committed run folders (so nothing under ``results/`` is
 written).
 """
@@ -272,6 +273,17 @@ def test_the_ablation_tables_are_what_experiments_ablation_prints(linked, capsys
     module = importlib.import_module("experiments.ablation.__main__")
     made = tables(printed(capsys, module.main, str(linked / "results"), str(tmp_path)))
     assert len(made) == 2 and [t for t in made if t not in doc("RESULTS.md")] == []
+
+
+def test_the_heldout_tables_are_what_experiments_heldout_prints(linked, capsys, tmp_path):
+    """results/experiments/heldout/README.md holds the tables and the counts of conditions ahead
+    and behind that `python -m experiments.heldout` prints from the run folders' heldout.csv."""
+    module = importlib.import_module("experiments.heldout.__main__")
+    text = printed(capsys, module.main, str(linked / "results"), str(tmp_path))
+    where = "results/experiments/heldout/README.md"
+    made, counts = tables(text), [line for line in text.splitlines() if line.startswith("Of ")]
+    assert len(made) >= 2 and [t for t in made if t not in doc(where)] == [], f"a table not in {where}"
+    assert counts and [c for c in counts if c not in doc(where)] == [], f"a count not in {where}"
 
 
 @pytest.mark.parametrize("name", ["per_run_table", "stage3_sigma"])

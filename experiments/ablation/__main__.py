@@ -28,7 +28,8 @@ trained at in stage 3 (``stage3_sigma``): its mean and the share of stage-3 iter
 half-unit bin and at the cap of 7, drawn as ``figures/ablation_sigma.png``.
 
 Prints both tables as Markdown and writes ``DIR/experiments/ablation/effects.csv`` and
-``sigma.csv``.
+``sigma.csv``. The cells' means and runs of the eval and sweep outcomes are drawn as
+``figures/ablation_cells.png`` by ``python harlac.py figures`` (``figures.ablation``).
 """
 
 import math
@@ -36,7 +37,7 @@ import os
 
 import numpy as np
 
-from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
+from experiments import data_dir, results_and_figures  # first: it sets OpenMP's wait policy before torch loads
 from adversary import WORST_CORNER  # noqa: I001
 from reproduce import ATTACK_SIGMA
 from runs import read_csv, write_csv
@@ -167,10 +168,10 @@ def outcome_name(key):
     return None
 
 
-def outcome_values(runs):
-    """{outcome: {cell: [Team A's success per run]}} from the cells' run folders ``runs``
-    (``summary.run_outcomes`` of each), in the order of the sea states, the sweep's sigmas and
-    the attack's winds."""
+def keyed_outcome_values(runs):
+    """{``summary.run_outcomes`` key: {cell: [Team A's success per run]}} of the outcomes the
+    ablation compares (``outcome_name``), from the cells' run folders ``runs``, in the order of
+    the sea states, the sweep's sigmas and the attack's winds."""
     out = {}
     for cell, folders in runs.items():
         for run in folders:
@@ -179,7 +180,13 @@ def outcome_values(runs):
                     out.setdefault(key, {c: [] for c in CELLS})[cell].append(success)
     kinds = ("sea state", "sweep", "attack")
     order = lambda k: (kinds.index(k[0]), ATTACK_WINDS.index(k[1]) if k[0] == "attack" else k[1])  # noqa: E731
-    return {outcome_name(k): out[k] for k in sorted(out, key=order)}
+    return {k: out[k] for k in sorted(out, key=order)}
+
+
+def outcome_values(runs):
+    """{outcome: {cell: [Team A's success per run]}}: ``keyed_outcome_values`` by the outcomes'
+    names."""
+    return {outcome_name(k): v for k, v in keyed_outcome_values(runs).items()}
 
 
 def effect_rows(values):
@@ -261,8 +268,5 @@ def main(results="results", figures="figures"):
 
 
 if __name__ == "__main__":
-    cli = parser(__spec__.name, __doc__)
-    cli.add_argument("--results", default="results", help="folder of the run folders (default results)")
-    cli.add_argument("--figures", default="figures", help="folder of the figure (default figures)")
-    args = cli.parse_args()
+    args = results_and_figures(__spec__.name, __doc__)
     main(args.results, args.figures)

@@ -31,6 +31,7 @@ import os
 from adversary import REPORTED_WINDS
 from constants import SEA_STATE_SIGMA
 from experiments import data_dir, parser
+from heldout_winds import FAMILIES, condition_label
 from reproduce import ATTACK_SIGMA
 from runs import write_csv
 from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs, permutation_p, run_outcomes
@@ -85,6 +86,14 @@ def sweep_rows(per):
         return []
     return [compare("sigma x V_max", f"{s:g} x {v:g}", *[values(p, ("sweep", s, v)) for p in per])
             for s, v in sorted(cells[0] | cells[1])]
+
+
+def heldout_rows(per):
+    """The held-out winds (``python -m experiments.heldout``): a row per wind x condition of the
+    runs' heldout.csv that either side played, in the battery's order."""
+    keys = {k for p in per for o in p for k in o if k[0] == "heldout"}
+    order = lambda k: (list(FAMILIES).index(k[1]) if k[1] in FAMILIES else len(FAMILIES), *k[1:])  # noqa: E731
+    return [compare("held-out wind", condition_label(*k[1:]), *[values(p, k) for p in per]) for k in sorted(keys, key=order)]
 
 
 def attack_rows(per):
