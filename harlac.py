@@ -151,7 +151,8 @@ def eval_command(argv):
                      "give one or the other")
     if args.policy == "learned":
         if not args.run_dir:
-            parser.error("RUN_DIR is needed to evaluate a learned policy.")
+            parser.error("RUN_DIR is needed to evaluate a learned policy (or --policy scripted: the classical "
+                         "controller, no run).")
         check_run_folder("eval", args.run_dir)
     import evaluation
     import runs

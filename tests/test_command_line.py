@@ -269,3 +269,10 @@ def test_the_committed_reproduction_has_nothing_left_to_run(capsys, monkeypatch)
     monkeypatch.chdir(ROOT)
     assert exit_code(["reproduce", "--list-jobs"]) == 0  # the paper's three methods and the 2 x 2's two cells
     assert "0 of 25 jobs listed" in capsys.readouterr().err
+
+
+def test_eval_without_a_run_folder_names_the_scripted_policy(capsys):
+    """`eval` with no RUN_DIR says what it needs and that --policy scripted needs none."""
+    assert exit_code(["eval"]) == 2
+    line = one_line(capsys)
+    assert "RUN_DIR is needed" in line and "--policy scripted" in line, line
