@@ -121,14 +121,15 @@ class Trainer:
             return None
         return self.env.wind.decides() & get_stage(self.stage).adversary
 
-    def act(self, obs, deterministic=False):
+    def act(self, obs, deterministic=False, acts=None):
         """Every agent's action for a dict of (N, obs) arrays: sampled, or the mean.
 
         A wind that holds its action (``holds``) runs its actor only in the envs where it decides
         (``wind_acts``); the others get the held action, which the wind model uses there anyway.
         Its noise is drawn for every env as before, so the random stream the next step's actors
-        draw from is what computing every env would leave (``networks.Actor.sample_rows``)."""
-        acts, actions = self.wind_acts(), {}
+        draw from is what computing every env would leave (``networks.Actor.sample_rows``).
+        ``acts``: ``wind_acts()`` already read for this step (the rollout keeps it)."""
+        acts, actions = self.wind_acts() if acts is None else acts, {}
         for k, team in self.teams.items():
             for name, actor in team.actors.items():
                 x, det = torch.as_tensor(obs[name], dtype=torch.float32), deterministic or k in self.frozen
@@ -194,7 +195,8 @@ class Trainer:
             if self.holds:
                 decides.append(self.env.wind.decides())  # whether the wind's action this step is new
                 acts.append(self.wind_acts())  # whether it counts (none where the stage has no wind)
-            actions = self.act(actor_inputs(obs, self.cfg.drone_sees_ee_velocity, self.members))
+            actions = self.act(actor_inputs(obs, self.cfg.drone_sees_ee_velocity, self.members),
+                               acts=acts[-1] if self.holds else None)
             next_obs, rewards, terminated, truncated, info = self.env.step(actions)
             self.exposure.record(group, info)
             for k, v in obs.items():
