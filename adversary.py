@@ -38,6 +38,10 @@ WORST_CORNER = "worst-corner"  # the row of the corner that left Team A the leas
 SNAPSHOT_WINDS = tuple(w for w in WINDS if w != "fresh")  # along stage 3: no fresh agent per snapshot
 # what the summary, the claim and the attack figure report: the corners by the worst of them
 REPORTED_WINDS = ("zero", "dr", "push-away", "push-along-velocity", WORST_CORNER, "learned", "fresh")
+# One member of a population alone in every env, "learned-m0" ... (opt-in: never a default wind):
+# the gate asks whether the hardest member, not the members' average, is as hard as a corner.
+MAX_MEMBERS = 8
+MEMBER_WINDS = tuple(f"{agent}-m{k}" for agent in ("learned", "fresh") for k in range(MAX_MEMBERS))
 FRESH_STEPS, ATTACK_EPISODES = 2_000_000, 512  # the defaults of attack's --steps and --episodes
 FRESH_WIND = "fresh_wind.pt"  # the fresh agent's actor, saved beside attack.csv (``--fresh-wind`` replays it)
 
@@ -80,6 +84,12 @@ def played_state(means, members=1):
         row["wind_member_means"] = " | ".join(" ".join(f"{v:+.2f}" for v in m.mean(axis=0)) for m in own)
         row["wind_member_spread"] = " ".join(f"{v:.3f}" for v in np.mean([np.std(m, axis=0) for m in own], axis=0))
     return row
+
+
+def member_wind(name):
+    """(agent, member) of a ``MEMBER_WINDS`` name: "learned-m2" -> ("learned", 2); None for another wind."""
+    agent, sep, k = name.rpartition("-m")
+    return (agent, int(k)) if sep and name in MEMBER_WINDS else None
 
 
 def corner_wind(name):

@@ -14,6 +14,7 @@ harlac.py attack RUN_DIR`` measures it: Team A plays its mean actions in stage 3
 | ``worst-corner``      | not played: the corner row that left Team A the least success, named in ``corner`` |
 | ``learned``           | the run's own wind actor at its mean (harl-ac runs only)          |
 | ``fresh``             | a new wind agent trained ``--steps`` against the frozen Team A with the kit's HAPPO, then played at its mean |
+| ``learned-m<k>``, ``fresh-m<k>`` | member k of a wind population alone in every env, at its mean (asked for by name; ``learned`` and ``fresh`` play env i by member i % K) |
 
 A constant corner is what a collapsed wind agent blows (``adversary.py``); a Team A that
 trained against one corner may still be open to another. ``attack_snapshots`` plays the
@@ -58,7 +59,7 @@ from config import TrainConfig, team_b_agents, team_happo, with_member
 from evaluation import EVAL_STAGE, play_in_stage3
 from happo import load_fitting
 from networks import make_actor
-from progress import adversary_row
+from progress import SEARCH_KEYS, adversary_row
 from train import StopRequest, Trainer
 from wind import WIND
 
@@ -67,7 +68,8 @@ PUSH_GAIN = 3.0  # a scripted wind's raw action: 3 x a unit vector, so its large
 ATTACK_KEYS = ("method", "wind", "corner", "sigma", "tau_mean_s", "a_max_mps2", "decision_steps", "episodes", "success", "crash", "timeout", "capture_time_s",
                *(f"crash_{c}" for c in ce.CRASH_CAUSES[1:]), *adversary.PLAYED_KEYS, "checkpoint_step")
 ATTACK_PROGRESS_KEYS = ("iteration", "env_step", "success", "crash", "timeout", "episodes", *adversary.DIAGNOSTIC_KEYS,
-                        "wind_policy_loss", "wind_entropy", "wind_approx_kl", "value_loss_B", "steps_per_s", "wall_s")
+                        "wind_policy_loss", "wind_entropy", "wind_approx_kl", "value_loss_B", "steps_per_s", "wall_s",
+                        *SEARCH_KEYS)
 
 
 def unit(v):
@@ -90,11 +92,15 @@ def zero_wind(obs):
     return np.zeros((len(obs["wind"]), ce.WIND_ACT_DIM))
 
 
-def actor_wind(actor, members=1):
+def actor_wind(actor, members=1, member=None):
     """A wind actor played at its mean: obs -> wind action (N, 3), env i by member i % ``members``
-    of a population; ``wind.means`` keeps every mean it gave, for ``adversary.played_state``."""
+    of a population, or by ``member`` alone in every env; ``wind.means`` keeps every mean it
+    gave, for ``adversary.played_state``."""
     def wind(obs):
-        inputs = torch.as_tensor(with_member(obs["wind"], members), dtype=torch.float32)
+        w = obs["wind"]
+        inputs = with_member(w, members) if member is None else \
+            np.concatenate([w, np.broadcast_to(np.eye(members)[member], (*w.shape[:-1], members))], axis=-1)
+        inputs = torch.as_tensor(inputs, dtype=torch.float32)
         mean = actor.sample(inputs, deterministic=True).numpy()
         wind.means.append(mean)
         return mean
@@ -119,7 +125,8 @@ def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None, decis
 
 
 def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress_csv=None, progress=True, stop=None,
-                     happo_overrides=None, terminal_time_outs=True, decision_steps=None, wind_model=None):
+                     happo_overrides=None, terminal_time_outs=True, decision_steps=None, wind_model=None,
+                     wind_search=None, search_margin=None):
     # A Trainer for the wind alone: its own Team A is replaced by the run's, which only acts.
     """A new wind agent trained with HAPPO (Team B's PPO and critic, the run's HAPPOConfig and
     critic inputs) against the run's Team A, frozen at its mean actions, in stage 3 at a fixed
@@ -127,7 +134,9 @@ def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress
     instead of the run's (an experiment's variants); ``terminal_time_outs``: the time-out rule
     of its critic (today's default, whatever the run was trained with); ``decision_steps``: its
     decision rate (default: the run's); ``wind_model``: the authority (tau_mean_s, a_max_mps2) it
-    blows under (default: the run's). Returns (the wind actor, the rows of its learning curve);
+    blows under (default: the run's); ``wind_search``: its population's search (``search.py``;
+    default: the run's, none for a run without a wind population) and ``search_margin`` its
+    margin (default: the run's). Returns (the wind actor, the rows of its learning curve);
     each row also goes to ``progress_csv`` as it is made."""
     run_cfg = runs.read_config(run_dir)
     decision_steps = run_cfg.wind_decision_steps if decision_steps is None else decision_steps
@@ -137,6 +146,8 @@ def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress
                       drone_sees_ee_velocity=run_cfg.drone_sees_ee_velocity,
                       critic_sees_clock=run_cfg.critic_sees_clock, terminal_time_outs=terminal_time_outs,
                       wind_decision_steps=decision_steps, wind_tau_mean_s=tau_mean_s, wind_a_max_mps2=a_max_mps2,
+                      wind_search=wind_search or (run_cfg.wind_search if run_cfg.method == "harl-ac" else "none"),
+                      wind_search_every=run_cfg.wind_search_every, wind_search_margin=run_cfg.wind_search_margin if search_margin is None else search_margin,
                       team_a_happo=run_cfg.team_a_happo,
                       wind_happo={**run_cfg.wind_happo, **(happo_overrides or {})})
     trainer = Trainer(cfg)
@@ -157,7 +168,7 @@ def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress
             rates = np.array([o[:3] for o in window], dtype=float).mean(0) if window else np.full(3, math.nan)
             row = {"iteration": trainer.iteration, "env_step": trainer.env_step, "success": rates[0],
                    "crash": rates[1], "timeout": rates[2], "episodes": len(outcomes),
-                   **adversary_row(trainer, batch), **logs,
+                   **adversary_row(trainer, batch), **logs, **trainer.search_log,
                    "steps_per_s": cfg.steps_per_iter / (time.perf_counter() - t0), "wall_s": time.perf_counter() - start}
             rows.append(row)
             if progress_csv:
@@ -184,14 +195,33 @@ def load_fresh_wind(path, happo):
     return actor, state
 
 
+def member_actor(member, run_dir, checkpoint, run_cfg, trained=None, fresh_wind=None, out=None):
+    """(actor, decision steps) of a member wind (``adversary.member_wind``): the run's learned
+    wind, or the fresh agent this call trained (``trained``), else ``fresh_wind``, else the
+    ``fresh_wind.pt`` in ``out``."""
+    agent, k = member
+    if agent == "learned":
+        return runs.load_team(run_dir, "B", checkpoint)[0].actors["wind"], run_cfg.wind_decision_steps
+    if trained:
+        return trained
+    path = fresh_wind or os.path.join(out, FRESH_WIND)
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"--winds {agent}-m{k}: no fresh agent to play: {path} does not exist "
+                                "(play `fresh` first, or give --fresh-wind)")
+    actor, facts = load_fresh_wind(path, team_happo(run_cfg, "B"))
+    return actor, int(facts["decision_steps"])
+
+
 def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATTACK_EPISODES, seed=0, num_envs=64,
-           winds=WINDS, out=None, progress=True, decision_steps=None, fresh_wind=None, wind_model=None):
+           winds=WINDS, out=None, progress=True, decision_steps=None, fresh_wind=None, wind_model=None, wind_search=None,
+           search_margin=None):
     """Play every wind of ``winds`` against the run's frozen Team A; write ``attack.csv`` (and the
     fresh agent's ``attack_progress.csv`` and ``fresh_wind.pt``) in ``out`` (default: the run
     folder). Returns the rows. ``decision_steps``: the fresh agent's decision rate (default: the
     run's); ``fresh_wind``: a saved fresh agent to play instead of training one (its own decision
     rate); ``wind_model``: the adversarial wind's authority (tau_mean_s, a_max_mps2), default the
-    run's own. A Ctrl-C stops after the current part, keeping the rows already played."""
+    run's own; ``wind_search``, ``search_margin``: the fresh population's search
+    (``train_fresh_wind``). A Ctrl-C stops after the current part, keeping the rows already played."""
     run_cfg = runs.read_config(run_dir)
     wind_model = run_authority(run_dir) if wind_model is None else tuple(map(float, wind_model))
     constants = dataclasses.replace(WIND, tau_mean_s=wind_model[0], a_max_mps2=wind_model[1])
@@ -202,8 +232,14 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
     team_a_policy = runs.load_policy(run_dir, checkpoint=checkpoint)
     state = runs.load_checkpoint(checkpoint)
     sigma = float(state["sigma"]) if sigma is None else float(sigma)
-    if "learned" in winds and "B" not in state["teams"]:
-        winds = tuple(w for w in winds if w != "learned")  # dr and baseline-ss4 runs have no wind agent
+    for agent, k in filter(None, map(adversary.member_wind, winds)):
+        if k >= run_cfg_members:
+            raise ValueError(f"--winds {agent}-m{k}: the run's wind population has {run_cfg_members} member(s), "
+                             f"{agent}-m0 to -m{run_cfg_members - 1}" if run_cfg_members > 1 else
+                             f"--winds {agent}-m{k}: the run's wind is one agent (members=1): play `{agent}`")
+    own = [w for w in winds if w == "learned" or (adversary.member_wind(w) or ("",))[0] == "learned"]
+    if own and "B" not in state["teams"]:
+        winds = tuple(w for w in winds if w not in own)  # dr and baseline-ss4 runs have no wind agent
         print(f"{checkpoint} has no wind agent (a {run_method} run): no `learned` row")
     if int(state["stage"]) < ATTACK_STAGE and sigma == 0.0:
         print(f"{checkpoint} is a stage-{state['stage']} checkpoint (sigma 0): its winds blow without turbulence; "
@@ -217,13 +253,18 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
     path = os.path.join(out, "attack.csv")
     kept = runs.read_csv(path) if os.path.exists(path) else []
     rows, stop = [], StopRequest()
+    trained = None  # (actor, decision steps) of the fresh agent trained by this call
     previous = signal.signal(signal.SIGINT, stop)
     try:
         for name in winds:
             if stop.requested:
                 break
             hold = {"learned": run_hold, "fresh": fresh_hold}.get(name, 1)
-            if name == "learned":
+            member = adversary.member_wind(name)
+            if member:
+                actor, hold = member_actor(member, run_dir, checkpoint, run_cfg, trained, fresh_wind, out)
+                wind = actor_wind(actor, run_cfg_members, member[1])
+            elif name == "learned":
                 wind = actor_wind(runs.load_team(run_dir, "B", checkpoint)[0].actors["wind"], run_cfg_members)
             elif name == "fresh" and fresh_wind:
                 actor, facts = load_fresh_wind(fresh_wind, team_happo(run_cfg, "B"))
@@ -232,13 +273,16 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
             elif name == "fresh":
                 actor, _ = train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed,
                                             os.path.join(out, "attack_progress.csv"), progress, stop,
-                                            decision_steps=fresh_hold, wind_model=wind_model)
+                                            decision_steps=fresh_hold, wind_model=wind_model, wind_search=wind_search,
+                                            search_margin=search_margin)
                 if stop.requested:
                     break
                 save_fresh_wind(actor, os.path.join(out, FRESH_WIND), env_step=steps, seed=seed, sigma=sigma,
                                 decision_steps=fresh_hold, tau_mean_s=wind_model[0], a_max_mps2=wind_model[1],
+                                wind_search=wind_search or "", search_margin=search_margin,
                                 checkpoint=checkpoint,
                                 checkpoint_step=team_a_policy.env_step)
+                trained = actor, fresh_hold
                 wind = actor_wind(actor, run_cfg_members)
             elif name in adversary.CORNERS:
                 wind = adversary.corner_wind(name)
@@ -247,7 +291,8 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
             quota = math.ceil(episodes / num_envs) * num_envs
             with tqdm(total=quota, unit="episode", disable=not progress, desc=name) as bar:
                 r = play_wind(team_a_policy, wind, sigma, episodes, num_envs, seed, bar.update, hold, constants)
-            played = adversary.played_state(np.stack(wind.means), run_cfg_members) if hasattr(wind, "means") else {}
+            played = adversary.played_state(np.stack(wind.means), 1 if member else run_cfg_members) \
+                if hasattr(wind, "means") else {}
             rows.append({"method": run_cfg.variant, "wind": name, "corner": "", "sigma": sigma,
                          "tau_mean_s": wind_model[0], "a_max_mps2": wind_model[1], "decision_steps": hold,
                          **r, **played, "checkpoint_step": team_a_policy.env_step})

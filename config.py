@@ -25,12 +25,13 @@ from curriculum import RETREAT_RULES
 from hyperparameters import HAPPO_KEYS, HAPPOConfig, happo_config_from_json  # noqa: F401  (config.HAPPOConfig too)
 
 COUNT_FIELDS = ("total_steps", "num_envs", "rollout_steps", "torch_threads", "update_threads", "checkpoint_every",
-                "snapshot_every", "wind_decision_steps")
+                "snapshot_every", "wind_decision_steps", "wind_search_every")
 WIND_HAPPO = {"members": 3, "crowding_coef": 1.0}  # the kit's HARL-AC: Team B 3 wind agents kept apart (DESIGN 13)
 OPTIONAL_KEYS = ("drone_sees_ee_velocity", "update_threads", "sigma_cap_scale", "wind_happo", "snapshot_every",
                  "sigma_rule", "retreat_rule", "wind_tau_mean_s",
-                 "wind_a_max_mps2", "authority_rule")  # a config.json without them: their defaults
+                 "wind_a_max_mps2", "authority_rule", "wind_search", "wind_search_every", "wind_search_margin")  # a config.json without them: their defaults
 AUTHORITY_RULES = ("fixed", "bidirectional")  # TrainConfig.authority_rule
+WIND_SEARCHES = ("none", "exploit")  # TrainConfig.wind_search (search.py)
 
 
 @dataclass
@@ -111,6 +112,14 @@ class TrainConfig:
     # authority_update``, ``wind_constants``); sigma then holds Table 1's (``sigma_rule`` fixed),
     # so the rule regulates the difficulty the mean wind makes. A config.json without the key: fixed.
     authority_rule: str = "fixed"
+    # How a population of wind agents searches (``search.WIND_SEARCHES``): "none", by its policy
+    # gradient alone (the paper's); or "exploit", the kit's option (not the paper's): every
+    # ``wind_search_every`` iterations of a stage with an adversary the member Team A beat most
+    # often becomes a copy of the one it beat least, one axis of its mean mirrored, if their
+    # success rates differ by ``wind_search_margin`` or more (``search.MemberSearch``).
+    wind_search: str = "none"
+    wind_search_every: int = 16
+    wind_search_margin: float = 0.05
     # Team B's overrides of ``team_a_happo``: the HAPPOConfig fields in which the wind agents'
     # learning differs from Team A's (``team_happo``; ``--wind-happo KEY=VALUE ...``, which
     # replaces them all; the keys: ``HAPPO_KEYS``). Implementation detail (DESIGN 13):
@@ -157,6 +166,8 @@ class TrainConfig:
         if self.authority_rule == "bidirectional" and (self.method != "harl-ac" or self.sigma_rule != "fixed"):
             raise ValueError("--authority-rule bidirectional moves the learned wind's authority in place of sigma: it "
                              "needs --method harl-ac and --sigma-rule fixed.")
+        if self.wind_search not in WIND_SEARCHES:
+            raise ValueError(f"--wind-search must be one of {', '.join(WIND_SEARCHES)}; got {self.wind_search!r}.")
         if self.wind_happo is None:
             self.wind_happo = dict(WIND_HAPPO) if self.method == "harl-ac" else {}
         if isinstance(self.team_a_happo, dict):
@@ -164,6 +175,9 @@ class TrainConfig:
         if not self.out:
             self.out = os.path.join("runs", f"{self.method}-seed{self.seed}")
         team_happo(self, "B")  # Team B's settings must make a HAPPOConfig
+        if self.wind_search != "none" and (self.method != "harl-ac" or wind_members(self) < 2):
+            raise ValueError(f"--wind-search {self.wind_search} moves the members of a wind population: it needs "
+                             "--method harl-ac with --wind-happo members=2 or more.")
 
     @property
     def steps_per_iter(self):
@@ -297,6 +311,13 @@ HELP = {
                       "at every batch) or bidirectional (an option, not the paper's: Sec. 3.5's rule moves the wind's "
                       "authority from the default model at each stage's start towards the run's, 0.05 of the way a "
                       "batch, up while Team A wins and down while the wind does)",
+    "wind_search": "harl-ac with a wind population: none (each member searches by its policy gradient alone) or "
+                   "exploit (an option, not the paper's: every --wind-search-every iterations of a stage with an "
+                   "adversary the member Team A beats most often becomes a copy of the one it beats least, one axis "
+                   "of its mean mirrored; search.py)",
+    "wind_search_every": "iterations between the wind population's exploit / explore checks (--wind-search exploit)",
+    "wind_search_margin": "the least gap in Team A's success between the weakest and the hardest wind member for "
+                          "--wind-search exploit to replace the weakest",
     "wind_decision_steps": "the wind agent takes a new action every this many control steps (and at "
                            "each episode's start) and holds it in between; 1: every step",
 }

@@ -26,7 +26,7 @@ import heldout_winds
 import sweep
 from flags import (ROUND_UP, Parser, add_eval_flags, check_run_folder, count, fail, key_value, nearest, non_negative,
                    show_progress, speed)
-from config import AUTHORITY_RULES, COUNT_FIELDS, HELP, WIND_HAPPO, TrainConfig, default_update_threads
+from config import AUTHORITY_RULES, COUNT_FIELDS, HELP, WIND_HAPPO, WIND_SEARCHES, TrainConfig, default_update_threads
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
 from curriculum import RETREAT_RULES
 from task import METHODS, SIGMA_RULES
@@ -36,7 +36,7 @@ from task import METHODS, SIGMA_RULES
 # command that needs them, so that --help and a misused flag answer at once.
 
 CHOICES = {"method": METHODS, "sigma_rule": SIGMA_RULES, "retreat_rule": RETREAT_RULES,
-           "authority_rule": AUTHORITY_RULES}  # flags that take one of these
+           "authority_rule": AUTHORITY_RULES, "wind_search": WIND_SEARCHES}  # flags that take one of these
 
 
 def parse_train_args(argv):
@@ -299,9 +299,10 @@ def attack_command(argv):
                         help=f"episodes per wind (default {adversary.ATTACK_EPISODES}); {ROUND_UP}")
     parser.add_argument("--seed", type=non_negative, default=0, help="seed of the envs and the fresh wind (default 0)")
     parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
-    parser.add_argument("--winds", nargs="+", choices=adversary.WINDS, default=None, metavar="W",
-                        help=f"winds to play, of {' '.join(adversary.WINDS)} (default: all; with --snapshots all but "
-                        "fresh)")
+    parser.add_argument("--winds", nargs="+", choices=adversary.WINDS + adversary.MEMBER_WINDS, default=None,
+                        metavar="W", help=f"winds to play, of {' '.join(adversary.WINDS)} (default: all; with "
+                        "--snapshots all but fresh); or one member of a wind population alone, learned-m0 ... "
+                        "fresh-m0 ... (fresh-m<k>: the fresh agent of --fresh-wind or of OUT's fresh_wind.pt)")
     parser.add_argument("--snapshots", action="store_true", help="attack each of the run's stage-3 snapshots "
                         "(snapshot_step<n>.pt) instead of one checkpoint, into one attack.csv")
     parser.add_argument("--decision-steps", type=count, default=None,
@@ -314,6 +315,10 @@ def attack_command(argv):
     parser.add_argument("--a-max", type=float, default=None, metavar="A",
                         help="the limit of the adversarial mean wind's change per axis in m/s^2 (default: the run's "
                              "wind_a_max_mps2; 4 for dr and baseline-ss4 runs)")
+    parser.add_argument("--fresh-search", choices=WIND_SEARCHES, default=None,
+                        help="how the fresh wind population searches (train --wind-search; default: the run's)")
+    parser.add_argument("--fresh-search-margin", type=float, default=None, metavar="GAP",
+                        help="its --wind-search-margin (default: the run's)")
     parser.add_argument("--out", default=None, help=f"where attack.csv and {adversary.FRESH_WIND} go (default RUN_DIR)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
@@ -325,7 +330,8 @@ def attack_command(argv):
     check_run_folder("attack", args.run_dir)
     common = dict(steps=args.steps, sigma=args.sigma, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs,
                   out=args.out, progress=show_progress(args), decision_steps=args.decision_steps,
-                  fresh_wind=args.fresh_wind, wind_model=wind_model_flags(args))
+                  fresh_wind=args.fresh_wind, wind_model=wind_model_flags(args), wind_search=args.fresh_search,
+                  search_margin=args.fresh_search_margin)
     import attack
     import evaluation
     try:

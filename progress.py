@@ -16,13 +16,17 @@ PROGRESS_KEYS = (("iteration", "env_step", "stage", "sigma", "r_bar", "success",
                  + LOSS_KEYS + adversary.DIAGNOSTIC_KEYS + TIMING_KEYS)
 TRANSITION_KEYS = ("batch", "env_step", "from_stage", "to_stage", "r_bar")
 AUTHORITY_KEYS = ("authority", "wind_tau_mean_s", "wind_a_max_mps2")  # a run whose rule moves the wind's authority
+SEARCH_KEYS = ("member_success", "search_move")  # a run whose wind population searches (search.py)
 
 
 def progress_keys(cfg):
     """progress.csv's columns for run ``cfg``: ``PROGRESS_KEYS``, and where the bidirectional rule
     moves the wind's authority (``TrainConfig.authority_rule``) its level and wind model after the
-    iteration (the other runs' files keep the columns they were written with)."""
-    return PROGRESS_KEYS + (AUTHORITY_KEYS if cfg.authority_rule == "bidirectional" else ())
+    iteration, and where the wind population searches (``TrainConfig.wind_search``) Team A's success
+    against each member and the move, at each check (the other runs' files keep the columns they
+    were written with)."""
+    return (PROGRESS_KEYS + (AUTHORITY_KEYS if cfg.authority_rule == "bidirectional" else ())
+            + (SEARCH_KEYS if getattr(cfg, "wind_search", "none") != "none" else ()))
 
 
 def mean_terms(term_buf, T):
@@ -54,6 +58,7 @@ def progress_row(trainer, batch, logs, outcomes, iter_s, wall_s):
     if trainer.moves_authority:
         c = trainer.env.wind.constants
         row.update(authority=trainer.authority, wind_tau_mean_s=c.tau_mean_s, wind_a_max_mps2=c.a_max_mps2)
+    row.update(trainer.search_log)
     return row
 
 

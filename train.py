@@ -48,6 +48,7 @@ from curriculum import StageCurriculum, authority_update, get_stage, sigma_updat
 from decisions import held_action_steps
 from exposure import Exposure
 from happo import Team, gae, happo_update, load_fitting
+from search import MemberSearch
 from progress import TRANSITION_KEYS, WINDOW_EPISODES, mean_terms, progress_keys, progress_row
 
 
@@ -112,6 +113,9 @@ class Trainer:
         self.exposure = Exposure(ce.CONTROL_DT_S)  # Sec. 5.1: what Team A was exposed to, per stage
         self.stopped = False  # set by train(): True if a Ctrl-C ended the run before its budget
         self.frozen = set()  # teams that act at their means and do not learn (``attack.py``)
+        self.search = MemberSearch(self.members, cfg.wind_search_every, cfg.wind_search_margin, cfg.seed) \
+            if cfg.wind_search == "exploit" else None  # the wind population's exploit / explore (search.py)
+        self.search_log = {}  # the last iteration's search check, for progress.csv
 
     # ------------------------------------------------------------- acting
     def wind_acts(self):
@@ -187,7 +191,7 @@ class Trainer:
         agents = [a for t in self.teams.values() for a in t.actors]
         obs_buf, act_buf = {k: [] for k in obs}, {a: [] for a in agents}
         rew_buf, final_cobs, clock_buf = {k: [] for k in self.teams}, {k: [] for k in self.teams}, []
-        done_buf, trunc_buf, term_buf, outcomes, decides, acts = [], [], {}, [], [], []
+        done_buf, trunc_buf, term_buf, outcomes, decides, acts, ended_envs = [], [], {}, [], [], [], []
         group = f"stage {self.stage}"
         for _ in range(T):
             if clocked:
@@ -216,6 +220,7 @@ class Trainer:
             ended = np.flatnonzero(info["success"] | info["crash"] | info["timeout"])
             outcomes += [(int(info["success"][i]), int(info["crash"][i]), int(info["timeout"][i]),
                           int(info["crash_cause"][i])) for i in ended]
+            ended_envs.append(ended)
             obs = next_obs
         stacked = {k: np.array(v) for k, v in obs_buf.items()}  # (T, N, obs)
         inputs = actor_inputs(stacked, self.cfg.drone_sees_ee_velocity, self.members)
@@ -232,7 +237,7 @@ class Trainer:
                  "decides": np.array(decides), "last_decides": self.env.wind.decides() if self.holds else None,
                  "acts": np.array(acts),
                  "logp": {}, "value": {}, "next_value": {}, "team_reward": {}, "team_done": {}, "learn": {},
-                 "terms": mean_terms(term_buf, T)}
+                 "terms": mean_terms(term_buf, T), "ended_env": np.concatenate(ended_envs)}  # (E,) as outcomes
         self.evaluate(batch)
         return batch, outcomes, obs
 
@@ -279,10 +284,25 @@ class Trainer:
         """One iteration: rollout, update, counters; returns (batch, outcomes, logs, next obs)."""
         batch, outcomes, obs = self.rollout(obs)
         logs = self.update(batch)
+        self.search_log = self.search_step(batch, outcomes)
         self.iteration += 1
         self.env_step += self.cfg.steps_per_iter
         self.window.extend(outcomes)
         return batch, outcomes, logs, obs
+
+    def search_step(self, batch, outcomes):
+        """The wind population's search (``search.MemberSearch``) after an iteration of a stage
+        with an adversary: tally its episodes by member, and exploit / explore when due. Returns
+        progress.csv's search columns (empty between checks)."""
+        if self.search is None or not get_stage(self.stage).adversary or "B" in self.frozen:
+            return {}
+        self.search.record(batch["ended_env"], [o[0] for o in outcomes])
+        rates = self.search.rates()
+        move = self.search.step(self.teams["B"].actors["wind"], self.teams["B"].actor_opts["wind"])
+        if self.search.iterations:  # not a check
+            return {}
+        return {"member_success": " ".join(f"{r:.3f}" for r in rates),
+                "search_move": "" if move is None else f"{move['weakest']}<-{move['hardest']} mirror {'xyz'[move['axis']]}"}
 
     def advance_curriculum(self, outcomes):
         """Feed finished episodes to the stage curriculum; adapt sigma (the bidirectional rule); switch stage.
@@ -320,7 +340,8 @@ class Trainer:
                 "stage": self.stage, "sigma": self.sigma, "authority": self.authority, "iteration": self.iteration,
                 "env_step": self.env_step, "window": [list(o) for o in self.window],
                 "torch_rng": torch.get_rng_state(), "gen": self.gen.get_state(),
-                "env_rng": json.dumps(self.env.rng.bit_generator.state), "exposure": self.exposure.state_dict()}
+                "env_rng": json.dumps(self.env.rng.bit_generator.state), "exposure": self.exposure.state_dict(),
+                **({"search": self.search.state_dict()} if self.search else {})}
 
     def load_state_dict(self, state):
         for k, team in self.teams.items():
@@ -336,6 +357,8 @@ class Trainer:
         self.gen.set_state(state["gen"])
         self.env.rng.bit_generator.state = json.loads(state["env_rng"])
         self.exposure.load_state_dict(state["exposure"])
+        if self.search and "search" in state:
+            self.search.load_state_dict(state["search"])
 
     def save(self, name, policy_only=False):
         """Write a checkpoint (atomically) and exposure.csv; ``policy_only``: without the

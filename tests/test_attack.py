@@ -1,6 +1,8 @@
 """`harlac.py attack` and `harlac.py sweep`: the scripted winds, and both commands end to end on
 a tiny trained run, real PyBullet."""
 
+import os
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -162,12 +164,22 @@ def test_attack_of_nothing_played_writes_and_says_nothing(tmp_path, capsys):
     assert "wrote" not in capsys.readouterr().out
 
 
-def test_sweep_end_to_end_covers_the_grid_in_order(tiny_run, tmp_path):
+def test_sweep_end_to_end_covers_the_grid_in_order(tiny_run, tmp_path, capsys):
+    """Without a bar, sweep says first what it plays and roughly how long it takes, then a line
+    a sigma with its rates as written."""
     out = tmp_path / "sweep.csv"
     assert harlac.main(["sweep", str(tiny_run), "--sigma", "0", "16", "--v-max", "6", "20", "--episodes", "4",
                         "--num-envs", "4", "--out", str(out), "--no-progress"]) == 0
     rows = runs.read_csv(out)
     assert [(float(r["sigma"]), float(r["v_max"])) for r in rows] == [(0, 6), (0, 20), (16, 6), (16, 20)]
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0] == ("sweep 1 run(s) over 2 sigma(s) x 2 V_max cap(s), 4 episodes a point: 16 episodes, "
+                          "roughly 1 s on one core")
+    for line, sigma in zip(printed[1:3], ("0", "16")):
+        assert line == (f"  {os.path.normpath(tiny_run)}, sigma {sigma}: success "
+                        + " / ".join(f"{float(r['success']):.3f}" for r in rows if float(r["sigma"]) == float(sigma))
+                        + " at V_max 6 / 20 m/s")
+    assert printed[3] == f"wrote {out}: 4 rows"
     assert all(r["method"] == "harl-ac" and int(r["episodes"]) == 4 for r in rows)
     steps = runs.trained_steps(str(tiny_run))
     assert {r["checkpoint_step"] for r in rows} == {str(steps)}
@@ -199,3 +211,30 @@ def test_the_sweep_cap_replaces_stage_3s_v_max_only():
         assert np.max(speeds) == pytest.approx(21.0) and np.max(speeds) > 13.0  # the clamp moved
     finally:
         env.close()
+
+
+def test_a_member_wind_is_that_member_alone_in_every_env(tiny_run, tmp_path, capsys):
+    """learned-m<k> plays member k of the run's wind population in every env: its means are the
+    member's own actor's at every state (the population's ``learned`` row mixes the members, env
+    i by member i % 3); fresh-m<k> plays the fresh agent saved beside attack.csv; a member the
+    population lacks is a one-line error naming the flag."""
+    out = tmp_path / "members"
+    common = ["--episodes", "4", "--num-envs", "4", "--sigma", "7", "--out", str(out), "--no-progress"]
+    assert harlac.main(["attack", str(tiny_run), "--winds", "learned-m1", "fresh", "fresh-m2", "--steps", "64",
+                        *common]) == 0
+    rows = {r["wind"]: r for r in runs.read_csv(out / "attack.csv")}
+    assert set(rows) == {"learned-m1", "fresh", "fresh-m2"}
+    assert rows["learned-m1"]["wind_member_means"] == ""  # one member: no per-member split
+    actor = runs.load_team(str(tiny_run), "B")[0].actors["wind"]
+    wind = attack.actor_wind(actor, 3, member=1)
+    obs = np.random.default_rng(0).normal(size=(5, ce.WIND_OBS_DIM))
+    import torch
+    with torch.no_grad():
+        own = actor.members[1].mean(actor.split(torch.as_tensor(np.hstack([obs, np.tile([0, 1, 0], (5, 1))]),
+                                                              dtype=torch.float32))[0], normalized=True)
+    np.testing.assert_allclose(wind({"wind": obs}), own.numpy(), rtol=1e-6, atol=1e-7)
+    with pytest.raises(SystemExit) as e:
+        harlac.main(["attack", str(tiny_run), "--winds", "learned-m3", *common])
+    assert e.value.code == 1
+    assert "--winds learned-m3: the run's wind population has 3 member(s)" in capsys.readouterr().err
+    assert adversary.member_wind("learned-m3") == ("learned", 3) and adversary.member_wind("corner+++") is None

@@ -15,7 +15,8 @@ kit's is 4 s, 4 m/s^2), ``--play`` runs
 agent trained 1 M env steps under that wind model (``--winds fresh --steps 1000000``). Then it
 writes ``results/experiments/authority/authority.csv`` (a row per run and wind model: Team A's
 success against zero, the worst of the 8 held corners and which, the run's learned wind and
-the fresh agent, where played) and ``figures/authority.png`` (the worst corner's success per
+the fresh agent, where played; ``fresh_hardest``: its hardest member alone, ``fresh-m<k>``, where
+the members were played, ``attack --winds fresh-m0 ... --fresh-wind``) and ``figures/authority.png`` (the worst corner's success per
 wind model, a line per run).
 """
 
@@ -31,7 +32,8 @@ EPISODES = 256  # a wind: 4 episodes per env of 64
 FRESH_STEPS = 1_000_000
 AUTHORITIES = tuple((tau, a_max) for tau in (4.0, 1.0, 0.5) for a_max in (4.0, 16.0))  # (tau_mean_s, a_max_mps2)
 RUNS = tuple(os.path.join("results", f"{m}-seed{s}") for m in ("harl-ac", "dr") for s in range(3))
-KEYS = ("run", "method", "tau_mean_s", "a_max_mps2", "zero", "worst_corner", "corner", "learned", "fresh")
+KEYS = ("run", "method", "tau_mean_s", "a_max_mps2", "zero", "worst_corner", "corner", "learned", "fresh",
+        "fresh_hardest", "fresh_member")
 
 
 def out_dir(run, wind_model):
@@ -68,10 +70,13 @@ def row(run, wind_model):
     played = {r["wind"]: r for r in played_rows(run, runs.trained_steps(run), SIGMA, EPISODES, FRESH_STEPS,
                                                  out_dir(run, wind_model), wind_model)}
     pct = lambda w: f"{100 * float(played[w]['success']):.1f}" if w in played else ""  # noqa: E731
+    members = [w for w in played if w.startswith("fresh-m")]
+    hardest = min(members, key=lambda w: float(played[w]["success"])) if members else None
     return {"run": os.path.basename(os.path.normpath(run)), "method": runs.read_config(run).variant,
             "tau_mean_s": wind_model[0], "a_max_mps2": wind_model[1], "zero": pct("zero"),
             "worst_corner": pct(WORST_CORNER), "corner": played.get(WORST_CORNER, {}).get("corner", ""),
-            "learned": pct("learned"), "fresh": pct("fresh")}
+            "learned": pct("learned"), "fresh": pct("fresh"), "fresh_hardest": pct(hardest) if hardest else "",
+            "fresh_member": hardest or ""}
 
 
 def draw(rows, path):
@@ -127,10 +132,11 @@ def main():
     path = os.path.join(data_dir("authority"), "authority.csv")
     runs.write_csv(path, KEYS, rows)
     draw(rows, os.path.join(ROOT, "figures", "authority.png"))
-    print(f"{'run':<14} {'tau s':>5} {'a_max':>5} {'zero':>6} {'worst corner':>13} {'learned':>8} {'fresh':>6}")
+    print(f"{'run':<14} {'tau s':>5} {'a_max':>5} {'zero':>6} {'worst corner':>13} {'learned':>8} {'fresh':>6} {'hardest member':>15}")
     for r in rows:
         print(f"{r['run']:<14} {r['tau_mean_s']:>5g} {r['a_max_mps2']:>5g} {r['zero']:>6} "
-              f"{r['worst_corner'] + ' ' + r['corner']:>13} {r['learned']:>8} {r['fresh']:>6}")
+              f"{r['worst_corner'] + ' ' + r['corner']:>13} {r['learned']:>8} {r['fresh']:>6} "
+              f"{r['fresh_hardest'] + ' ' + r['fresh_member'][-2:]:>15}")
     print(f"wrote {path} and figures/authority.png")
 
 

@@ -12,9 +12,10 @@ rule; the level the bidirectional authority rule had reached for the others). ``
         --sigma 7 --episodes E --tau-mean T --a-max A
 
 into the run's attack.csv (rows already there, of that snapshot, sigma, wind model and at least
-E episodes, are not played again). The gate: the run's learned wind at its means leaves Team A
-no more success than the worst of the 8 held corners (``learned <= worst-corner``) at >= 6 of
-the run's 8 snapshots. Prints a row per snapshot and the count, and writes
+E episodes, are not played again); for a population of wind agents also ``learned-m0`` ... each
+member alone in every env. The gate: the run's own wind at its means, the population (each env
+its member) or its hardest member alone, leaves Team A no more success than the worst of the 8
+held corners (``min(learned, hardest member) <= worst-corner``) at >= 6 of the run's 8 snapshots. Prints a row per snapshot and the count, and writes
 ``results/experiments/gate/<run>.csv``.
 """
 
@@ -24,11 +25,13 @@ from experiments import data_dir, parser  # first: it sets OpenMP's wait policy 
 from adversary import CORNERS, WORST_CORNER  # noqa: I001
 from attack_rows import played_rows
 from config import wind_constants
+from config import team_happo
 import runs
 
 SIGMA = 7.0
 GATE_SNAPSHOTS = 6  # of a run's 8 stage-3 snapshots
-KEYS = ("run", "checkpoint_step", "authority", "tau_mean_s", "a_max_mps2", "learned", "worst_corner", "corner", "holds")
+KEYS = ("run", "checkpoint_step", "authority", "tau_mean_s", "a_max_mps2", "learned", "hardest_member", "member",
+        "worst_corner", "corner", "holds")
 
 
 def snapshot_wind_model(cfg, state):
@@ -39,16 +42,26 @@ def snapshot_wind_model(cfg, state):
     return level, (c.tau_mean_s, c.a_max_mps2)
 
 
+def own_wind(have, members):
+    """(the hardest member's row or None, the run's own wind's row or None) of a snapshot's rows
+    ``have`` (wind -> row): the hardest of ``members`` once all were played, and the harder of it
+    and ``learned``."""
+    played = [have[m] for m in members if m in have]
+    hardest = min(played, key=lambda r: float(r["success"])) if members and len(played) == len(members) else None
+    return hardest, min(filter(None, (have.get("learned"), hardest)), key=lambda r: float(r["success"]), default=None)
+
+
 def snapshot_rows(run, episodes, play=False, progress=True):
     """A row per stage-3 snapshot of ``run`` (``KEYS``), playing what is missing with ``play``;
     returns (rows, stopped)."""
     cfg = runs.read_config(run)
+    members = [f"learned-m{k}" for k in range(team_happo(cfg, "B").members)] if team_happo(cfg, "B").members > 1 else []
     out = []
     for path in runs.snapshots(run):
         step = runs.snapshot_step(path)
         level, model = snapshot_wind_model(cfg, runs.load_checkpoint(path))
         have = {r["wind"]: r for r in played_rows(run, step, SIGMA, episodes, 0, wind_model=model)}
-        todo = tuple(w for w in (*CORNERS, "learned") if w not in have)
+        todo = tuple(w for w in (*CORNERS, "learned", *members) if w not in have)
         if todo and play:
             import attack  # torch only when something is played
             if attack.attack(run, checkpoint=path, sigma=SIGMA, episodes=episodes, winds=todo,
@@ -56,12 +69,14 @@ def snapshot_rows(run, episodes, play=False, progress=True):
                 return out, True
             have = {r["wind"]: r for r in played_rows(run, step, SIGMA, episodes, 0, wind_model=model)}
         learned, worst = have.get("learned"), have.get(WORST_CORNER)
+        hardest, own = own_wind(have, members)
         pct = lambda r: f"{100 * float(r['success']):.1f}" if r else ""  # noqa: E731
         out.append({"run": os.path.basename(os.path.normpath(run)), "checkpoint_step": step, "authority": f"{level:.2f}",
                     "tau_mean_s": f"{model[0]:.3g}", "a_max_mps2": f"{model[1]:.3g}", "learned": pct(learned),
+                    "hardest_member": pct(hardest), "member": hardest["wind"] if hardest else "",
                     "worst_corner": pct(worst), "corner": worst["corner"] if worst else "",
-                    "holds": "" if not (learned and worst) else
-                    "yes" if float(learned["success"]) <= float(worst["success"]) else "no"})
+                    "holds": "" if not (own and worst) else
+                    "yes" if float(own["success"]) <= float(worst["success"]) else "no"})
     return out, False
 
 
@@ -78,12 +93,13 @@ def main():
     for run in args.runs:
         rows, stopped = snapshot_rows(run, args.episodes, args.play, not args.no_progress)
         runs.write_csv(os.path.join(data_dir("gate"), f"{os.path.basename(os.path.normpath(run))}.csv"), KEYS, rows)
-        print(f"{'run':<28} {'step':>10} {'level':>5} {'tau':>5} {'a_max':>5} {'learned':>7} {'worst corner':>18} holds")
+        print(f"{'run':<28} {'step':>10} {'level':>5} {'tau':>5} {'a_max':>5} {'learned':>7} {'hardest member':>20} {'worst corner':>18} holds")
         for r in rows:
             print(f"{r['run']:<28} {r['checkpoint_step']:>10} {r['authority']:>5} {r['tau_mean_s']:>5} "
-                  f"{r['a_max_mps2']:>5} {r['learned']:>7} {r['worst_corner'] + ' ' + r['corner']:>18} {r['holds']}")
+                  f"{r['a_max_mps2']:>5} {r['learned']:>7} "
+                  f"{r['hardest_member'] + ' ' + r['member']:>20} {r['worst_corner'] + ' ' + r['corner']:>18} {r['holds']}")
         held = sum(r["holds"] == "yes" for r in rows)
-        print(f"{rows[0]['run'] if rows else run}: the learned wind at or below the worst corner at {held} of "
+        print(f"{rows[0]['run'] if rows else run}: its own wind at or below the worst corner at {held} of "
               f"{len(rows)} snapshots (gate: >= {GATE_SNAPSHOTS} of 8)" + (" (stopped)" if stopped else ""))
         if stopped:
             return
