@@ -1,6 +1,6 @@
 """The command line's flags: the parser every command builds (one-line errors, with the
 nearest flag for a mistyped one), argparse types, the one-line failure, the check of a run
-folder, the progress-bar rule and the flags ``eval`` and ``reproduce`` share. Light on purpose
+folder, the progress-bar rule, a rough duration and the flags ``eval`` and ``reproduce`` share. Light on purpose
 (no NumPy): ``harlac.py`` and ``reproduce.py`` build their parsers from it before any heavy
 module loads."""
 
@@ -132,6 +132,16 @@ def show_progress(args):
     """A command's progress bar: unless --no-progress, and only where stderr is a terminal
     (in a log file the bar's redraws would interleave with the printed lines)."""
     return not args.no_progress and sys.stderr.isatty()
+
+
+def rough_duration(seconds):
+    """A start line's estimate: "40 s", "12 min", "3.5 h" (two significant figures at most)."""
+    if seconds < 90:
+        return f"{max(1, round(seconds)):d} s"
+    if seconds < 90 * 60:
+        return f"{round(seconds / 60):d} min"
+    hours = seconds / 3600
+    return f"{hours:.1f} h" if hours < 10 else f"{round(hours):d} h"
 
 
 def add_eval_flags(parser, default_states="all"):

@@ -31,14 +31,15 @@ from dataclasses import dataclass
 
 from tqdm import tqdm
 
-from adversary import ATTACK_EPISODES, FRESH_STEPS
+from adversary import ATTACK_EPISODES, FRESH_STEPS, SNAPSHOT_WINDS
 from attack_rows import expected_winds, missing_snapshot_winds, missing_winds
 from config import HAPPO_KEYS, TrainConfig, train_config_from_json
 from curriculum import get_stage
 from task import variant_parts
-from runs import config_to_json, eval_covers, read_config_dict, run_dir, trained_steps, write_csv
+from flags import rough_duration
+from runs import config_to_json, eval_covers, read_config_dict, run_dir, snapshots, trained_steps, write_csv
 from summary import SUMMARY_KEYS, format_summary, merge_sweeps, summarize
-from sweep import SWEEP_EPISODES, SWEEP_SIGMAS, SWEEP_V_MAX, sweep_covers
+from sweep import EPISODES_PER_S, SWEEP_EPISODES, SWEEP_SIGMAS, SWEEP_V_MAX, sweep_covers
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
 HARLAC = os.path.join(ROOT, "harlac.py")
@@ -46,6 +47,9 @@ PARTS = ("train", "eval", "attack", "sweep")  # what a job runs, in this order
 # Implementation detail: every method's final Team A is attacked at stage 3's sigma (Table 1),
 # the sigma HARL-AC and DR train stage 3 at, so that the methods meet the same winds.
 ATTACK_SIGMA = get_stage(3).sigma
+# Roughly the env steps one core trains a second: a default run with the machine to itself took
+# 46.7-48.0 min for 20 M (results/experiments/speed); under `reproduce`, two at a time, DR's 44.4-59.0.
+TRAIN_STEPS_PER_S = 7_000
 
 
 # ----------------------------------------------------------------- run folders
@@ -156,6 +160,40 @@ def job_commands(out, variant, seed, total_steps, episodes, sea_states, num_envs
     return cmds
 
 
+def job_seconds(run, method, cmds, total_steps, episodes, sea_states, job=JobParts()):
+    """Roughly how long one job's commands ``cmds`` (``job_commands``) take on one core: the env
+    steps left to train and the attack's fresh wind's at ``TRAIN_STEPS_PER_S``, the episodes that
+    eval, attack and sweep play at ``sweep.EPISODES_PER_S``. An untrained run's stage-3
+    snapshots count as one every ``snapshot_every`` steps of the budget (at most that many)."""
+    steps = played = 0
+    for cmd in cmds:
+        if cmd[0] == "train":
+            steps += total_steps - (trained_steps(run) if "--resume" in cmd else 0)
+        elif cmd[0] == "eval":
+            played += episodes * len(sea_states)
+        elif cmd[0] == "sweep":
+            played += job.sweep_episodes * len(SWEEP_SIGMAS) * len(SWEEP_V_MAX)
+        elif "--snapshots" in cmd:
+            count = len(snapshots(run)) or total_steps // TrainConfig.snapshot_every
+            played += count * job.attack_episodes * len([w for w in expected_winds(method) if w in SNAPSHOT_WINDS])
+        else:  # the final Team A's attack: the winds after --winds (up to --no-progress), else every one
+            winds = cmd[cmd.index("--winds") + 1:cmd.index("--no-progress")] if "--winds" in cmd else expected_winds(method)
+            played += job.attack_episodes * len(winds)
+            steps += job.attack_steps if "fresh" in winds else 0
+    return steps / TRAIN_STEPS_PER_S + played / EPISODES_PER_S
+
+
+def start_line(jobs, todo, workers, seconds):
+    """What ``reproduce`` will run: the jobs, those finished and left, and roughly how long the
+    ones left take on ``workers`` cores (``seconds``: each one's ``job_seconds``)."""
+    line = f"{len(jobs)} jobs, {len(jobs) - len(todo)} finished already, {len(todo)} to run on {workers} workers"
+    if not todo:
+        return line
+    wall = max(sum(seconds) / min(workers, len(todo)), max(seconds))
+    return (f"{line}, roughly {rough_duration(wall)} (a core trains about {TRAIN_STEPS_PER_S:,} env steps or plays "
+            f"{EPISODES_PER_S} episodes a second); a line as each job ends")
+
+
 def plan_jobs(methods, seeds, total_steps, episodes, sea_states, out, num_envs=64, critic_sees_clock=True,
               job=JobParts()):
     """Every job (method, seed, commands still needed) that ``reproduce`` runs and ``list_jobs``
@@ -213,7 +251,9 @@ def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, n
     """Run every method x seed's job (skipping finished work), then summarise."""
     jobs = plan_jobs(methods, seeds, total_steps, episodes, sea_states, out, num_envs, critic_sees_clock, job)
     todo = [(m, s, c) for m, s, c in jobs if c]
-    print(f"{len(jobs)} jobs, {len(jobs) - len(todo)} finished already, {len(todo)} to run on {workers} workers")
+    seconds = [job_seconds(run_dir(out, m, s), variant_parts(m)[0], c, total_steps, episodes, sea_states, job)
+               for m, s, c in todo]
+    print(start_line(jobs, todo, workers, seconds), flush=True)
     stop, failures, start = {"requested": False}, [], time.perf_counter()
     # A process started in the background by a shell has SIGINT ignored; take it back, so
     # that a Ctrl-C (or kill -INT) stops the reproduction and not only the current jobs.

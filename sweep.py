@@ -27,6 +27,10 @@ from wind import WIND
 SWEEP_SIGMAS = tuple(SEA_STATE_SIGMA[s] for s in (4, 5, 7, 8, 10))  # 4, 7, 16, 25, 40 m/s
 SWEEP_V_MAX = (8.0, 13.0, 18.0, 23.0, 28.0)  # 13 is the evaluation's cap (WindConstants.v_max_mps)
 SWEEP_EPISODES = 256  # the default of --episodes, per grid point
+# Roughly the episodes one core plays a second (mean actions, 64 envs, stage-3 scenes): a
+# default sweep of one run, 6,400 episodes, took 108 s beside two other jobs on the 2 cores.
+# The estimates of `sweep`'s and `reproduce`'s start lines.
+EPISODES_PER_S = 60
 SWEEP_KEYS = ("run", "method", "seed", "sigma", "v_max", "episodes", "success", "crash", "timeout", "checkpoint_step")
 
 
@@ -47,8 +51,9 @@ def play_capped(policy, sigma, v_max, episodes, num_envs=64, seed=0, on_step=Non
     return play_in_stage3(policy, sigma, episodes, num_envs, seed, wind_constants=wind_with_cap(v_max), on_step=on_step)
 
 
-def sweep_run(run_dir, sigmas, v_maxes, episodes, num_envs=64, seed=0, on_step=None):
-    """One run's rows: its Team A at every (sigma, V_max), DR wind, stage 3."""
+def sweep_run(run_dir, sigmas, v_maxes, episodes, num_envs=64, seed=0, on_step=None, on_sigma=None):
+    """One run's rows: its Team A at every (sigma, V_max), DR wind, stage 3; ``on_sigma`` is
+    called with each sigma's rows as soon as they are played."""
     import runs
 
     cfg, policy = runs.read_config(run_dir), runs.load_policy(run_dir)
@@ -59,7 +64,27 @@ def sweep_run(run_dir, sigmas, v_maxes, episodes, num_envs=64, seed=0, on_step=N
             rows.append({"run": run_dir, "method": cfg.variant, "seed": cfg.seed, "sigma": sigma, "v_max": v_max,
                          **{k: r[k] for k in ("episodes", "success", "crash", "timeout")},
                          "checkpoint_step": policy.env_step})
+        if on_sigma:
+            on_sigma(rows[-len(v_maxes):])
     return rows
+
+
+def start_line(run_dirs, sigmas, v_maxes, counted):
+    """What a sweep will play, ``counted`` episodes a grid point, and roughly how long it takes
+    on one core (``EPISODES_PER_S``)."""
+    from flags import rough_duration
+
+    total = counted * len(sigmas) * len(v_maxes) * len(run_dirs)
+    return (f"sweep {len(run_dirs)} run(s) over {len(sigmas)} sigma(s) x {len(v_maxes)} V_max cap(s), {counted:,} "
+            f"episodes a point: {total:,} episodes, roughly {rough_duration(total / EPISODES_PER_S)} on one core")
+
+
+def sigma_line(rows):
+    """One run's rows at one sigma as one line: success at each V_max (a log's feedback where
+    no bar is drawn)."""
+    return (f"  {os.path.normpath(rows[0]['run'])}, sigma {float(rows[0]['sigma']):g}: success "
+            + " / ".join(f"{r['success']:.3f}" for r in rows)
+            + " at V_max " + " / ".join(f"{float(r['v_max']):g}" for r in rows) + " m/s")
 
 
 def sweep_covers(run_dir, steps, sigmas, v_maxes, episodes, path=None):
@@ -93,7 +118,8 @@ def refuse_replacing(out_csv, run_dirs, sigmas, v_maxes, episodes, num_envs):
 
 def sweep(run_dirs, sigmas=SWEEP_SIGMAS, v_maxes=SWEEP_V_MAX, episodes=SWEEP_EPISODES, num_envs=64, seed=0, progress=True,
           out_csv=None):
-    """Every run's rows, in order (``sweep_run``), with one progress bar over all episodes;
+    """Every run's rows, in order (``sweep_run``), after a start line (``start_line``), with
+    one progress bar over all episodes or, without it, a line a run and sigma (``sigma_line``);
     with ``out_csv``, the rows so far are written after each run (a Ctrl-C keeps them)."""
     from tqdm import tqdm
 
@@ -101,11 +127,13 @@ def sweep(run_dirs, sigmas=SWEEP_SIGMAS, v_maxes=SWEEP_V_MAX, episodes=SWEEP_EPI
     from evaluation import counted_episodes
 
     quota = counted_episodes(episodes, num_envs)
+    print(start_line(run_dirs, sigmas, v_maxes, quota), flush=True)
+    on_sigma = None if progress else lambda done: print(sigma_line(done), flush=True)  # no bar: a line a sigma
     rows = []
     with tqdm(total=quota * len(sigmas) * len(v_maxes) * len(run_dirs), unit="episode", disable=not progress) as bar:
         for run in run_dirs:
             bar.set_postfix_str(run)
-            rows += sweep_run(run, sigmas, v_maxes, episodes, num_envs, seed, bar.update)
+            rows += sweep_run(run, sigmas, v_maxes, episodes, num_envs, seed, bar.update, on_sigma)
             if out_csv:
                 runs.write_csv(out_csv, SWEEP_KEYS, rows)
     return rows

@@ -20,6 +20,7 @@ import adversary
 import attack
 import attack_rows
 import config
+import flags
 import harlac
 import reproduce
 import runs
@@ -153,7 +154,9 @@ def test_reproduce_runs_skips_finished_jobs_and_summarises(tmp_path, capsys):
             "--num-envs", "4", "--episodes", "4", "--sea-states", "0", "4", "--out", str(tmp_path), "--no-progress"]
     assert harlac.reproduce_command(argv) == 0
     out = capsys.readouterr().out
-    assert "4 jobs, 0 finished already, 4 to run" in out
+    assert "4 jobs, 0 finished already, 4 to run on 2 workers, roughly " in out
+    assert sorted(l.split(":")[0] for l in out.splitlines() if ": done (the job " in l) == [
+        "dr seed 0", "dr seed 1", "harl-ac seed 0", "harl-ac seed 1"]  # a line a job as it ends
     for m in ("harl-ac", "dr"):
         for s in (0, 1):
             run = tmp_path / f"{m}-seed{s}"
@@ -182,6 +185,28 @@ def test_reproduce_runs_skips_finished_jobs_and_summarises(tmp_path, capsys):
     assert [c[:2] for c in cmds] == [["train", "--resume"], ["eval", str(tmp_path / "dr-seed0")]]
     cmds = reproduce.job_commands(str(tmp_path), "dr", 0, 1024, 64, [0, 4], 4, job=no_attack)
     assert [c[:1] for c in cmds] == [["eval"]]
+
+
+def test_the_start_line_says_roughly_how_long_the_jobs_left_take(tmp_path):
+    """job_seconds: a new run's training and the fresh wind's steps at TRAIN_STEPS_PER_S, the
+    episodes of eval, of the attack (a stage-3 snapshot every snapshot_every steps of the
+    budget, and the final Team A) and of the sweep at EPISODES_PER_S; the start line: the
+    longer of the jobs' sum over the workers and the longest job."""
+    job = reproduce.JobParts(attack_steps=1_000, attack_episodes=8, sweep_episodes=4)
+    total = 3 * config.TrainConfig.snapshot_every + 1  # three snapshots at most
+    cmds = reproduce.job_commands(str(tmp_path), "dr", 0, total, 16, [0, 4], 4, job=job)
+    assert [c[0] for c in cmds] == ["train", "eval", "attack", "attack", "sweep"]
+    played = 16 * 2 + 3 * 12 * 8 + 13 * 8 + 25 * 4  # eval; dr's 12 winds a snapshot; 13 with fresh; the grid
+    want = (total + 1_000) / reproduce.TRAIN_STEPS_PER_S + played / sweep.EPISODES_PER_S
+    assert reproduce.job_seconds(str(tmp_path / "dr-seed0"), "dr", cmds, total, 16, [0, 4], job) == pytest.approx(want)
+    assert reproduce.job_seconds(str(tmp_path / "dr-seed0"), "dr", [], total, 16, [0, 4], job) == 0
+    jobs = [("dr", 0, ["x"]), ("dr", 1, []), ("dr", 2, ["x"])]
+    line = reproduce.start_line(jobs, [jobs[0], jobs[2]], 2, [7_200, 600])
+    assert line.startswith("3 jobs, 1 finished already, 2 to run on 2 workers, roughly 2.0 h (")
+    assert reproduce.start_line(jobs, [jobs[0], jobs[2]], 2, [1_800, 1_800]).split(" (")[0].endswith("30 min")
+    assert reproduce.start_line(jobs[1:2], [], 2, []) == "1 jobs, 1 finished already, 0 to run on 2 workers"
+    assert [flags.rough_duration(s) for s in (0.2, 40, 720, 3.5 * 3600, 16.4 * 3600)] == ["1 s", "40 s", "12 min",
+                                                                                            "3.5 h", "16 h"]
 
 
 def write_rows(path, rows):
