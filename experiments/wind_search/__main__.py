@@ -104,11 +104,11 @@ def play_test(name, run, model, search, margin, progress):
                          progress=progress, wind_model=model, wind_search=search, search_margin=margin)[1]
 
 
-def main():
-    cli = parser(__spec__.name, __doc__)
+def main(argv=None):
+    cli = parser("experiments.wind_search", __doc__)
     cli.add_argument("--play", action="store_true", help="play the missing tests and gates (else only read them)")
     cli.add_argument("--no-progress", action="store_true", help="no progress bars")
-    args = cli.parse_args()
+    args = cli.parse_args(argv)
     gate = __import__("experiments.gate.__main__", fromlist=["snapshot_rows"])
     if args.play:
         for test in FRESH_TESTS:
