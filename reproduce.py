@@ -35,7 +35,7 @@ from adversary import ATTACK_EPISODES, FRESH_STEPS, SNAPSHOT_WINDS
 from attack_rows import expected_winds, missing_snapshot_winds, missing_winds
 from config import HAPPO_KEYS, TrainConfig, train_config_from_json
 from curriculum import get_stage
-from task import variant_parts
+from task import variant_fields, variant_parts
 from flags import rough_duration
 from runs import config_to_json, eval_covers, read_config_dict, run_dir, snapshots, trained_steps, write_csv
 from summary import SUMMARY_KEYS, format_summary, merge_sweeps, summarize
@@ -63,8 +63,8 @@ def check_run_config(run, variant, seed, num_envs, critic_sees_clock=True, wind_
     method, sigma_rule = variant_parts(variant)
     # resolved as train --resume reads it: an older file's missing keys get their old meaning
     configs = [train_config_from_json(read_config_dict(run), path),
-               TrainConfig(method=method, seed=seed, num_envs=num_envs, out=run, critic_sees_clock=critic_sees_clock,
-                           wind_happo=wind_flag_dict(method, wind_happo), sigma_rule=sigma_rule)]
+               TrainConfig(**variant_fields(variant), seed=seed, num_envs=num_envs, out=run,
+                           critic_sees_clock=critic_sees_clock, wind_happo=wind_flag_dict(method, wind_happo))]
     for cfg in configs:  # Team B's settings as far as they differ from Team A's: {} and members=1 are one agent
         cfg.wind_happo = {k: v for k, v in cfg.wind_happo.items() if getattr(cfg.team_a_happo, k, None) != v}
     saved, want = (json.loads(config_to_json(cfg)) for cfg in configs)
@@ -91,9 +91,12 @@ def wind_flags(method, wind_happo):
 
 
 def method_flags(variant):
-    """train's ``--method M`` for a name of ``task.VARIANTS``, and ``--sigma-rule R`` for an ablation cell."""
-    method, sigma_rule = variant_parts(variant)
-    return ["--method", method] + (["--sigma-rule", sigma_rule] if variant != method else [])
+    """train's ``--method M`` for a name of ``task.NAMED``, ``--sigma-rule R`` for an ablation cell,
+    and a kit variant's other fields as their flags."""
+    fields = variant_fields(variant)
+    method, sigma_rule = fields.pop("method"), fields.pop("sigma_rule")
+    return (["--method", method] + (["--sigma-rule", sigma_rule] if variant != method else [])
+            + [x for k, v in fields.items() for x in ("--" + k.replace("_", "-"), f"{v:g}" if isinstance(v, float) else str(v))])
 
 
 def clock_flag(critic_sees_clock):
@@ -306,7 +309,7 @@ def command(argv):
     import argparse
 
     from flags import ROUND_UP, Parser, add_eval_flags, count, key_value, show_progress
-    from task import METHODS, VARIANTS
+    from task import KIT_VARIANTS, METHODS, NAMED, VARIANTS
     parser = Parser(prog="harlac.py reproduce", description="Train, evaluate, attack and sweep "
                     "every method x seed (each job ordinary train / eval / attack / sweep commands, "
                     "in worker processes), then write OUT/summary.csv and OUT/sweep.csv: median, "
@@ -314,11 +317,12 @@ def command(argv):
                     "bootstrap for the rates, Student t for the stage-transition steps) beside the "
                     "paper's numbers. Finished jobs are skipped: rerun it to continue, or run the "
                     "jobs elsewhere with --list-jobs.")
-    parser.add_argument("--methods", nargs="+", choices=VARIANTS, default=list(VARIANTS), metavar="METHOD",
+    parser.add_argument("--methods", nargs="+", choices=NAMED, default=list(VARIANTS), metavar="METHOD",
                         help=f"methods to train: the paper's three ({', '.join(METHODS)}) and the 2 x 2 ablation's "
                              "other cells (harl-ac-fixed-sigma: the learned wind at Table 1's fixed sigma; "
                              "dr-bidirectional-sigma: DR's wind under HARL-AC's bidirectional sigma rule) "
-                             "(default: all five)")
+                             "(default: these five); or a kit variant, not the paper's: "
+                             + ", ".join(KIT_VARIANTS) + " (task.KIT_VARIANTS)")
     parser.add_argument("--seeds", type=count, default=5, help="seeds 0..K-1 per method (default 5)")
     parser.add_argument("--workers", type=count, default=2,
                         help="jobs run at once; one core each (default 2; --list-jobs leaves it to you)")

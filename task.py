@@ -27,7 +27,19 @@ SIGMA_RULES = ("bidirectional", "fixed")
 # The 2 x 2 ablation of HARL-AC against DR (wind: learned or random; sigma: bidirectional or
 # fixed): the two cells that are not the paper's methods, as ``reproduce`` names their runs.
 ABLATION_CELLS = {"harl-ac-fixed-sigma": ("harl-ac", "fixed"), "dr-bidirectional-sigma": ("dr", "bidirectional")}
-VARIANTS = (*METHODS, *ABLATION_CELLS)  # what ``reproduce --methods`` takes
+VARIANTS = (*METHODS, *ABLATION_CELLS)  # the reproduction: ``reproduce --methods``' default
+# The kit's variants (not the paper's), each a name for TrainConfig fields beyond the method and
+# the sigma rule, which ``reproduce --methods NAME`` trains as a method beside the others.
+# harl-ac-gust: the learned wind with the authority to gust (tau_mean 0.5 s, a_max 16 m/s^2),
+# Sec. 3.5's rule moving that authority while sigma holds Table 1's, the restart retreat rule
+# (results/experiments/authority-schedule).
+KIT_VARIANTS = {"harl-ac-gust": {"method": "harl-ac", "sigma_rule": "fixed", "authority_rule": "bidirectional",
+                                 "wind_tau_mean_s": 0.5, "wind_a_max_mps2": 16.0, "retreat_rule": "restart"}}
+# the fields that name a variant: a config that matches one of KIT_VARIANTS in all of them (the
+# unnamed at their defaults) is that variant
+VARIANT_KEYS = ("authority_rule", "wind_tau_mean_s", "wind_a_max_mps2", "retreat_rule", "wind_search",
+                "wind_search_every", "wind_search_margin")
+NAMED = (*VARIANTS, *KIT_VARIANTS)  # what ``reproduce --methods`` takes
 CRASH_CAUSES = ("none", "bounds", "deck", "arm", "flip")
 
 
@@ -37,12 +49,22 @@ def default_sigma_rule(method):
 
 
 def variant_parts(name):
-    """(method, sigma rule) of a name of ``VARIANTS``: a method with its own rule, or an ablation cell."""
+    """(method, sigma rule) of a name of ``NAMED``: a method with its own rule, an ablation cell
+    or a kit variant."""
+    if name in KIT_VARIANTS:
+        return KIT_VARIANTS[name]["method"], KIT_VARIANTS[name]["sigma_rule"]
     if name in ABLATION_CELLS:
         return ABLATION_CELLS[name]
     if name in METHODS:
         return name, default_sigma_rule(name)
-    raise ValueError(f"{name!r} is none of {', '.join(VARIANTS)}.")
+    raise ValueError(f"{name!r} is none of {', '.join(NAMED)}.")
+
+
+def variant_fields(name):
+    """The TrainConfig fields of a name of ``NAMED`` (its method and sigma rule, and a kit
+    variant's own)."""
+    method, sigma_rule = variant_parts(name)
+    return {"method": method, "sigma_rule": sigma_rule, **KIT_VARIANTS.get(name, {})}
 
 
 def variant_name(method, sigma_rule):

@@ -619,3 +619,27 @@ def test_a_method_without_a_finished_run_has_no_summary_rows(tmp_path, capsys):
     with pytest.raises(SystemExit) as stop:
         harlac.reproduce_command(["--summarize-only", "--out", str(tmp_path / "none")])
     assert stop.value.code == 2 and "--out " + str(tmp_path / "none") + ": no such folder" in capsys.readouterr().err
+
+
+def test_every_named_method_trains_with_flags_that_name_it_back():
+    """A name of task.NAMED (a method, an ablation cell, a kit variant) gives train's flags; the
+    config those flags make is named by it again (TrainConfig.variant), and reproduce accepts
+    such a run folder as that method's."""
+    import task
+    for name in task.NAMED:
+        args = harlac.parse_train_args([*reproduce.method_flags(name), "--out", "unused"])[0]
+        assert args.variant == name, (name, reproduce.method_flags(name))
+        assert {k: getattr(args, k) for k in task.variant_fields(name)} == task.variant_fields(name)
+    gust = reproduce.method_flags("harl-ac-gust")
+    assert gust[:4] == ["--method", "harl-ac", "--sigma-rule", "fixed"] and "--wind-tau-mean-s" in gust
+    searching = harlac.parse_train_args([*gust, "--wind-search", "exploit", "--out", "unused"])[0]
+    assert searching.variant == "harl-ac-fixed-sigma"  # a field beyond the variant's: not it
+
+
+def test_reproduce_takes_a_run_of_a_kit_variant_as_its_own(tmp_path):
+    run = tmp_path / "harl-ac-gust-seed0"
+    assert harlac.main(["train", *reproduce.method_flags("harl-ac-gust"), "--num-envs", "4", "--update-threads", "1",
+                        "--total-steps", "512", "--out", str(run), "--no-progress"]) == 0
+    reproduce.check_run_config(str(run), "harl-ac-gust", 0, 4)
+    with pytest.raises(ValueError, match="another config"):
+        reproduce.check_run_config(str(run), "harl-ac-fixed-sigma", 0, 4)
