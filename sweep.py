@@ -10,7 +10,7 @@ other conditions (runs, grid points, episodes or checkpoints) is not written ove
 ``--overwrite`` (``refuse_replacing``): ``figures`` and the summary count every row in it.
 
 torch and PyBullet (through ``runs`` and ``evaluation``) are imported where they are used, so
-that the command line reads the grid's defaults below without them.
+that the command line (``command``, at the end) reads the grid's defaults below without them.
 
 | symbol   | code name     | units |
 |----------|---------------|-------|
@@ -137,3 +137,42 @@ def sweep(run_dirs, sigmas=SWEEP_SIGMAS, v_maxes=SWEEP_V_MAX, episodes=SWEEP_EPI
             if out_csv:
                 runs.write_csv(out_csv, SWEEP_KEYS, rows)
     return rows
+
+
+# ----------------------------------------------------------------- the command line
+def command(argv):
+    """`python harlac.py sweep RUN_DIR...`: success over a grid of sigma x V_max -> sweep.csv."""
+    from flags import ROUND_UP, Parser, check_run_folder, count, fail, non_negative, show_progress, speed
+
+    parser = Parser(prog="harlac.py sweep", description="Evaluate each run's Team A (mean "
+                    "actions, DR wind, stage 3, waves on) at every Dryden sigma x wind-speed cap "
+                    "V_max of a grid (sweep.py) and write sweep.csv.")
+    parser.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run folders of `harlac.py train`")
+    parser.add_argument("--sigma", type=speed, nargs="+", default=list(SWEEP_SIGMAS),
+                        help=f"sigmas in m/s (default {' '.join(map(str, SWEEP_SIGMAS))})")
+    parser.add_argument("--v-max", type=speed, nargs="+", default=list(SWEEP_V_MAX),
+                        help=f"wind-speed caps in m/s (default {' '.join(map(str, SWEEP_V_MAX))})")
+    parser.add_argument("--episodes", type=count, default=SWEEP_EPISODES,
+                        help=f"episodes per grid point (default {SWEEP_EPISODES}); {ROUND_UP}")
+    parser.add_argument("--seed", type=non_negative, default=0, help="seed of the evaluation envs (default 0)")
+    parser.add_argument("--num-envs", type=count, default=64, help="scenes simulated together (default 64)")
+    parser.add_argument("--out", default=os.path.join("results", "sweep.csv"),
+                        help="the CSV to write, row by row (default results/sweep.csv, where `figures` looks)")
+    parser.add_argument("--overwrite", action="store_true", help="write over a CSV of other runs, grid points, "
+                        "episodes or checkpoints (without it, sweep refuses; the same conditions are written again)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    if min(args.sigma) < 0 or min(args.v_max) <= 0:
+        parser.error("argument --sigma / --v-max: sigmas must be >= 0 and caps > 0")
+    for run in args.run_dirs:
+        check_run_folder("sweep", run)
+    try:
+        if not args.overwrite:
+            refuse_replacing(args.out, args.run_dirs, args.sigma, args.v_max, args.episodes, args.num_envs)
+        os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
+        rows = sweep(args.run_dirs, args.sigma, args.v_max, args.episodes, args.num_envs, args.seed,
+                     show_progress(args), args.out)
+    except (FileExistsError, FileNotFoundError, ValueError) as e:
+        fail("sweep", str(e))
+    print(f"wrote {args.out}: {len(rows)} rows")
+    return 0
