@@ -97,10 +97,7 @@ def actor_wind(actor, members=1, member=None):
     of a population, or by ``member`` alone in every env; ``wind.means`` keeps every mean it
     gave, for ``adversary.played_state``."""
     def wind(obs):
-        w = obs["wind"]
-        inputs = with_member(w, members) if member is None else \
-            np.concatenate([w, np.broadcast_to(np.eye(members)[member], (*w.shape[:-1], members))], axis=-1)
-        inputs = torch.as_tensor(inputs, dtype=torch.float32)
+        inputs = torch.as_tensor(with_member(obs["wind"], members, member), dtype=torch.float32)
         mean = actor.sample(inputs, deterministic=True).numpy()
         wind.means.append(mean)
         return mean

@@ -350,9 +350,10 @@ def wind_members(cfg):
     return team_happo(cfg, "B").members
 
 
-def with_member(wind_obs, members):
+def with_member(wind_obs, members, member=None):
     """The wind obs (..., N, 19) followed by a one-hot of each env's population member, env i
-    played by member i % ``members`` (..., N, 19 + members); as it is for one member.
+    played by member i % ``members``, or every env by ``member`` (..., N, 19 + members); as it
+    is for one member.
 
     Implementation detail (Vinitsky et al. 2020 draw an adversary per episode): a fixed member
     per env gives each member the same share of every batch, N / members envs, and its own
@@ -361,7 +362,7 @@ def with_member(wind_obs, members):
     if members == 1:
         return wind_obs
     n = wind_obs.shape[-2]
-    onehot = np.eye(members)[np.arange(n) % members]  # (N, members)
+    onehot = np.eye(members)[np.arange(n) % members if member is None else np.full(n, member)]  # (N, members)
     return np.concatenate([wind_obs, np.broadcast_to(onehot, (*wind_obs.shape[:-1], members))], axis=-1)
 
 
