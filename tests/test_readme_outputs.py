@@ -286,6 +286,17 @@ def test_the_heldout_tables_are_what_experiments_heldout_prints(linked, capsys, 
     assert counts and [c for c in counts if c not in doc(where)] == [], f"a count not in {where}"
 
 
+def test_the_wind_search_tables_are_what_experiments_wind_search_prints(capsys):
+    """results/experiments/wind-search/README.md holds the tables and counts that `python -m
+    experiments.wind_search` prints from the committed attack.csv files and snapshots."""
+    module = importlib.import_module("experiments.wind_search.__main__")
+    text = printed(capsys, module.main, [])
+    where = "results/experiments/wind-search/README.md"
+    made, counts = tables(text), [line for line in text.splitlines() if line.startswith(("Of ", "the run's own"))]
+    assert len(made) >= 2 and [t for t in made if t not in doc(where)] == [], f"a table not in {where}"
+    assert [c for c in counts if c not in doc(where)] == [], f"a count not in {where}"
+
+
 @pytest.mark.parametrize("name", ["per_run_table", "stage3_sigma"])
 def test_the_per_run_tables_are_what_their_experiments_print(linked, capsys, name):
     module = importlib.import_module(f"experiments.{name}.__main__")
