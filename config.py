@@ -69,7 +69,7 @@ class TrainConfig:
     critic_sees_clock: bool = True
     # Implementation detail, on by default: with critics that read the clock, a time-out is
     # the terminal step of the time-limited task they learn, so no value is bootstrapped there
-    # (``train.bootstraps_time_outs``). Off: it is bootstrapped, as for the paper's critics.
+    # (``trainer.bootstraps_time_outs``). Off: it is bootstrapped, as for the paper's critics.
     # A config.json without the key was trained with it off.
     terminal_time_outs: bool = True
     # Implementation detail (the paper leaves the adversary's decision rate open): the wind

@@ -43,7 +43,7 @@ def gae(rewards, values, next_values, dones, gamma, lam, steps=None):
 
     ``next_values[t]`` is the value of the state after step t: V(s_{t+1}) inside an episode,
     V(final observation) at a time-out that is bootstrapped (a truncation), 0 at a termination
-    (and at a time-out that is terminal: ``train.bootstraps_time_outs``).
+    (and at a time-out that is terminal: ``trainer.bootstraps_time_outs``).
     ``dones[t]`` cuts the recursion at any episode end. ``steps`` ((T, N) bool, optional): the
     agent's own steps (its decisions, ``decisions.py``); the recursion passes over the others.
     Returns (advantages, returns).

@@ -18,7 +18,7 @@ its value normalisation (``RunningValueNorm``):
 - the kit's settings (``hyperparameters.HAPPOConfig``, Table 3: learning rate 5e-4, 5 epochs
   of 2 minibatches over batches of 64 envs x 128 steps, clip 0.2, entropy 0.006, gradient
   norm 10, gamma 0.99, lambda 0.95), a time-out terminal (the critic sees the clock,
-  ``train.bootstraps_time_outs``), and in stage 0 the drone alone learning (Sec. 3.4).
+  ``trainer.bootstraps_time_outs``), and in stage 0 the drone alone learning (Sec. 3.4).
 
 One line per iteration: the frames so far, the episodes ended so far, the success, crash and
 time-out rates of the last 512 (the kit's window, ``progress.WINDOW_EPISODES``), Team A's mean

@@ -140,16 +140,16 @@ def test_the_fresh_wind_learns_and_team_a_does_not(tiny_run, monkeypatch):
     where it started; Team A acts at its means and keeps the run's parameters."""
     import torch
 
-    import train
+    import trainer
 
-    updated, start, real_update = [], {}, train.happo_update
+    updated, start, real_update = [], {}, trainer.happo_update
 
     def recording_update(team, batch, gen, trainable=None):
         updated.append(team.name)
         start.setdefault(team.name, [p.detach().clone() for p in team.actors["wind"].parameters()])
         return real_update(team, batch, gen, trainable)
 
-    monkeypatch.setattr(train, "happo_update", recording_update)
+    monkeypatch.setattr(trainer, "happo_update", recording_update)
     actor, rows = attack.train_fresh_wind(str(tiny_run), None, 7.0, 128, 4, 0, progress=False)
     assert updated == ["B", "B"] and len(rows) == 2
     assert any(not torch.equal(p, q) for p, q in zip(actor.parameters(), start["B"]))

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 import config
 import train
+import trainer as trainer_module  # the module (tests name their Trainer `trainer`)
 from decisions import held_action_steps
 from happo import gae
 from wind import WIND, AdversarialWind
@@ -123,13 +124,13 @@ def test_team_b_learns_one_sample_per_complete_decision(tmp_path, monkeypatch):
         obs = trainer.env.set_stage(2)  # the wind blows and Team B learns (Table 1)
         trainer.stage = 2
         seen = {}
-        real = train.happo_update
+        real = trainer_module.happo_update
 
         def spy(team, team_batch, gen, trainable=None):
             seen[team.name] = team_batch["adv"].shape[0]
             return real(team, team_batch, gen, trainable)
 
-        monkeypatch.setattr(train, "happo_update", spy)
+        monkeypatch.setattr(trainer_module, "happo_update", spy)
         batch, _, _ = trainer.rollout(obs)
         trainer.update(batch)
     finally:

@@ -18,6 +18,7 @@ import openmp
 import progress
 import runs
 import train
+import trainer as trainer_module  # the module (tests name their Trainer `trainer`)
 from curriculum import StageCurriculum
 
 TINY = ["--num-envs", "4", "--rollout-steps", "16", "--wind-decision-steps", "4", "--checkpoint-every", "1"]
@@ -349,13 +350,13 @@ def test_a_time_out_bootstraps_only_where_the_critic_does_not_see_time(tmp_path,
 def test_the_update_runs_on_its_own_threads_and_the_rollout_on_one(tmp_path, monkeypatch):
     """--update-threads sets torch's threads for the HAPPO update alone; the rollout and
     everything after the update are back on --torch-threads."""
-    seen, real = [], train.happo_update
+    seen, real = [], trainer_module.happo_update
 
     def recording(team, batch, gen, trainable=None):
         seen.append(torch.get_num_threads())
         return real(team, batch, gen, trainable)
 
-    monkeypatch.setattr(train, "happo_update", recording)
+    monkeypatch.setattr(trainer_module, "happo_update", recording)
     before = torch.get_num_threads()
     trainer = run(tmp_path, "--total-steps", "128", "--update-threads", "2")
     assert seen and set(seen) == {2}
@@ -512,13 +513,13 @@ def test_a_run_saved_without_the_retreat_rule_reads_and_resumes_as_literal():
 def test_each_teams_advantages_use_its_own_discount(tmp_path, monkeypatch):
     """``--wind-happo gamma=... lam=...`` reaches Team B's GAE; Team A keeps Appendix B's 0.99 / 0.95."""
     seen = {}
-    real_gae = train.gae
+    real_gae = trainer_module.gae
 
     def spy(reward, value, next_value, done, gamma, lam, learn=None):
         seen[learn is not None] = (gamma, lam)  # Team B learns at its decisions (a mask), Team A every step
         return real_gae(reward, value, next_value, done, gamma, lam, learn)
 
-    monkeypatch.setattr(train, "gae", spy)
+    monkeypatch.setattr(trainer_module, "gae", spy)
     cfg = config.TrainConfig(num_envs=4, rollout_steps=16, total_steps=64, out=str(tmp_path), wind_decision_steps=4,
                              wind_happo={"members": 3, "crowding_coef": 1.0, "gamma": 0.9, "lam": 0.8})
     trainer = train.Trainer(cfg)
