@@ -49,7 +49,8 @@ FRESH_TESTS = (
     ("harl-ac-gust-seed0-exploit-margin0", GUST, (0.5, 16.0), "exploit", 0.0),
 )
 RUNS = (GUST, "results/experiments/wind-search/harl-ac-gust-exploit-seed0",
-        "results/experiments/wind-search/harl-ac-gust-exploit-margin0-seed0")
+        "results/experiments/wind-search/harl-ac-gust-exploit-margin0-seed0",
+        "results/experiments/wind-search/harl-ac-gust-members8-seed0")
 MEMBERS = ("fresh-m0", "fresh-m1", "fresh-m2")
 KEYS = ("run", "tau_mean_s", "a_max_mps2", "search", "margin", "fresh", "hardest_member", "member", "worst_corner",
         "corner", "holds")
