@@ -113,3 +113,12 @@ def final_attack_rows(run_dir, sigma, episodes=ATTACK_EPISODES, fresh_steps=FRES
     and the claim count, wind by wind (a run attacked, then trained further, keeps older rows;
     a run attacked before a wind existed counts for the winds it played)."""
     return played_rows(run_dir, runs.trained_steps(run_dir), sigma, episodes, fresh_steps)
+
+
+def own_wind(have, members):
+    """(the hardest member's row or None, the run's own wind's row or None) of a snapshot's rows
+    ``have`` (wind -> row): the hardest of ``members`` once all were played, and the harder of it
+    and ``learned``."""
+    played = [have[m] for m in members if m in have]
+    hardest = min(played, key=lambda r: float(r["success"])) if members and len(played) == len(members) else None
+    return hardest, min(filter(None, (have.get("learned"), hardest)), key=lambda r: float(r["success"]), default=None)

@@ -127,7 +127,7 @@ def test_a_stage_3_iteration_with_the_search_tallies_its_episodes_by_member_and_
 
 
 def test_the_gate_takes_the_harder_of_the_population_and_its_hardest_member():
-    from experiments.gate.__main__ import own_wind
+    from attack_rows import own_wind
     row = lambda w, s: {"wind": w, "success": str(s)}  # noqa: E731
     have = {"learned": row("learned", 0.9), "learned-m0": row("learned-m0", 0.95), "learned-m1": row("learned-m1", 0.8)}
     members = ["learned-m0", "learned-m1"]

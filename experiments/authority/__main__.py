@@ -24,7 +24,7 @@ import os
 
 from experiments import ROOT, data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
 from adversary import CORNERS, WORST_CORNER  # noqa: I001
-from attack_rows import missing_winds, played_rows
+from attack_rows import missing_winds, own_wind, played_rows
 import runs
 
 SIGMA = 7.0
@@ -70,13 +70,12 @@ def row(run, wind_model):
     played = {r["wind"]: r for r in played_rows(run, runs.trained_steps(run), SIGMA, EPISODES, FRESH_STEPS,
                                                  out_dir(run, wind_model), wind_model)}
     pct = lambda w: f"{100 * float(played[w]['success']):.1f}" if w in played else ""  # noqa: E731
-    members = [w for w in played if w.startswith("fresh-m")]
-    hardest = min(members, key=lambda w: float(played[w]["success"])) if members else None
+    hardest = own_wind(played, [w for w in played if w.startswith("fresh-m")])[0]
     return {"run": os.path.basename(os.path.normpath(run)), "method": runs.read_config(run).variant,
             "tau_mean_s": wind_model[0], "a_max_mps2": wind_model[1], "zero": pct("zero"),
             "worst_corner": pct(WORST_CORNER), "corner": played.get(WORST_CORNER, {}).get("corner", ""),
-            "learned": pct("learned"), "fresh": pct("fresh"), "fresh_hardest": pct(hardest) if hardest else "",
-            "fresh_member": hardest or ""}
+            "learned": pct("learned"), "fresh": pct("fresh"), "fresh_hardest": pct(hardest["wind"]) if hardest else "",
+            "fresh_member": hardest["wind"] if hardest else ""}
 
 
 def draw(rows, path):

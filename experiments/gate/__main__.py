@@ -23,7 +23,7 @@ import os
 
 from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
 from adversary import CORNERS, WORST_CORNER  # noqa: I001
-from attack_rows import played_rows
+from attack_rows import own_wind, played_rows
 from config import wind_constants
 from config import team_happo
 import runs
@@ -40,15 +40,6 @@ def snapshot_wind_model(cfg, state):
     level = float(state.get("authority", 0.0)) if cfg.authority_rule == "bidirectional" else 1.0
     c = wind_constants(cfg, level)
     return level, (c.tau_mean_s, c.a_max_mps2)
-
-
-def own_wind(have, members):
-    """(the hardest member's row or None, the run's own wind's row or None) of a snapshot's rows
-    ``have`` (wind -> row): the hardest of ``members`` once all were played, and the harder of it
-    and ``learned``."""
-    played = [have[m] for m in members if m in have]
-    hardest = min(played, key=lambda r: float(r["success"])) if members and len(played) == len(members) else None
-    return hardest, min(filter(None, (have.get("learned"), hardest)), key=lambda r: float(r["success"]), default=None)
 
 
 def snapshot_rows(run, episodes, play=False, progress=True):

@@ -30,7 +30,7 @@ import os
 
 from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
 from adversary import WORST_CORNER  # noqa: I001
-from attack_rows import played_rows
+from attack_rows import own_wind, played_rows
 import runs
 
 SIGMA, EPISODES, STEPS = 7.0, 256, 1_000_000
@@ -81,8 +81,7 @@ def worst_corner(run, model):
 
 def test_row(name, run, model, search, margin):
     have = rows_of(run, fresh_dir(name, run, model), model)
-    members = [have[m] for m in MEMBERS if m in have]
-    hardest = min(members, key=lambda r: float(r["success"])) if len(members) == len(MEMBERS) else None
+    hardest = own_wind(have, MEMBERS)[0]
     worst = worst_corner(run, model)
     pct = lambda r: f"{100 * float(r['success']):.1f}" if r else ""  # noqa: E731
     return {"run": os.path.basename(run), "tau_mean_s": f"{model[0]:g}", "a_max_mps2": f"{model[1]:g}",
