@@ -353,31 +353,26 @@ class PopulationActor(DistActor):
 
     @torch.inference_mode()
     def sample_rows(self, obs, rows, deterministic=False):
-        """``sample(obs, deterministic)[rows]`` ((R, act), ``rows`` an int index array), each member
-        run on its own rows among them alone, all members in one batched product per layer
-        (``members_mean``); each Gaussian member's noise is drawn over all B rows, in member
-        order, as ``MemberDist.sample`` draws it (a population of Beta members is computed whole,
-        ``DistActor.sample_rows``)."""
+        """``sample(obs, deterministic)[rows]`` ((R, act), ``rows`` an int index array): all K
+        members on those rows alone (padded to ``MIN_ROWS``), in one batched product per layer
+        (``members_mean``), each row then taking its own member's mean. Each Gaussian member's
+        noise is drawn over all B rows, in member order, as ``MemberDist.sample`` draws it
+        (``member_noise``); a population of Beta members is computed whole
+        (``DistActor.sample_rows``)."""
         if not all(isinstance(m, Actor) for m in self.members):
             return super().sample_rows(obs, rows, deterministic)
-        act = self.members[0].log_std.numel()
-        noise = [None if deterministic else torch.randn(obs.shape[0], act) for _ in self.members]  # K x (B, act)
-        if not len(rows):
+        act, n = self.members[0].log_std.numel(), len(rows)
+        noise = None if deterministic else member_noise(self.k, obs.shape[0], act)  # (K, B, act)
+        if not n:
             return torch.empty(0, act)
-        member = obs.numpy()[rows, -self.k:].argmax(-1)  # (R,) the member that plays each row
-        counts = np.bincount(member, minlength=self.k)  # (K,)
-        pos = np.empty(len(rows), dtype=np.int64)  # each row's place among its member's rows
-        pos[np.argsort(member, kind="stable")] = np.arange(len(rows)) - np.repeat(np.cumsum(counts) - counts, counts)
-        slots = np.full((self.k, max(MIN_ROWS, counts.max())), rows[0])  # (K, width) rows of obs, padded
-        slots[member, pos] = rows
-        x = obs[torch.from_numpy(slots)]  # (K, width, obs)
-        z = (self.obs_norm.normalize(x) if self.feature_norm else x)[..., :-self.k]  # the common inputs, as ``split``
+        index = torch.from_numpy(rows if n >= MIN_ROWS else np.concatenate([rows, np.repeat(rows[:1], MIN_ROWS - n)]))
+        x = obs[index]  # (R', obs), R' = max(R, MIN_ROWS)
+        z = (self.obs_norm.normalize(x) if self.feature_norm else x)[:, :-self.k]  # the common inputs, as ``split``
+        who = x[:n, -self.k:].argmax(-1)  # (R,) the member that plays each row
         weights, std = self.stacked()
-        who, pos = torch.from_numpy(member), torch.from_numpy(pos)
-        mean = members_mean(weights, z, self.members[0].bounded_mean)[who, pos]  # (R, act)
-        if deterministic:
-            return mean
-        return mean + std[who] * torch.stack(noise)[who, torch.from_numpy(rows)]
+        mean = members_mean(weights, z.expand(self.k, -1, -1), self.members[0].bounded_mean)  # (K, R', act)
+        mean = mean[who, torch.arange(n)]  # (R, act)
+        return mean if deterministic else mean + std[who] * noise[who, index[:n]]
 
     def stacked(self):
         """The Gaussian members' layers as [(weight^T (K, in, out), bias (K, 1, out)), ...] and their stds
@@ -397,6 +392,15 @@ class PopulationActor(DistActor):
         """Each row's member's ``Actor.mean_excess``, (B, act)."""
         x, weights = self.split(obs, normalized)
         return MemberDist(None, weights)._pick([m.mean_excess(x, normalized=True) for m in self.members])
+
+
+def member_noise(k, b, act):
+    """(K, B, act) standard normals, the same numbers as K draws of (B, act) in turn: one draw
+    when B * act is a multiple of 16 (CPU torch fills normals 16 at a time, so the two streams
+    agree), K draws otherwise."""
+    if (b * act) % 16 == 0:
+        return torch.randn(k, b, act)
+    return torch.stack([torch.randn(b, act) for _ in range(k)])
 
 
 def members_mean(layers, x, bounded_mean):

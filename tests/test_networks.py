@@ -310,3 +310,15 @@ def test_on_rows_is_the_whole_batchs_rows_for_any_count_of_rows(count, seed):
     out = networks.on_rows(lambda z: networks.run_mlp(net, z), rows, x)
     assert out.shape == (count, 2)
     torch.testing.assert_close(out, networks.run_mlp(net, x)[torch.from_numpy(rows)], rtol=1e-6, atol=1e-6)
+
+
+@given(st.integers(1, 8), st.integers(1, 130), st.integers(1, 4), SEEDS)
+@example(3, 64, 3, 0)
+def test_member_noise_draws_what_k_draws_in_turn_draw(k, b, act, seed):
+    """``member_noise`` (one draw of (K, B, act) where it can) gives the same numbers as K draws of
+    (B, act) in turn, and leaves the random stream where they leave it."""
+    torch.manual_seed(seed)
+    turns, after_turns = torch.stack([torch.randn(b, act) for _ in range(k)]), torch.randn(5)
+    torch.manual_seed(seed)
+    once, after_once = networks.member_noise(k, b, act), torch.randn(5)
+    assert torch.equal(turns, once) and torch.equal(after_turns, after_once)
