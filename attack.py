@@ -92,17 +92,24 @@ def zero_wind(obs):
     return np.zeros((len(obs["wind"]), ce.WIND_ACT_DIM))
 
 
-def actor_wind(actor, members=1, member=None):
-    """A wind actor played at its mean: obs -> wind action (N, 3), env i by member i % ``members``
-    of a population, or by ``member`` alone in every env; ``wind.means`` keeps every mean it
-    gave, for ``adversary.played_state``."""
+def actor_wind(actor, member=None):
+    """A wind actor played at its mean: obs -> wind action (N, 3), env i by member i % K of a
+    population of K (``actor_members``), or by ``member`` alone in every env; ``wind.means``
+    keeps every mean it gave, for ``adversary.played_state``."""
+    members = actor_members(actor)
+
     def wind(obs):
         inputs = torch.as_tensor(with_member(obs["wind"], members, member), dtype=torch.float32)
         mean = actor.sample(inputs, deterministic=True).numpy()
         wind.means.append(mean)
         return mean
-    wind.means = []
+    wind.means, wind.members = [], members
     return wind
+
+
+def actor_members(actor):
+    """K of a population of wind agents (``networks.PopulationActor``), 1 for one agent."""
+    return getattr(actor, "k", 1)
 
 
 def play_wind(team_a, wind, sigma, episodes, num_envs, seed, on_step=None, decision_steps=1, wind_constants=None):
@@ -185,8 +192,9 @@ def save_fresh_wind(actor, path, **facts):
 
 def load_fresh_wind(path, happo):
     """(actor, facts) of a ``save_fresh_wind`` file; ``happo``: Team B's HAPPOConfig of the run
-    (``config.team_happo``)."""
+    (``config.team_happo``), its members replaced by the file's (``attack --fresh-members``)."""
     state = runs.load_checkpoint(path)
+    happo = dataclasses.replace(happo, members=int(state.get("members", happo.members)))
     actor = make_actor(*team_b_agents(happo.members)["wind"], happo)
     load_fitting(lambda: actor.load_state_dict(state.pop("wind")), path)
     return actor, state
@@ -211,29 +219,36 @@ def member_actor(member, run_dir, checkpoint, run_cfg, trained=None, fresh_wind=
 
 def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATTACK_EPISODES, seed=0, num_envs=64,
            winds=WINDS, out=None, progress=True, decision_steps=None, fresh_wind=None, wind_model=None, wind_search=None,
-           search_margin=None):
+           search_margin=None, fresh_members=None):
     """Play every wind of ``winds`` against the run's frozen Team A; write ``attack.csv`` (and the
     fresh agent's ``attack_progress.csv`` and ``fresh_wind.pt``) in ``out`` (default: the run
     folder). Returns the rows. ``decision_steps``: the fresh agent's decision rate (default: the
     run's); ``fresh_wind``: a saved fresh agent to play instead of training one (its own decision
     rate); ``wind_model``: the adversarial wind's authority (tau_mean_s, a_max_mps2), default the
     run's own; ``wind_search``, ``search_margin``: the fresh population's search
-    (``train_fresh_wind``). A Ctrl-C stops after the current part, keeping the rows already played."""
+    (``train_fresh_wind``); ``fresh_members``: the fresh population's size (default: the run's
+    wind's; a fresh agent of ``fresh_wind`` has its own). A Ctrl-C stops after the current part,
+    keeping the rows already played."""
     run_cfg = runs.read_config(run_dir)
     wind_model = run_authority(run_dir) if wind_model is None else tuple(map(float, wind_model))
     constants = dataclasses.replace(WIND, tau_mean_s=wind_model[0], a_max_mps2=wind_model[1])
     run_hold, run_method = run_cfg.wind_decision_steps, run_cfg.method
     run_cfg_members = team_happo(run_cfg, "B").members  # a population of wind agents if > 1
+    if fresh_wind:
+        fresh_members = int(runs.load_checkpoint(fresh_wind).get("members", run_cfg_members))
+    fresh_members = run_cfg_members if fresh_members is None else int(fresh_members)
+    members_of = {"learned": run_cfg_members, "fresh": fresh_members}
     fresh_hold = run_hold if decision_steps is None else decision_steps
     checkpoint = checkpoint or os.path.join(run_dir, "checkpoint.pt")
     team_a_policy = runs.load_policy(run_dir, checkpoint=checkpoint)
     state = runs.load_checkpoint(checkpoint)
     sigma = float(state["sigma"]) if sigma is None else float(sigma)
     for agent, k in filter(None, map(adversary.member_wind, winds)):
-        if k >= run_cfg_members:
-            raise ValueError(f"--winds {agent}-m{k}: the run's wind population has {run_cfg_members} member(s), "
-                             f"{agent}-m0 to -m{run_cfg_members - 1}" if run_cfg_members > 1 else
-                             f"--winds {agent}-m{k}: the run's wind is one agent (members=1): play `{agent}`")
+        if k >= members_of[agent]:
+            whose = "the run's" if agent == "learned" else "the fresh"
+            raise ValueError(f"--winds {agent}-m{k}: {whose} wind population has {members_of[agent]} member(s), "
+                             f"{agent}-m0 to -m{members_of[agent] - 1}" if members_of[agent] > 1 else
+                             f"--winds {agent}-m{k}: {whose} wind is one agent (members=1): play `{agent}`")
     own = [w for w in winds if w == "learned" or (adversary.member_wind(w) or ("",))[0] == "learned"]
     if own and "B" not in state["teams"]:
         winds = tuple(w for w in winds if w not in own)  # dr and baseline-ss4 runs have no wind agent
@@ -260,27 +275,28 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
             member = adversary.member_wind(name)
             if member:
                 actor, hold = member_actor(member, run_dir, checkpoint, run_cfg, trained, fresh_wind, out)
-                wind = actor_wind(actor, run_cfg_members, member[1])
+                wind = actor_wind(actor, member[1])
             elif name == "learned":
-                wind = actor_wind(runs.load_team(run_dir, "B", checkpoint)[0].actors["wind"], run_cfg_members)
+                wind = actor_wind(runs.load_team(run_dir, "B", checkpoint)[0].actors["wind"])
             elif name == "fresh" and fresh_wind:
                 actor, facts = load_fresh_wind(fresh_wind, team_happo(run_cfg, "B"))
                 hold = int(facts["decision_steps"])
-                wind = actor_wind(actor, run_cfg_members)
+                wind = actor_wind(actor)
             elif name == "fresh":
                 actor, _ = train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed,
                                             os.path.join(out, "attack_progress.csv"), progress, stop,
                                             decision_steps=fresh_hold, wind_model=wind_model, wind_search=wind_search,
-                                            search_margin=search_margin)
+                                            search_margin=search_margin,
+                                            happo_overrides={"members": fresh_members} if fresh_members != run_cfg_members else None)
                 if stop.requested:
                     break
                 save_fresh_wind(actor, os.path.join(out, FRESH_WIND), env_step=steps, seed=seed, sigma=sigma,
                                 decision_steps=fresh_hold, tau_mean_s=wind_model[0], a_max_mps2=wind_model[1],
-                                wind_search=wind_search or "", search_margin=search_margin,
+                                wind_search=wind_search or "", search_margin=search_margin, members=fresh_members,
                                 checkpoint=checkpoint,
                                 checkpoint_step=team_a_policy.env_step)
                 trained = actor, fresh_hold
-                wind = actor_wind(actor, run_cfg_members)
+                wind = actor_wind(actor)
             elif name in adversary.CORNERS:
                 wind = adversary.corner_wind(name)
             else:
@@ -288,7 +304,7 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
             quota = math.ceil(episodes / num_envs) * num_envs
             with tqdm(total=quota, unit="episode", disable=not progress, desc=name) as bar:
                 r = play_wind(team_a_policy, wind, sigma, episodes, num_envs, seed, bar.update, hold, constants)
-            played = adversary.played_state(np.stack(wind.means), 1 if member else run_cfg_members) \
+            played = adversary.played_state(np.stack(wind.means), 1 if member else wind.members) \
                 if hasattr(wind, "means") else {}
             rows.append({"method": run_cfg.variant, "wind": name, "corner": "", "sigma": sigma,
                          "tau_mean_s": wind_model[0], "a_max_mps2": wind_model[1], "decision_steps": hold,

@@ -319,6 +319,8 @@ def attack_command(argv):
                         help="how the fresh wind population searches (train --wind-search; default: the run's)")
     parser.add_argument("--fresh-search-margin", type=float, default=None, metavar="GAP",
                         help="its --wind-search-margin (default: the run's)")
+    parser.add_argument("--fresh-members", type=count, default=None, metavar="K",
+                        help="members of the fresh wind population (train --wind-happo members=K; default: the run's)")
     parser.add_argument("--out", default=None, help=f"where attack.csv and {adversary.FRESH_WIND} go (default RUN_DIR)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
@@ -331,7 +333,7 @@ def attack_command(argv):
     common = dict(steps=args.steps, sigma=args.sigma, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs,
                   out=args.out, progress=show_progress(args), decision_steps=args.decision_steps,
                   fresh_wind=args.fresh_wind, wind_model=wind_model_flags(args), wind_search=args.fresh_search,
-                  search_margin=args.fresh_search_margin)
+                  search_margin=args.fresh_search_margin, fresh_members=args.fresh_members)
     import attack
     import evaluation
     try:

@@ -13,6 +13,7 @@ import adversary
 import attack
 import attack_rows
 import catch_env as ce
+import config
 import harlac
 import runs
 import sweep
@@ -226,7 +227,7 @@ def test_a_member_wind_is_that_member_alone_in_every_env(tiny_run, tmp_path, cap
     assert set(rows) == {"learned-m1", "fresh", "fresh-m2"}
     assert rows["learned-m1"]["wind_member_means"] == ""  # one member: no per-member split
     actor = runs.load_team(str(tiny_run), "B")[0].actors["wind"]
-    wind = attack.actor_wind(actor, 3, member=1)
+    wind = attack.actor_wind(actor, member=1)
     obs = np.random.default_rng(0).normal(size=(5, ce.WIND_OBS_DIM))
     import torch
     with torch.no_grad():
@@ -238,3 +239,23 @@ def test_a_member_wind_is_that_member_alone_in_every_env(tiny_run, tmp_path, cap
     assert e.value.code == 1
     assert "--winds learned-m3: the run's wind population has 3 member(s)" in capsys.readouterr().err
     assert adversary.member_wind("learned-m3") == ("learned", 3) and adversary.member_wind("corner+++") is None
+
+
+def test_a_fresh_population_of_its_own_size_is_trained_saved_and_played(tiny_run, tmp_path, capsys):
+    """``--fresh-members K``: the fresh wind is a population of K whatever the run's (3), saved
+    with K, played env i by member i % K, and each member alone (fresh-m<k>, k < K); a member
+    it lacks is a one-line error naming the flag."""
+    out = tmp_path / "fresh5"
+    common = ["--episodes", "4", "--num-envs", "4", "--sigma", "7", "--out", str(out), "--no-progress"]
+    assert harlac.main(["attack", str(tiny_run), "--winds", "fresh", "fresh-m4", "--steps", "64",
+                        "--fresh-members", "5", *common]) == 0
+    rows = {r["wind"]: r for r in runs.read_csv(out / "attack.csv")}
+    assert set(rows) == {"fresh", "fresh-m4"}
+    assert len(rows["fresh"]["wind_member_means"].split("|")) == 5  # the population's 5 members played
+    actor, facts = attack.load_fresh_wind(str(out / adversary.FRESH_WIND), config.team_happo(runs.read_config(str(tiny_run)), "B"))
+    assert facts["members"] == 5 and attack.actor_members(actor) == 5 == len(actor.members)
+    with pytest.raises(SystemExit) as e:  # the saved agent's own size, not the run's
+        harlac.main(["attack", str(tiny_run), "--winds", "fresh-m5", "--fresh-wind", str(out / adversary.FRESH_WIND),
+                     *common])
+    assert e.value.code == 1
+    assert "--winds fresh-m5: the fresh wind population has 5 member(s)" in capsys.readouterr().err
