@@ -92,9 +92,10 @@ def member_wind(name):
     return (agent, int(k)) if sep and name in MEMBER_WINDS else None
 
 
-def corner_wind(name):
-    """The wind that holds corner ``name`` of ``CORNERS`` at every step: obs -> action (N, 3)."""
-    signs = CORNERS[name]
+def corner_wind(name, scale=1.0):
+    """The wind that holds corner ``name`` of ``CORNERS`` (``scale`` x its signs) at every step:
+    obs -> action (N, 3)."""
+    signs = scale * np.asarray(CORNERS[name], dtype=float)
 
     def wind(obs):
         return np.broadcast_to(signs, (len(obs["wind"]), 3)).copy()

@@ -106,16 +106,21 @@ def run_mlp(net, x):
     return x
 
 
-def on_rows(fn, rows, *tensors):
-    """``fn(*tensors)[rows]``, computed on those rows alone: ``fn`` maps (B, ...) tensors to a
-    (B, ...) result row by row, ``rows`` is an int index array (numpy). Fewer than ``MIN_ROWS``
-    rows are padded with copies of the first, so each row's result is what a whole batch of
-    ``MIN_ROWS`` rows or more gives it."""
+def padded_index(rows):
+    """``rows`` (an int index array, numpy) as a torch index, fewer than ``MIN_ROWS`` of them
+    padded with copies of the first, so that each row's result is what a whole batch of
+    ``MIN_ROWS`` rows or more gives it; the first ``len(rows)`` entries are ``rows``."""
     n = len(rows)
     if 0 < n < MIN_ROWS:
         rows = np.concatenate([rows, np.repeat(rows[:1], MIN_ROWS - n)])
-    index = torch.from_numpy(np.asarray(rows, dtype=np.int64))
-    return fn(*(t[index] for t in tensors))[:n]
+    return torch.from_numpy(np.asarray(rows, dtype=np.int64))
+
+
+def on_rows(fn, rows, *tensors):
+    """``fn(*tensors)[rows]``, computed on those rows alone (``padded_index``): ``fn`` maps
+    (B, ...) tensors to a (B, ...) result row by row, ``rows`` is an int index array (numpy)."""
+    index = padded_index(rows)
+    return fn(*(t[index] for t in tensors))[:len(rows)]
 
 
 class Actor(nn.Module):
@@ -365,7 +370,7 @@ class PopulationActor(DistActor):
         noise = None if deterministic else member_noise(self.k, obs.shape[0], act)  # (K, B, act)
         if not n:
             return torch.empty(0, act)
-        index = torch.from_numpy(rows if n >= MIN_ROWS else np.concatenate([rows, np.repeat(rows[:1], MIN_ROWS - n)]))
+        index = padded_index(rows)
         x = obs[index]  # (R', obs), R' = max(R, MIN_ROWS)
         z = (self.obs_norm.normalize(x) if self.feature_norm else x)[:, :-self.k]  # the common inputs, as ``split``
         who = x[:n, -self.k:].argmax(-1)  # (R,) the member that plays each row

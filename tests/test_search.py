@@ -138,11 +138,12 @@ def test_the_gate_takes_the_harder_of_the_population_and_its_hardest_member():
 
 
 def test_a_scaled_corner_holds_that_fraction_of_the_corner_in_every_env():
-    """``experiments.corner_scale``'s wind: scale x the corner's signs, in every env, at every step."""
-    import importlib
-    scaled_corner = importlib.import_module("experiments.corner_scale.__main__").scaled_corner
-    wind = scaled_corner("corner+-+", 0.964)
+    """``adversary.corner_wind(name, scale)`` (``experiments.corner_scale``'s wind): scale x the
+    corner's signs, in every env, at every step; scale 1 the corner itself."""
+    from adversary import CORNERS, corner_wind
+    wind = corner_wind("corner+-+", 0.964)
     a = wind({"wind": np.zeros((5, 22))})
     np.testing.assert_allclose(a, np.tile([0.964, -0.964, 0.964], (5, 1)))
     a[0] = 0.0  # a copy: the next step's action is whole
     np.testing.assert_allclose(wind({"wind": np.zeros((2, 22))}), np.tile([0.964, -0.964, 0.964], (2, 1)))
+    assert np.array_equal(corner_wind("corner--+")({"wind": np.zeros((3, 22))}), np.tile(CORNERS["corner--+"], (3, 1)))

@@ -27,12 +27,6 @@ SCALES = (1.0, float(np.tanh(2.0)), 0.98)
 KEYS = ("run", "corner", "scale", "tau_mean_s", "a_max_mps2", "sigma", "episodes", "success", "crash", "timeout")
 
 
-def scaled_corner(name, scale):
-    """The wind that holds ``scale`` x corner ``name`` at every step: obs -> action (N, 3)."""
-    signs = scale * np.asarray(adversary.CORNERS[name], dtype=float)
-    return lambda obs: np.broadcast_to(signs, (len(obs["wind"]), 3)).copy()
-
-
 def main(argv=None):
     cli = parser(__spec__.name, __doc__)
     cli.add_argument("run", nargs="?", default="results/harl-ac-seed0", help="a finished run folder")
@@ -48,7 +42,7 @@ def main(argv=None):
     rows = []
     for scale in SCALES:
         with tqdm(total=EPISODES, unit="episode", disable=args.no_progress, desc=f"{scale:.3f}") as bar:
-            r = attack.play_wind(team_a, scaled_corner(args.corner, scale), SIGMA, EPISODES, 64, 0, bar.update, 1,
+            r = attack.play_wind(team_a, adversary.corner_wind(args.corner, scale), SIGMA, EPISODES, 64, 0, bar.update, 1,
                                  constants)
         rows.append({"run": os.path.basename(os.path.normpath(args.run)), "corner": args.corner, "scale": f"{scale:.3f}",
                      "tau_mean_s": MODEL[0], "a_max_mps2": MODEL[1], "sigma": SIGMA, "episodes": EPISODES,
