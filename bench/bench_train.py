@@ -355,7 +355,12 @@ def main():
     parser.add_argument("--vs", default=None, choices=ce.METHODS, metavar="METHOD",
                         help="also time METHOD's run, its rounds alternating with --method's in this process, "
                              f"and compare the two ({', '.join(ce.METHODS)})")
+    parser.add_argument("--wind-floor", action="store_true",
+                        help="a floor, not a kit: the wind population's per-step actor replaced by one that draws its "
+                             "noise and returns zeros (what a wind that computed nothing between env steps costs)")
     args = parser.parse_args()
+    if args.wind_floor:
+        networks.PopulationActor.sample_rows = wind_floor
     methods = [args.method] + ([args.vs] if args.vs else [])
     rounds = {m: [] for m in methods}
     for _ in range(args.repeats):  # alternating: both methods see the machine's same moments
@@ -367,6 +372,15 @@ def main():
         print(f"{a} against {b}, in this process: rollout overhead {fa['overhead']:.1%} against {fb['overhead']:.1%} "
               f"({fa['overhead'] / fb['overhead']:.2f}x), share of the ceiling {fa['share']:.1%} against "
               f"{fb['share']:.1%} ({(fa['share'] - fb['share']) * 100:+.1f} points)")
+
+
+def wind_floor(actor, obs, rows, deterministic=False):
+    """``PopulationActor.sample_rows`` computing nothing: the members' noise drawn as the kit draws
+    it (so the random stream is the same), zeros for the rows' actions (``--wind-floor``)."""
+    act = actor.members[0].log_std.numel()
+    if not deterministic:
+        networks.member_noise(actor.k, obs.shape[0], act)
+    return torch.zeros(len(rows), act)
 
 
 def report(args, rounds):

@@ -54,3 +54,24 @@ def test_the_bench_runs_on_its_smallest_budget_and_prints_its_figures(script):
     assert done.returncode == 0, done.stderr[-600:]
     for pattern in lines:
         assert re.search(pattern, done.stdout, flags=re.M), f"{script}: no line like {pattern!r} in\n{done.stdout}"
+
+
+def test_the_wind_floor_draws_the_populations_noise_and_computes_nothing():
+    """``bench_train.py --wind-floor``: zeros for the rows, and the random stream left where the
+    population's ``sample_rows`` leaves it, so every actor after it draws what it would."""
+    import importlib.util
+    import numpy as np
+    import torch
+    import networks
+    from hyperparameters import HAPPOConfig
+    spec = importlib.util.spec_from_file_location("bench_train", os.path.join(ROOT, "bench", "bench_train.py"))
+    bench_train = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench_train)
+    actor = networks.make_actor(22, 3, HAPPOConfig(members=3))
+    obs, rows = torch.cat([torch.randn(64, 19), torch.eye(3).repeat(22, 1)[:64]], dim=1), np.array([2, 9, 40])
+    torch.manual_seed(0)
+    actor.sample_rows(obs, rows)
+    after_kit = torch.randn(4)
+    torch.manual_seed(0)
+    floor = bench_train.wind_floor(actor, obs, rows)
+    assert torch.equal(floor, torch.zeros(3, 3)) and torch.equal(torch.randn(4), after_kit)
