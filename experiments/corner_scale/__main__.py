@@ -3,8 +3,9 @@
 Run from the repo root: ``python -m experiments.corner_scale [RUN] [--corner C] [--no-progress]``.
 
 A wind member that sits in a corner of the action box plays, at its means, tanh(u) on each
-axis: a little short of the corner (tanh(2) = 0.964 where ``networks.MEAN_BOUND``'s penalty
-begins). This plays the corner held at 1, at tanh(2) and at 0.98 of the box, on the same seeds
+axis: the corner itself only once float32 rounds tanh(u) to 1 (u past about 9), a little short
+of it before (tanh(2) = 0.964, where ``networks.MEAN_BOUND``'s optional penalty begins). This
+plays the corner held at 1, at tanh(2) and at 0.98 of the box, on the same seeds
 (``attack.play_wind``, sigma 7, 256 episodes, the gusting wind model tau_mean 0.5 s, a_max 16
 m/s^2), against the final Team A of RUN (default results/harl-ac-seed0, corner ``corner---``,
 its worst held corner under that model), and writes
