@@ -50,6 +50,9 @@ FRESH_TESTS = (
     ("harl-ac-seed0-tau0.5-amax16-members8", "results/harl-ac-seed0", (0.5, 16.0), "none", None, 8),
     ("harl-ac-seed2-tau0.5-amax16-members8", "results/harl-ac-seed2", (0.5, 16.0), "none", None, 8),
     ("harl-ac-gust-seed0-members8", GUST, (0.5, 16.0), "none", None, 8),
+    ("harl-ac-seed0-tau0.5-amax16-members8-exploit-margin0", "results/harl-ac-seed0", (0.5, 16.0), "exploit", 0.0, 8),
+    ("harl-ac-seed2-tau0.5-amax16-members8-exploit-margin0", "results/harl-ac-seed2", (0.5, 16.0), "exploit", 0.0, 8),
+    ("harl-ac-gust-seed0-members8-exploit-margin0", GUST, (0.5, 16.0), "exploit", 0.0, 8),
 )
 RUNS = (GUST, "results/experiments/wind-search/harl-ac-gust-exploit-seed0",
         "results/experiments/wind-search/harl-ac-gust-exploit-margin0-seed0",
