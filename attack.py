@@ -108,7 +108,7 @@ def actor_wind(actor, member=None):
 
 
 def actor_members(actor):
-    """K of a population of wind agents (``networks.PopulationActor``), 1 for one agent."""
+    """K of a population of wind agents (``population.PopulationActor``), 1 for one agent."""
     return getattr(actor, "k", 1)
 
 
@@ -185,6 +185,13 @@ def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress
     return trainer.teams["B"].actors["wind"], rows
 
 
+def fresh_overrides(members, run_members, member_init=None):
+    """The fresh wind's HAPPOConfig fields that differ from the run's Team B (None: none)."""
+    overrides = {**({"members": members} if members != run_members else {}),
+                 **({"member_init": member_init} if member_init else {})}
+    return overrides or None
+
+
 def save_fresh_wind(actor, path, **facts):
     """The fresh wind's actor and how it was trained (env_step: its steps; seed, sigma, decision_steps...)."""
     return runs.save_checkpoint({"wind": actor.state_dict(), **facts}, path)
@@ -219,7 +226,7 @@ def member_actor(member, run_dir, checkpoint, run_cfg, trained=None, fresh_wind=
 
 def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATTACK_EPISODES, seed=0, num_envs=64,
            winds=WINDS, out=None, progress=True, decision_steps=None, fresh_wind=None, wind_model=None, wind_search=None,
-           search_margin=None, fresh_members=None):
+           search_margin=None, fresh_members=None, fresh_init=None):
     """Play every wind of ``winds`` against the run's frozen Team A; write ``attack.csv`` (and the
     fresh agent's ``attack_progress.csv`` and ``fresh_wind.pt``) in ``out`` (default: the run
     folder). Returns the rows. ``decision_steps``: the fresh agent's decision rate (default: the
@@ -227,7 +234,8 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
     rate); ``wind_model``: the adversarial wind's authority (tau_mean_s, a_max_mps2), default the
     run's own; ``wind_search``, ``search_margin``: the fresh population's search
     (``train_fresh_wind``); ``fresh_members``: the fresh population's size (default: the run's
-    wind's; a fresh agent of ``fresh_wind`` has its own). A Ctrl-C stops after the current part,
+    wind's; a fresh agent of ``fresh_wind`` has its own); ``fresh_init``: where its members start
+    (``HAPPOConfig.member_init``; default: the run's). A Ctrl-C stops after the current part,
     keeping the rows already played."""
     run_cfg = runs.read_config(run_dir)
     wind_model = run_authority(run_dir) if wind_model is None else tuple(map(float, wind_model))
@@ -287,12 +295,13 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
                                             os.path.join(out, "attack_progress.csv"), progress, stop,
                                             decision_steps=fresh_hold, wind_model=wind_model, wind_search=wind_search,
                                             search_margin=search_margin,
-                                            happo_overrides={"members": fresh_members} if fresh_members != run_cfg_members else None)
+                                            happo_overrides=fresh_overrides(fresh_members, run_cfg_members, fresh_init))
                 if stop.requested:
                     break
                 save_fresh_wind(actor, os.path.join(out, FRESH_WIND), env_step=steps, seed=seed, sigma=sigma,
                                 decision_steps=fresh_hold, tau_mean_s=wind_model[0], a_max_mps2=wind_model[1],
                                 wind_search=wind_search or "", search_margin=search_margin, members=fresh_members,
+                                member_init=fresh_init or team_happo(run_cfg, "B").member_init,
                                 checkpoint=checkpoint,
                                 checkpoint_step=team_a_policy.env_step)
                 trained = actor, fresh_hold

@@ -6,7 +6,7 @@ of the agents updated before it in this round. Peterson et al. (2025, HARL-A) gi
 its own critic: Team A (drone + arm) is judged on the 60-D concatenation of their
 observations, Team B (the wind) on its 19-D observation; each team's advantages come from
 its own critic and reward. Team B has one agent, the wind, so its update is PPO (no factor
-M); in HARL-AC that agent is a population of wind actors (``networks.PopulationActor``), whose
+M); in HARL-AC that agent is a population of wind actors (``population.PopulationActor``), whose
 loss adds the crowding penalty on members whose means come close (``HAPPOConfig.crowding_coef``).
 
 | symbol                  | code name                  | units / shape |

@@ -28,6 +28,7 @@ from flags import (ROUND_UP, Parser, add_eval_flags, check_run_folder, count, fa
                    show_progress, speed)
 from config import AUTHORITY_RULES, COUNT_FIELDS, HELP, WIND_HAPPO, WIND_SEARCHES, TrainConfig, default_update_threads
 from constants import CONTROL_DT_S, SEA_STATE_SIGMA
+from hyperparameters import MEMBER_INITS
 from curriculum import RETREAT_RULES
 from task import METHODS, SIGMA_RULES
 
@@ -321,6 +322,9 @@ def attack_command(argv):
                         help="its --wind-search-margin (default: the run's)")
     parser.add_argument("--fresh-members", type=count, default=None, metavar="K",
                         help="members of the fresh wind population (train --wind-happo members=K; default: the run's)")
+    parser.add_argument("--fresh-init", choices=MEMBER_INITS, default=None,
+                        help="where the fresh population's members start (train --wind-happo member_init=...; "
+                             "default: the run's)")
     parser.add_argument("--out", default=None, help=f"where attack.csv and {adversary.FRESH_WIND} go (default RUN_DIR)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
@@ -333,7 +337,8 @@ def attack_command(argv):
     common = dict(steps=args.steps, sigma=args.sigma, episodes=args.episodes, seed=args.seed, num_envs=args.num_envs,
                   out=args.out, progress=show_progress(args), decision_steps=args.decision_steps,
                   fresh_wind=args.fresh_wind, wind_model=wind_model_flags(args), wind_search=args.fresh_search,
-                  search_margin=args.fresh_search_margin, fresh_members=args.fresh_members)
+                  search_margin=args.fresh_search_margin, fresh_members=args.fresh_members,
+                  fresh_init=args.fresh_init)
     import attack
     import evaluation
     try:

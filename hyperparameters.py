@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 from constants import ACTOR_DISTRIBUTIONS, STD_PARAMS
 
+MEMBER_INITS = ("zero", "corners")  # HAPPOConfig.member_init
+
 
 @dataclass(frozen=True)
 class HAPPOConfig:
@@ -64,7 +66,7 @@ class HAPPOConfig:
     # per axis on the action box (``networks.BetaActor``); the std options above are then unused.
     distribution: str = "gaussian"
     # An option, 1 by default (the paper's single wind agent): more than 1 makes each actor of the
-    # team a population of that many (``networks.PopulationActor``; Team B's, through
+    # team a population of that many (``population.PopulationActor``; Team B's, through
     # ``TrainConfig.wind_happo``), each env played by member ``env index % members``.
     members: int = 1
     # An option, 0 by default: the weight of a penalty on a Gaussian mean's pre-activation u
@@ -74,11 +76,17 @@ class HAPPOConfig:
     mean_penalty: float = 0.0
     # An option, 0 by default: for a population (members > 1), the weight of a penalty on members
     # whose means come closer than ``member_gap`` (Euclidean, in the action box) at a state:
-    # sum over pairs of max(0, gap - |mean_j - mean_k|) (``networks.MemberDist.crowding``). Members
+    # sum over pairs of max(0, gap - |mean_j - mean_k|) (``population.MemberDist.crowding``). Members
     # that learn alone can find the same best reply, two of three blowing one corner; the
     # penalty keeps them apart, so the population stays several adversaries.
     crowding_coef: float = 0.0
     member_gap: float = 1.0
+    # An option, "zero" by default: where a population's members start. "zero": every member's
+    # mean near 0 (the head's gain 0.01, as any actor). "corners": member k's mean starts at
+    # tanh(2) = 0.964 x corner k % 8 of the box (the head's bias +-MEAN_BOUND, in
+    # ``adversary.CORNERS``' order), so that from its first episode the population holds every
+    # constant corner that ``attack`` enumerates, and its gradients start from there.
+    member_init: str = "zero"
 
     def __post_init__(self):
         if self.std_param not in STD_PARAMS:
@@ -93,6 +101,12 @@ class HAPPOConfig:
                              "bounded_mean True).")
         if self.crowding_coef and self.members < 2:
             raise ValueError("crowding_coef keeps a population's members apart: it needs members of at least 2.")
+        if self.member_init not in MEMBER_INITS:
+            raise ValueError(f"member_init must be one of {', '.join(MEMBER_INITS)}; got {self.member_init!r}.")
+        if self.member_init != "zero" and not (self.members >= 2 and self.distribution == "gaussian"
+                                               and self.bounded_mean):
+            raise ValueError("member_init corners starts a population of tanh-bounded Gaussian members on the "
+                             "corners: it needs members of at least 2 (distribution gaussian, bounded_mean True).")
         if self.std_param == "sigmoid" and self.max_log_std is not None:
             raise ValueError("max_log_std caps std = exp(p) only; std_param 'sigmoid' is bounded by itself.")
 
@@ -109,6 +123,7 @@ def happo_config_from_json(d):
     d.setdefault("mean_penalty", 0.0)  # and no penalty on the mean's pre-activation
     d.setdefault("crowding_coef", 0.0)  # and no penalty on members that crowd together
     d.setdefault("member_gap", 1.0)
+    d.setdefault("member_init", "zero")  # and members that started near 0
     return HAPPOConfig(**d)
 
 

@@ -64,6 +64,7 @@ import catch_env as ce  # noqa: E402
 import config  # noqa: E402
 import happo  # noqa: E402
 import networks  # noqa: E402
+import population  # noqa: E402
 import train  # noqa: E402
 from curriculum import get_stage  # noqa: E402
 from happo import HAPPOConfig  # noqa: E402
@@ -152,8 +153,8 @@ def reference_happo(shapes, hp, repeats=1, seed=0):
 def gaussians(actor):
     """(normalise, [(mean_net, log_std), ...]) of a Gaussian actor: the function that makes its
     networks' input from a raw (B, obs) one, and the Gaussian heads it samples from: its own,
-    or each member's of a population (``networks.PopulationActor``, every member on every row)."""
-    if isinstance(actor, networks.PopulationActor):
+    or each member's of a population (``population.PopulationActor``, every member on every row)."""
+    if isinstance(actor, population.PopulationActor):
         return (lambda x: actor.split(x)[0]), [(m.mean_net, m.log_std) for m in actor.members]
     return actor.inputs, [(actor.mean_net, actor.log_std)]
 
@@ -360,7 +361,7 @@ def main():
                              "noise and returns zeros (what a wind that computed nothing between env steps costs)")
     args = parser.parse_args()
     if args.wind_floor:
-        networks.PopulationActor.sample_rows = wind_floor
+        population.PopulationActor.sample_rows = wind_floor
     methods = [args.method] + ([args.vs] if args.vs else [])
     rounds = {m: [] for m in methods}
     for _ in range(args.repeats):  # alternating: both methods see the machine's same moments
@@ -379,7 +380,7 @@ def wind_floor(actor, obs, rows, deterministic=False):
     it (so the random stream is the same), zeros for the rows' actions (``--wind-floor``)."""
     act = actor.members[0].log_std.numel()
     if not deterministic:
-        networks.member_noise(actor.k, obs.shape[0], act)
+        population.member_noise(actor.k, obs.shape[0], act)
     return torch.zeros(len(rows), act)
 
 

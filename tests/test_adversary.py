@@ -18,6 +18,7 @@ import attack_rows
 import harlac
 import happo
 import networks
+import population
 import progress
 import runs
 from config import TrainConfig, team_happo, with_member
@@ -209,7 +210,7 @@ def test_a_population_plays_each_row_by_its_member_and_learns_from_its_rows_only
     torch.manual_seed(seed % 2**31)
     cfg = happo.HAPPOConfig(hidden=(8,), distribution=distribution, members=3)
     pop = networks.make_actor(19 + 3, 3, cfg)
-    assert isinstance(pop, networks.PopulationActor) and len(pop.members) == 3
+    assert isinstance(pop, population.PopulationActor) and len(pop.members) == 3
     obs = torch.as_tensor(with_member(np.random.default_rng(seed).normal(size=(6, 19)), 3), dtype=torch.float32)
     act = pop.sample(obs)
     z = pop.inputs(obs)

@@ -259,3 +259,20 @@ def test_a_fresh_population_of_its_own_size_is_trained_saved_and_played(tiny_run
                      *common])
     assert e.value.code == 1
     assert "--winds fresh-m5: the fresh wind population has 5 member(s)" in capsys.readouterr().err
+
+
+def test_a_fresh_population_started_on_the_corners_learns_from_them(tiny_run, tmp_path):
+    """``--fresh-init corners``: the fresh population's members start on the 8 corners
+    (``HAPPOConfig.member_init``) and a short training leaves each member on its own corner; the
+    file says where they started."""
+    out = tmp_path / "corners"
+    assert harlac.main(["attack", str(tiny_run), "--winds", "fresh", "--steps", "64", "--fresh-members", "8",
+                        "--fresh-init", "corners", "--episodes", "4", "--num-envs", "8", "--sigma", "7",
+                        "--out", str(out), "--no-progress"]) == 0
+    actor, facts = attack.load_fresh_wind(str(out / adversary.FRESH_WIND),
+                                          config.team_happo(runs.read_config(str(tiny_run)), "B"))
+    assert facts["members"] == 8 and facts["member_init"] == "corners"
+    obs = np.random.default_rng(1).normal(size=(16, ce.WIND_OBS_DIM))
+    means = np.stack([attack.actor_wind(actor, member=k)({"wind": obs}) for k in range(8)])  # (8, 16, 3)
+    corners = np.array(list(adversary.CORNERS.values()))  # (8, 3)
+    assert (np.sign(means) == corners[:, None, :]).all() and (np.abs(means) > 0.8).all()

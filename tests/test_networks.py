@@ -5,6 +5,7 @@ team's state dict round trip. The update itself (the HAPPO factor M, the clipped
 the value loss, a learning test) is tested in test_happo.py.
 """
 
+import dataclasses
 import io
 
 import numpy as np
@@ -16,6 +17,7 @@ from hypothesis.extra.numpy import arrays
 
 import happo
 import networks
+import population
 from test_happo import SEEDS, SMALL, make_batch
 
 BATCHES = st.lists(st.integers(1, 40), min_size=1, max_size=6)
@@ -320,5 +322,40 @@ def test_member_noise_draws_what_k_draws_in_turn_draw(k, b, act, seed):
     torch.manual_seed(seed)
     turns, after_turns = torch.stack([torch.randn(b, act) for _ in range(k)]), torch.randn(5)
     torch.manual_seed(seed)
-    once, after_once = networks.member_noise(k, b, act), torch.randn(5)
+    once, after_once = population.member_noise(k, b, act), torch.randn(5)
     assert torch.equal(turns, once) and torch.equal(after_turns, after_once)
+
+
+@given(st.integers(2, 8), SEEDS)
+def test_members_started_on_the_corners_hold_them_and_draw_nothing(members, seed):
+    """``member_init="corners"``: member k's mean is 0.964 x corner k % 8 (``adversary.CORNERS``'
+    order) at any state, and the build leaves torch's stream where a population at 0 leaves it,
+    so with the option off nothing downstream moves; members at 0 stay within 0.05 of 0."""
+    import adversary
+    from config import with_member
+    from hyperparameters import HAPPOConfig
+    rng = np.random.default_rng(seed)
+    obs = torch.as_tensor(with_member(rng.normal(0.0, 3.0, (4 * members, 19)), members), dtype=torch.float32)
+    built = {}
+    for init in ("zero", "corners"):
+        torch.manual_seed(seed)
+        actor = networks.make_actor(19 + members, 3, HAPPOConfig(members=members, member_init=init))
+        built[init] = (actor.sample(obs, deterministic=True), torch.randn(4))
+    (zero, after_zero), (corners, after_corners) = built["zero"], built["corners"]
+    assert torch.equal(after_zero, after_corners)
+    assert zero.abs().max() < 0.05
+    signs = torch.tensor(np.array(list(adversary.CORNERS.values())), dtype=torch.float32)
+    expected = np.tanh(networks.MEAN_BOUND) * signs[torch.arange(4 * members) % members % 8]
+    torch.testing.assert_close(corners, expected, rtol=0.0, atol=0.01)
+
+
+@pytest.mark.parametrize("fields, error", [({"members": 1, "member_init": "corners"}, "members of at least 2"),
+                                           ({"members": 3, "member_init": "corners", "distribution": "beta"},
+                                            "distribution gaussian"),
+                                           ({"members": 3, "member_init": "corner"}, "one of zero, corners")])
+def test_member_init_corners_needs_a_population_of_bounded_gaussians(fields, error):
+    from hyperparameters import HAPPOConfig, happo_config_from_json
+    with pytest.raises(ValueError, match=error):
+        HAPPOConfig(**fields)
+    old = {k: v for k, v in dataclasses.asdict(HAPPOConfig()).items() if k != "member_init"}
+    assert happo_config_from_json(old).member_init == "zero"  # a config.json written before the option
