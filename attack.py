@@ -58,7 +58,7 @@ from attack_rows import merge_rows, missing_snapshot_winds, run_authority
 from config import TrainConfig, team_b_agents, team_happo, with_member
 from evaluation import EVAL_STAGE, play_in_stage3
 from happo import load_fitting
-from networks import make_actor
+from population import make_actor
 from progress import SEARCH_KEYS, adversary_row
 from train import StopRequest, Trainer
 from wind import WIND

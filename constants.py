@@ -19,5 +19,5 @@ GRAVITY_MPS2 = 9.81
 # 4, 7); 7/8/10 scale sigma with the WMO significant wave height of each state.
 SEA_STATE_SIGMA = {0: 0.0, 4: 4.0, 5: 7.0, 7: 16.0, 8: 25.0, 10: 40.0}
 BASELINE_SEA_STATE = 4  # DESIGN 7: Baseline SS4 always trains in the sea-state-4 conditions
-ACTOR_DISTRIBUTIONS = ("gaussian", "beta")  # networks.make_actor; HAPPOConfig.distribution
+ACTOR_DISTRIBUTIONS = ("gaussian", "beta")  # population.make_actor; HAPPOConfig.distribution
 STD_PARAMS = ("exp", "sigmoid")  # how HAPPOConfig.std_param gives the std (networks.Actor.std)

@@ -25,7 +25,8 @@ import torch
 from torch import nn
 
 from hyperparameters import HAPPOConfig  # noqa: F401  (Appendix B's settings, torch-free; as happo.HAPPOConfig)
-from networks import Critic, make_actor
+from networks import Critic
+from population import make_actor
 
 
 def load_fitting(load, path):

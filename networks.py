@@ -23,7 +23,6 @@ import numpy as np
 import torch
 from torch import nn
 
-from constants import ACTOR_DISTRIBUTIONS
 
 SIGMOID_STD_MAX, SIGMOID_STD_P0 = 0.5, 1.0  # PKU HARL's DiagGaussian: std_y_coef 0.5, std_x_coef 1
 MEAN_BOUND = 2.0  # tanh(2) = 0.964: where ``Actor.mean_excess`` begins; tanh' is 0.07 there, not 0
@@ -285,17 +284,6 @@ class BetaActor(DistActor):
 
     def dist(self, obs, normalized=False):
         return BoxBeta(*self.shapes(obs, normalized))
-
-
-def make_actor(obs_dim, act_dim, cfg):
-    """The actor ``cfg`` asks for: ``Actor`` (Gaussian) or ``BetaActor`` (``cfg.distribution``),
-    or a ``PopulationActor`` of ``cfg.members`` of them."""
-    if cfg.members > 1:
-        from population import PopulationActor  # it builds its members with this function
-        return PopulationActor(obs_dim, act_dim, cfg)
-    kinds = {"gaussian": Actor, "beta": BetaActor}
-    assert tuple(kinds) == ACTOR_DISTRIBUTIONS
-    return kinds[cfg.distribution](obs_dim, act_dim, cfg)
 
 
 class Critic(nn.Module):

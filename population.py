@@ -8,6 +8,9 @@ its own member: an option of the kit (``HAPPOConfig.members``; the paper has one
 | sum_{j<k} max(0, gap - |mu_j - mu_k|)    | ``MemberDist.crowding``      | (B,)         |
 | mu_k(o) of all K members, batched        | ``members_mean``             | (K, R, act)  |
 | members started on the box's corners     | ``start_on_corners``         |              |
+
+``make_actor`` gives the actor a ``HAPPOConfig`` asks for: one (``networks.Actor``,
+``networks.BetaActor``) or a population of them.
 """
 
 import dataclasses
@@ -16,7 +19,8 @@ import itertools
 import torch
 from torch import nn
 
-from networks import MEAN_BOUND, Actor, DistActor, RunningNorm, make_actor, padded_index
+from constants import ACTOR_DISTRIBUTIONS
+from networks import MEAN_BOUND, Actor, BetaActor, DistActor, RunningNorm, padded_index
 
 
 class MemberDist:
@@ -162,3 +166,13 @@ def members_mean(layers, x, bounded_mean):
         if j < len(layers) - 1:
             x = torch.relu(x)
     return torch.tanh(x) if bounded_mean else x
+
+
+def make_actor(obs_dim, act_dim, cfg):
+    """The actor ``cfg`` asks for: ``Actor`` (Gaussian) or ``BetaActor`` (``cfg.distribution``),
+    or a ``PopulationActor`` of ``cfg.members`` of them."""
+    if cfg.members > 1:
+        return PopulationActor(obs_dim, act_dim, cfg)
+    kinds = {"gaussian": Actor, "beta": BetaActor}
+    assert tuple(kinds) == ACTOR_DISTRIBUTIONS
+    return kinds[cfg.distribution](obs_dim, act_dim, cfg)

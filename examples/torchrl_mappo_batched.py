@@ -72,10 +72,10 @@ def make_actor(env, group):
     from tensordict.nn import TensorDictModule
     from torchrl.modules import IndependentNormal, ProbabilisticActor
 
-    import networks
+    import population
 
     spec = env.full_action_spec[group, "action"]
-    net = networks.make_actor(env.full_observation_spec[group, "observation"].shape[-1], spec.shape[-1], KIT)
+    net = population.make_actor(env.full_observation_spec[group, "observation"].shape[-1], spec.shape[-1], KIT)
 
     class LocScale(torch.nn.Module):
         def __init__(self):

@@ -140,14 +140,14 @@ def test_the_beta_actor_is_a_beta_density_on_the_box(actions, seed):
 
 
 def test_a_new_beta_actor_is_centred_with_std_about_one_half():
-    actor = networks.make_actor(19, 3, happo.HAPPOConfig(distribution="beta"))
+    actor = population.make_actor(19, 3, happo.HAPPOConfig(distribution="beta"))
     assert isinstance(actor, networks.BetaActor)
     obs = torch.randn(4000, 19)
     draws = actor.sample(obs)
     with torch.no_grad():
         assert abs(float(actor.mean(obs).mean())) < 0.01
     assert float(draws.std()) == pytest.approx(0.48, abs=0.03)
-    assert isinstance(networks.make_actor(19, 3, happo.HAPPOConfig()), networks.Actor)
+    assert isinstance(population.make_actor(19, 3, happo.HAPPOConfig()), networks.Actor)
 
 
 def test_progress_rows_hold_the_winds_diagnostics_of_its_decisions():
@@ -209,7 +209,7 @@ def test_a_population_plays_each_row_by_its_member_and_learns_from_its_rows_only
     that member's own; a loss over rows of member 0 alone leaves the others' gradients zero."""
     torch.manual_seed(seed % 2**31)
     cfg = happo.HAPPOConfig(hidden=(8,), distribution=distribution, members=3)
-    pop = networks.make_actor(19 + 3, 3, cfg)
+    pop = population.make_actor(19 + 3, 3, cfg)
     assert isinstance(pop, population.PopulationActor) and len(pop.members) == 3
     obs = torch.as_tensor(with_member(np.random.default_rng(seed).normal(size=(6, 19)), 3), dtype=torch.float32)
     act = pop.sample(obs)
@@ -266,7 +266,7 @@ def test_crowding_sums_each_pairs_shortfall_from_the_gap():
     """Members whose means sit at 0, 0.15 and 0.75 on x (tanh of a bias, weights 0): with a gap
     of 1 the pairs pay 0.85 + 0.25 + 0.4, with a gap of 2 1.85 + 1.25 + 1.4, with 0.5 nothing
     but the first pair's 0.35."""
-    pop = networks.make_actor(4 + 3, 3, happo.HAPPOConfig(hidden=(8,), members=3))
+    pop = population.make_actor(4 + 3, 3, happo.HAPPOConfig(hidden=(8,), members=3))
     with torch.no_grad():
         for member, x in zip(pop.members, (0.0, 0.15, 0.75)):
             member.mean_net[-1].weight.zero_()

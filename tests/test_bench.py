@@ -62,12 +62,12 @@ def test_the_wind_floor_draws_the_populations_noise_and_computes_nothing():
     import importlib.util
     import numpy as np
     import torch
-    import networks
+    import population
     from hyperparameters import HAPPOConfig
     spec = importlib.util.spec_from_file_location("bench_train", os.path.join(ROOT, "bench", "bench_train.py"))
     bench_train = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench_train)
-    actor = networks.make_actor(22, 3, HAPPOConfig(members=3))
+    actor = population.make_actor(22, 3, HAPPOConfig(members=3))
     obs, rows = torch.cat([torch.randn(64, 19), torch.eye(3).repeat(22, 1)[:64]], dim=1), np.array([2, 9, 40])
     torch.manual_seed(0)
     actor.sample_rows(obs, rows)

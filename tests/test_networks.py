@@ -268,7 +268,7 @@ def test_an_actor_sampled_on_some_rows_gives_those_rows_of_a_whole_sample(kind, 
     from config import with_member
     from hyperparameters import HAPPOConfig
     torch.manual_seed(seed)
-    actor = networks.make_actor(19 + (members if members > 1 else 0), 3,
+    actor = population.make_actor(19 + (members if members > 1 else 0), 3,
                                 HAPPOConfig(members=members, distribution=distribution))
     with torch.no_grad():
         for p in actor.parameters():  # means well away from 0, as a trained wind's
@@ -290,7 +290,7 @@ def test_a_population_restacks_its_members_after_an_update():
     load) changes the parameters, and the next sample must use the new ones."""
     from hyperparameters import HAPPOConfig
     torch.manual_seed(0)
-    actor = networks.make_actor(22, 3, HAPPOConfig(members=3))
+    actor = population.make_actor(22, 3, HAPPOConfig(members=3))
     obs = torch.cat([torch.randn(6, 19), torch.eye(3).repeat(2, 1)], dim=1)
     rows = np.arange(6)
     before = actor.sample_rows(obs, rows, deterministic=True)
@@ -339,7 +339,7 @@ def test_members_started_on_the_corners_hold_them_and_draw_nothing(members, seed
     built = {}
     for init in ("zero", "corners"):
         torch.manual_seed(seed)
-        actor = networks.make_actor(19 + members, 3, HAPPOConfig(members=members, member_init=init))
+        actor = population.make_actor(19 + members, 3, HAPPOConfig(members=members, member_init=init))
         built[init] = (actor.sample(obs, deterministic=True), torch.randn(4))
     (zero, after_zero), (corners, after_corners) = built["zero"], built["corners"]
     assert torch.equal(after_zero, after_corners)
