@@ -68,7 +68,8 @@ RUNS = (GUST, "results/experiments/wind-search/harl-ac-gust-exploit-seed0",
         "results/experiments/wind-search/harl-ac-gust-members8-exploit-margin0-seed0",
         "results/experiments/wind-search/harl-ac-gust-members8-exploit-margin0-seed1",
         "results/experiments/wind-search/harl-ac-gust-members8-exploit-margin0-every4-seed0",
-        "results/experiments/wind-search/harl-ac-gust-members8-corners-seed0")
+        "results/experiments/wind-search/harl-ac-gust-members8-corners-seed0",
+        "results/experiments/wind-search/harl-ac-gust-members8-corners-seed1")
 KEYS = ("run", "tau_mean_s", "a_max_mps2", "search", "margin", "members", "init", "fresh", "hardest_member", "member", "worst_corner",
         "corner", "holds")
 
