@@ -241,7 +241,8 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
     wind_model = run_authority(run_dir) if wind_model is None else tuple(map(float, wind_model))
     constants = dataclasses.replace(WIND, tau_mean_s=wind_model[0], a_max_mps2=wind_model[1])
     run_hold, run_method = run_cfg.wind_decision_steps, run_cfg.method
-    run_cfg_members = team_happo(run_cfg, "B").members  # a population of wind agents if > 1
+    run_b = team_happo(run_cfg, "B")  # the run's wind: a population of wind agents if members > 1
+    run_cfg_members = run_b.members
     if fresh_wind:
         fresh_members = int(runs.load_checkpoint(fresh_wind).get("members", run_cfg_members))
     fresh_members = run_cfg_members if fresh_members is None else int(fresh_members)
@@ -287,7 +288,7 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
             elif name == "learned":
                 wind = actor_wind(runs.load_team(run_dir, "B", checkpoint)[0].actors["wind"])
             elif name == "fresh" and fresh_wind:
-                actor, facts = load_fresh_wind(fresh_wind, team_happo(run_cfg, "B"))
+                actor, facts = load_fresh_wind(fresh_wind, run_b)
                 hold = int(facts["decision_steps"])
                 wind = actor_wind(actor)
             elif name == "fresh":
@@ -301,7 +302,7 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
                 save_fresh_wind(actor, os.path.join(out, FRESH_WIND), env_step=steps, seed=seed, sigma=sigma,
                                 decision_steps=fresh_hold, tau_mean_s=wind_model[0], a_max_mps2=wind_model[1],
                                 wind_search=wind_search or "", search_margin=search_margin, members=fresh_members,
-                                member_init=fresh_init or team_happo(run_cfg, "B").member_init,
+                                member_init=fresh_init or run_b.member_init,
                                 checkpoint=checkpoint,
                                 checkpoint_step=team_a_policy.env_step)
                 trained = actor, fresh_hold
