@@ -87,6 +87,13 @@ class HAPPOConfig:
     # ``adversary.CORNERS``' order), so that from its first episode the population holds every
     # constant corner that ``attack`` enumerates, and its gradients start from there.
     member_init: str = "zero"
+    # An option, 1 by default: the tanh-bounded Gaussian mean times this. At 1 the mean never
+    # reaches the box's edge (tanh u < 1), so a member that holds a corner blows tanh(2) = 0.964
+    # of it at the pre-activation ``member_init`` corners starts from, a touch weaker than the
+    # corner ``attack`` holds at exactly +-1. Above 1 (1.1: the edge at u = 1.9, tanh' 0.12 there)
+    # the mean passes the edge at a finite u, where the env's clip plays the corner itself, and
+    # the mean's gradient still turns it back inside.
+    mean_scale: float = 1.0
 
     def __post_init__(self):
         if self.std_param not in STD_PARAMS:
@@ -107,6 +114,10 @@ class HAPPOConfig:
                                                and self.bounded_mean):
             raise ValueError("member_init corners starts a population of tanh-bounded Gaussian members on the "
                              "corners: it needs members of at least 2 (distribution gaussian, bounded_mean True).")
+        if self.mean_scale != 1.0 and not (self.mean_scale > 0 and self.distribution == "gaussian"
+                                            and self.bounded_mean):
+            raise ValueError(f"mean_scale scales a tanh-bounded Gaussian mean (distribution gaussian, bounded_mean "
+                             f"True) by a positive number; got {self.mean_scale!r}.")
         if self.std_param == "sigmoid" and self.max_log_std is not None:
             raise ValueError("max_log_std caps std = exp(p) only; std_param 'sigmoid' is bounded by itself.")
 
@@ -124,6 +135,7 @@ def happo_config_from_json(d):
     d.setdefault("crowding_coef", 0.0)  # and no penalty on members that crowd together
     d.setdefault("member_gap", 1.0)
     d.setdefault("member_init", "zero")  # and members that started near 0
+    d.setdefault("mean_scale", 1.0)  # and means of tanh u alone
     return HAPPOConfig(**d)
 
 

@@ -120,6 +120,12 @@ def on_rows(fn, rows, *tensors):
     return fn(*(t[index] for t in tensors))[:len(rows)]
 
 
+def bound_mean(u, scale=1.0):
+    """The bounded Gaussian mean scale tanh(u) (``HAPPOConfig.bounded_mean``, ``mean_scale``)."""
+    m = torch.tanh(u)
+    return m if scale == 1.0 else scale * m
+
+
 class Actor(nn.Module):
     """One agent's policy (no parameter sharing): diagonal Gaussian, state-independent log-std."""
 
@@ -128,6 +134,7 @@ class Actor(nn.Module):
         self.obs_norm = RunningNorm(obs_dim, clip=10.0 if cfg.feature_norm else 0.0)
         self.feature_norm = cfg.feature_norm
         self.bounded_mean = cfg.bounded_mean
+        self.mean_scale = cfg.mean_scale  # HAPPOConfig.mean_scale: the bounded mean is mean_scale tanh u
         self.mean_net = mlp(obs_dim, cfg.hidden, act_dim, out_gain=0.01)
         self.std_param = cfg.std_param
         p0 = cfg.init_log_std if cfg.std_param == "exp" else SIGMOID_STD_P0
@@ -141,7 +148,7 @@ class Actor(nn.Module):
     def mean(self, obs, normalized=False):
         """The Gaussian's mean, (B, act), for raw observations (or ``inputs(obs)`` already)."""
         m = run_mlp(self.mean_net, obs if normalized else self.inputs(obs))
-        return torch.tanh(m) if self.bounded_mean else m
+        return bound_mean(m, self.mean_scale) if self.bounded_mean else m
 
     def mean_excess(self, obs, normalized=False):
         """(B, act): how far the mean's pre-activation u (tanh u is the mean) lies beyond

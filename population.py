@@ -20,7 +20,7 @@ import torch
 from torch import nn
 
 from constants import ACTOR_DISTRIBUTIONS
-from networks import MEAN_BOUND, Actor, BetaActor, DistActor, RunningNorm, padded_index
+from networks import MEAN_BOUND, Actor, BetaActor, DistActor, RunningNorm, bound_mean, padded_index
 
 
 class MemberDist:
@@ -57,7 +57,8 @@ class MemberDist:
 @torch.no_grad()
 def start_on_corners(members):
     """Member k's head bias := MEAN_BOUND x the signs of corner k % 8 (``HAPPOConfig.member_init``):
-    its mean, tanh(bias + W h) with W of gain 0.01, starts at ~0.964 x that corner at every state.
+    its mean, tanh(bias + W h) with W of gain 0.01, starts at ~0.964 x that corner at every state
+    (x ``mean_scale``: at 1.1, 1.06 x the corner, past the box's edge, so the env plays the corner).
     Draws no random numbers: the rest of training's streams are as with the members at 0."""
     corners = list(itertools.product((1.0, -1.0), repeat=3))  # adversary.CORNERS' order
     if members[0].mean_net[-1].bias.numel() != 3:
@@ -124,7 +125,8 @@ class PopulationActor(DistActor):
         z = (self.obs_norm.normalize(x) if self.feature_norm else x)[:, :-self.k]  # the common inputs, as ``split``
         who = x[:n, -self.k:].argmax(-1)  # (R,) the member that plays each row
         weights, std = self.stacked()
-        mean = members_mean(weights, z.expand(self.k, -1, -1), self.members[0].bounded_mean)  # (K, R', act)
+        first = self.members[0]
+        mean = members_mean(weights, z.expand(self.k, -1, -1), first.bounded_mean, first.mean_scale)  # (K, R', act)
         mean = mean[who, torch.arange(n)]  # (R, act)
         return mean if deterministic else mean + std[who] * noise[who, index[:n]]
 
@@ -157,7 +159,7 @@ def member_noise(k, b, act):
     return torch.stack([torch.randn(b, act) for _ in range(k)])
 
 
-def members_mean(layers, x, bounded_mean):
+def members_mean(layers, x, bounded_mean, mean_scale=1.0):
     """Gaussian actors' means (``Actor.mean`` of normalised inputs), member k on ``x[k]``: (K, R, in)
     -> (K, R, act), one batched matrix product per layer for all K (``PopulationActor.stacked``'s
     layers; the same numbers as each member's layers on its own rows, ``MIN_ROWS``)."""
@@ -165,7 +167,7 @@ def members_mean(layers, x, bounded_mean):
         x = torch.baddbmm(bias, x, weight_t)  # (K, R, out)
         if j < len(layers) - 1:
             x = torch.relu(x)
-    return torch.tanh(x) if bounded_mean else x
+    return bound_mean(x, mean_scale) if bounded_mean else x
 
 
 def make_actor(obs_dim, act_dim, cfg):

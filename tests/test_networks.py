@@ -330,7 +330,8 @@ def test_member_noise_draws_what_k_draws_in_turn_draw(k, b, act, seed):
 def test_members_started_on_the_corners_hold_them_and_draw_nothing(members, seed):
     """``member_init="corners"``: member k's mean is 0.964 x corner k % 8 (``adversary.CORNERS``'
     order) at any state, and the build leaves torch's stream where a population at 0 leaves it,
-    so with the option off nothing downstream moves; members at 0 stay within 0.05 of 0."""
+    so with the option off nothing downstream moves; members at 0 stay within 0.1 of 0 (the head's
+    gain 0.01 times the last hidden layer's norm, which inputs of std 3 take past 5)."""
     import adversary
     from config import with_member
     from hyperparameters import HAPPOConfig
@@ -343,7 +344,7 @@ def test_members_started_on_the_corners_hold_them_and_draw_nothing(members, seed
         built[init] = (actor.sample(obs, deterministic=True), torch.randn(4))
     (zero, after_zero), (corners, after_corners) = built["zero"], built["corners"]
     assert torch.equal(after_zero, after_corners)
-    assert zero.abs().max() < 0.05
+    assert zero.abs().max() < 0.1
     signs = torch.tensor(np.array(list(adversary.CORNERS.values())), dtype=torch.float32)
     expected = np.tanh(networks.MEAN_BOUND) * signs[torch.arange(4 * members) % members % 8]
     torch.testing.assert_close(corners, expected, rtol=0.0, atol=0.01)
@@ -359,3 +360,40 @@ def test_member_init_corners_needs_a_population_of_bounded_gaussians(fields, err
         HAPPOConfig(**fields)
     old = {k: v for k, v in dataclasses.asdict(HAPPOConfig()).items() if k != "member_init"}
     assert happo_config_from_json(old).member_init == "zero"  # a config.json written before the option
+
+
+@given(st.integers(2, 8), st.floats(1.04, 1.5), SEEDS)
+def test_a_mean_scaled_past_the_edge_plays_the_corner_itself(members, mean_scale, seed):
+    """``mean_scale`` (HAPPOConfig): the bounded mean is mean_scale x tanh u, on the whole-batch path
+    and on the wind's rows path (``members_mean``) alike. Members started on the corners then have
+    means past the box's edge on their corner's signs, which the env's clip (DESIGN 12) makes the
+    corner ``attack`` holds, exactly; at 1 the mean is tanh u, inside the box."""
+    import adversary
+    from config import with_member
+    from hyperparameters import HAPPOConfig
+    rng = np.random.default_rng(seed)
+    obs = torch.as_tensor(with_member(rng.normal(0.0, 3.0, (4 * members, 19)), members), dtype=torch.float32)
+    rows = np.arange(4 * members)
+    played = {}
+    for scale in (1.0, mean_scale):
+        torch.manual_seed(seed)
+        actor = population.make_actor(19 + members, 3, HAPPOConfig(members=members, member_init="corners",
+                                                                   mean_scale=scale))
+        whole = actor.sample(obs, deterministic=True)
+        torch.testing.assert_close(actor.sample_rows(obs, rows, deterministic=True), whole, rtol=1e-6, atol=1e-6)
+        played[scale] = whole
+    torch.testing.assert_close(played[mean_scale], mean_scale * played[1.0], rtol=1e-6, atol=1e-6)
+    signs = torch.tensor(np.array(list(adversary.CORNERS.values())), dtype=torch.float32)
+    corners = signs[torch.arange(4 * members) % members % 8]
+    assert bool((played[1.0].abs() < 1.0).all())
+    assert torch.equal(played[mean_scale].clamp(-1.0, 1.0), corners)
+
+
+@pytest.mark.parametrize("fields", [{"mean_scale": 0.0}, {"mean_scale": 1.1, "distribution": "beta"},
+                                    {"mean_scale": 1.1, "bounded_mean": False}])
+def test_mean_scale_needs_a_bounded_gaussian_and_a_positive_scale(fields):
+    from hyperparameters import HAPPOConfig, happo_config_from_json
+    with pytest.raises(ValueError, match="mean_scale scales a tanh-bounded Gaussian mean"):
+        HAPPOConfig(**fields)
+    old = {k: v for k, v in dataclasses.asdict(HAPPOConfig()).items() if k != "mean_scale"}
+    assert happo_config_from_json(old).mean_scale == 1.0  # a config.json written before the option
