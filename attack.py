@@ -185,10 +185,11 @@ def train_fresh_wind(run_dir, checkpoint, sigma, steps, num_envs, seed, progress
     return trainer.teams["B"].actors["wind"], rows
 
 
-def fresh_overrides(members, run_members, member_init=None):
+def fresh_overrides(members, run_members, member_init=None, mean_scale=None):
     """The fresh wind's HAPPOConfig fields that differ from the run's Team B (None: none)."""
     overrides = {**({"members": members} if members != run_members else {}),
-                 **({"member_init": member_init} if member_init else {})}
+                 **({"member_init": member_init} if member_init else {}),
+                 **({"mean_scale": float(mean_scale)} if mean_scale is not None else {})}
     return overrides or None
 
 
@@ -199,9 +200,11 @@ def save_fresh_wind(actor, path, **facts):
 
 def load_fresh_wind(path, happo):
     """(actor, facts) of a ``save_fresh_wind`` file; ``happo``: Team B's HAPPOConfig of the run
-    (``config.team_happo``), its members replaced by the file's (``attack --fresh-members``)."""
+    (``config.team_happo``), its members and mean scale replaced by the file's (``attack --fresh-members``,
+    ``--fresh-mean-scale``)."""
     state = runs.load_checkpoint(path)
-    happo = dataclasses.replace(happo, members=int(state.get("members", happo.members)))
+    happo = dataclasses.replace(happo, members=int(state.get("members", happo.members)),
+                                mean_scale=float(state.get("mean_scale", happo.mean_scale)))
     actor = make_actor(*team_b_agents(happo.members)["wind"], happo)
     load_fitting(lambda: actor.load_state_dict(state.pop("wind")), path)
     return actor, state
@@ -226,7 +229,7 @@ def member_actor(member, run_dir, checkpoint, run_cfg, trained=None, fresh_wind=
 
 def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATTACK_EPISODES, seed=0, num_envs=64,
            winds=WINDS, out=None, progress=True, decision_steps=None, fresh_wind=None, wind_model=None, wind_search=None,
-           search_margin=None, fresh_members=None, fresh_init=None):
+           search_margin=None, fresh_members=None, fresh_init=None, fresh_mean_scale=None):
     """Play every wind of ``winds`` against the run's frozen Team A; write ``attack.csv`` (and the
     fresh agent's ``attack_progress.csv`` and ``fresh_wind.pt``) in ``out`` (default: the run
     folder). Returns the rows. ``decision_steps``: the fresh agent's decision rate (default: the
@@ -235,7 +238,8 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
     run's own; ``wind_search``, ``search_margin``: the fresh population's search
     (``train_fresh_wind``); ``fresh_members``: the fresh population's size (default: the run's
     wind's; a fresh agent of ``fresh_wind`` has its own); ``fresh_init``: where its members start
-    (``HAPPOConfig.member_init``; default: the run's). A Ctrl-C stops after the current part,
+    (``HAPPOConfig.member_init``; default: the run's), ``fresh_mean_scale`` its ``HAPPOConfig.mean_scale``
+    (default: the run's). A Ctrl-C stops after the current part,
     keeping the rows already played."""
     run_cfg = runs.read_config(run_dir)
     wind_model = run_authority(run_dir) if wind_model is None else tuple(map(float, wind_model))
@@ -296,13 +300,15 @@ def attack(run_dir, checkpoint=None, steps=FRESH_STEPS, sigma=None, episodes=ATT
                                             os.path.join(out, "attack_progress.csv"), progress, stop,
                                             decision_steps=fresh_hold, wind_model=wind_model, wind_search=wind_search,
                                             search_margin=search_margin,
-                                            happo_overrides=fresh_overrides(fresh_members, run_cfg_members, fresh_init))
+                                            happo_overrides=fresh_overrides(fresh_members, run_cfg_members, fresh_init,
+                                                                            fresh_mean_scale))
                 if stop.requested:
                     break
                 save_fresh_wind(actor, os.path.join(out, FRESH_WIND), env_step=steps, seed=seed, sigma=sigma,
                                 decision_steps=fresh_hold, tau_mean_s=wind_model[0], a_max_mps2=wind_model[1],
                                 wind_search=wind_search or "", search_margin=search_margin, members=fresh_members,
                                 member_init=fresh_init or run_b.member_init,
+                                mean_scale=run_b.mean_scale if fresh_mean_scale is None else float(fresh_mean_scale),
                                 checkpoint=checkpoint,
                                 checkpoint_step=team_a_policy.env_step)
                 trained = actor, fresh_hold

@@ -325,10 +325,12 @@ def attack_command(argv):
     parser.add_argument("--fresh-init", choices=MEMBER_INITS, default=None,
                         help="where the fresh population's members start (train --wind-happo member_init=...; "
                              "default: the run's)")
+    parser.add_argument("--fresh-mean-scale", type=float, default=None, metavar="S",
+                        help="the fresh wind's mean scale (train --wind-happo mean_scale=S; default: the run's)")
     parser.add_argument("--out", default=None, help=f"where attack.csv and {adversary.FRESH_WIND} go (default RUN_DIR)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
-    for flag, value in (("--tau-mean", args.tau_mean), ("--a-max", args.a_max)):
+    for flag, value in (("--tau-mean", args.tau_mean), ("--a-max", args.a_max), ("--fresh-mean-scale", args.fresh_mean_scale)):
         if value is not None and not value > 0:
             parser.error(f"argument {flag}: must be > 0, got {value}")
     if args.snapshots and args.checkpoint:
@@ -338,7 +340,7 @@ def attack_command(argv):
                   out=args.out, progress=show_progress(args), decision_steps=args.decision_steps,
                   fresh_wind=args.fresh_wind, wind_model=wind_model_flags(args), wind_search=args.fresh_search,
                   search_margin=args.fresh_search_margin, fresh_members=args.fresh_members,
-                  fresh_init=args.fresh_init)
+                  fresh_init=args.fresh_init, fresh_mean_scale=args.fresh_mean_scale)
     import attack
     import evaluation
     try:

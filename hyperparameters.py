@@ -90,7 +90,7 @@ class HAPPOConfig:
     # An option, 1 by default: the tanh-bounded Gaussian mean times this. At 1 the mean never
     # reaches the box's edge (tanh u < 1), so a member that holds a corner blows tanh(2) = 0.964
     # of it at the pre-activation ``member_init`` corners starts from, a touch weaker than the
-    # corner ``attack`` holds at exactly +-1. Above 1 (1.1: the edge at u = 1.9, tanh' 0.12 there)
+    # corner ``attack`` holds at exactly +-1. Above 1 (1.1: the edge at u = 1.52, tanh' 0.17 there)
     # the mean passes the edge at a finite u, where the env's clip plays the corner itself, and
     # the mean's gradient still turns it back inside.
     mean_scale: float = 1.0

@@ -261,18 +261,27 @@ def test_a_fresh_population_of_its_own_size_is_trained_saved_and_played(tiny_run
     assert "--winds fresh-m5: the fresh wind population has 5 member(s)" in capsys.readouterr().err
 
 
-def test_a_fresh_population_started_on_the_corners_learns_from_them(tiny_run, tmp_path):
+@pytest.mark.parametrize("mean_scale", [None, 1.1])
+def test_a_fresh_population_started_on_the_corners_learns_from_them(tiny_run, tmp_path, mean_scale):
     """``--fresh-init corners``: the fresh population's members start on the 8 corners
     (``HAPPOConfig.member_init``) and a short training leaves each member on its own corner; the
-    file says where they started."""
+    file says where they started. With ``--fresh-mean-scale 1.1`` the means lie past the box's
+    edge at most states (the env plays the corner itself there), and the file's scale is the one
+    the loaded actor plays."""
     out = tmp_path / "corners"
+    scale = ["--fresh-mean-scale", str(mean_scale)] if mean_scale else []
     assert harlac.main(["attack", str(tiny_run), "--winds", "fresh", "--steps", "64", "--fresh-members", "8",
                         "--fresh-init", "corners", "--episodes", "4", "--num-envs", "8", "--sigma", "7",
-                        "--out", str(out), "--no-progress"]) == 0
+                        "--out", str(out), "--no-progress", *scale]) == 0
     actor, facts = attack.load_fresh_wind(str(out / adversary.FRESH_WIND),
                                           config.team_happo(runs.read_config(str(tiny_run)), "B"))
     assert facts["members"] == 8 and facts["member_init"] == "corners"
+    assert facts["mean_scale"] == (mean_scale or 1.0)
     obs = np.random.default_rng(1).normal(size=(16, ce.WIND_OBS_DIM))
     means = np.stack([attack.actor_wind(actor, member=k)({"wind": obs}) for k in range(8)])  # (8, 16, 3)
     corners = np.array(list(adversary.CORNERS.values()))  # (8, 3)
     assert (np.sign(means) == corners[:, None, :]).all() and (np.abs(means) > 0.8).all()
+    if mean_scale:  # past the edge at most states (the tiny run's normaliser takes some inputs far out)
+        assert np.median(np.abs(means)) > 1.0 and (np.abs(means) <= mean_scale).all()
+    else:
+        assert (np.abs(means) < 1.0).all()

@@ -14,7 +14,8 @@ wind model, at sigma 7, 256 episodes a wind (``attack``):
 
        python harlac.py attack RUN --winds fresh fresh-m0 ... fresh-m<K-1> --sigma 7
            --episodes 256 --steps 1000000 --fresh-search S [--fresh-search-margin G]
-           --fresh-members K --fresh-init I --tau-mean T --a-max A --out results/experiments/wind-search/fresh/<name>
+           --fresh-members K --fresh-init I --fresh-mean-scale S --tau-mean T --a-max A
+           --out results/experiments/wind-search/fresh/<name>
 
    for each test whose folder lacks them; the searchless tests of the authority map's runs are
    read from ``results/experiments/authority/`` (``python -m experiments.authority``), where
@@ -37,29 +38,34 @@ SIGMA, EPISODES, STEPS = 7.0, 256, 1_000_000
 GUST = "results/experiments/authority-schedule/harl-ac-gust-seed0"  # the authority schedule's run, no search
 MAP = "results/experiments/authority"
 # name -> (run, (tau_mean_s, a_max_mps2), search, margin, members, where they start: train's
-# --wind-happo member_init); name None: the authority map's folder
+# --wind-happo member_init, their mean scale: mean_scale); name None: the authority map's folder
 FRESH_TESTS = (
-    (None, "results/harl-ac-seed0", (0.5, 16.0), "none", None, 3, "zero"),
-    (None, "results/harl-ac-seed1", (0.5, 16.0), "none", None, 3, "zero"),
-    (None, "results/harl-ac-seed2", (0.5, 16.0), "none", None, 3, "zero"),
-    ("harl-ac-seed2-tau0.5-amax16-exploit", "results/harl-ac-seed2", (0.5, 16.0), "exploit", 0.05, 3, "zero"),
-    (None, "results/harl-ac-seed0", (4.0, 4.0), "none", None, 3, "zero"),
-    ("harl-ac-seed0-tau4-amax4-exploit", "results/harl-ac-seed0", (4.0, 4.0), "exploit", 0.05, 3, "zero"),
-    ("harl-ac-gust-seed0-none", GUST, (0.5, 16.0), "none", None, 3, "zero"),
-    ("harl-ac-gust-seed0-exploit", GUST, (0.5, 16.0), "exploit", 0.05, 3, "zero"),
-    ("harl-ac-gust-seed0-exploit-margin0", GUST, (0.5, 16.0), "exploit", 0.0, 3, "zero"),
-    ("harl-ac-seed0-tau0.5-amax16-members8", "results/harl-ac-seed0", (0.5, 16.0), "none", None, 8, "zero"),
-    ("harl-ac-seed2-tau0.5-amax16-members8", "results/harl-ac-seed2", (0.5, 16.0), "none", None, 8, "zero"),
-    ("harl-ac-gust-seed0-members8", GUST, (0.5, 16.0), "none", None, 8, "zero"),
-    ("harl-ac-seed0-tau0.5-amax16-members8-exploit-margin0", "results/harl-ac-seed0", (0.5, 16.0), "exploit", 0.0, 8, "zero"),
-    ("harl-ac-seed2-tau0.5-amax16-members8-exploit-margin0", "results/harl-ac-seed2", (0.5, 16.0), "exploit", 0.0, 8, "zero"),
-    ("harl-ac-gust-seed0-members8-exploit-margin0", GUST, (0.5, 16.0), "exploit", 0.0, 8, "zero"),
-    ("harl-ac-seed0-tau0.5-amax16-members8-corners-exploit-margin0", "results/harl-ac-seed0", (0.5, 16.0), "exploit", 0.0, 8, "corners"),
-    ("harl-ac-seed2-tau0.5-amax16-members8-corners-exploit-margin0", "results/harl-ac-seed2", (0.5, 16.0), "exploit", 0.0, 8, "corners"),
-    ("harl-ac-gust-seed0-members8-corners-exploit-margin0", GUST, (0.5, 16.0), "exploit", 0.0, 8, "corners"),
-    ("harl-ac-seed0-tau0.5-amax16-members8-corners", "results/harl-ac-seed0", (0.5, 16.0), "none", None, 8, "corners"),
-    ("harl-ac-seed2-tau0.5-amax16-members8-corners", "results/harl-ac-seed2", (0.5, 16.0), "none", None, 8, "corners"),
-    ("harl-ac-gust-seed0-members8-corners", GUST, (0.5, 16.0), "none", None, 8, "corners"),
+    (None, "results/harl-ac-seed0", (0.5, 16.0), "none", None, 3, "zero", 1.0),
+    (None, "results/harl-ac-seed1", (0.5, 16.0), "none", None, 3, "zero", 1.0),
+    (None, "results/harl-ac-seed2", (0.5, 16.0), "none", None, 3, "zero", 1.0),
+    ("harl-ac-seed2-tau0.5-amax16-exploit", "results/harl-ac-seed2", (0.5, 16.0), "exploit", 0.05, 3, "zero", 1.0),
+    (None, "results/harl-ac-seed0", (4.0, 4.0), "none", None, 3, "zero", 1.0),
+    ("harl-ac-seed0-tau4-amax4-exploit", "results/harl-ac-seed0", (4.0, 4.0), "exploit", 0.05, 3, "zero", 1.0),
+    ("harl-ac-gust-seed0-none", GUST, (0.5, 16.0), "none", None, 3, "zero", 1.0),
+    ("harl-ac-gust-seed0-exploit", GUST, (0.5, 16.0), "exploit", 0.05, 3, "zero", 1.0),
+    ("harl-ac-gust-seed0-exploit-margin0", GUST, (0.5, 16.0), "exploit", 0.0, 3, "zero", 1.0),
+    ("harl-ac-seed0-tau0.5-amax16-members8", "results/harl-ac-seed0", (0.5, 16.0), "none", None, 8, "zero", 1.0),
+    ("harl-ac-seed2-tau0.5-amax16-members8", "results/harl-ac-seed2", (0.5, 16.0), "none", None, 8, "zero", 1.0),
+    ("harl-ac-gust-seed0-members8", GUST, (0.5, 16.0), "none", None, 8, "zero", 1.0),
+    ("harl-ac-seed0-tau0.5-amax16-members8-exploit-margin0", "results/harl-ac-seed0", (0.5, 16.0), "exploit", 0.0, 8, "zero", 1.0),
+    ("harl-ac-seed2-tau0.5-amax16-members8-exploit-margin0", "results/harl-ac-seed2", (0.5, 16.0), "exploit", 0.0, 8, "zero", 1.0),
+    ("harl-ac-gust-seed0-members8-exploit-margin0", GUST, (0.5, 16.0), "exploit", 0.0, 8, "zero", 1.0),
+    ("harl-ac-seed0-tau0.5-amax16-members8-corners-exploit-margin0", "results/harl-ac-seed0", (0.5, 16.0), "exploit", 0.0, 8, "corners", 1.0),
+    ("harl-ac-seed2-tau0.5-amax16-members8-corners-exploit-margin0", "results/harl-ac-seed2", (0.5, 16.0), "exploit", 0.0, 8, "corners", 1.0),
+    ("harl-ac-gust-seed0-members8-corners-exploit-margin0", GUST, (0.5, 16.0), "exploit", 0.0, 8, "corners", 1.0),
+    ("harl-ac-seed0-tau0.5-amax16-members8-corners", "results/harl-ac-seed0", (0.5, 16.0), "none", None, 8, "corners", 1.0),
+    ("harl-ac-seed2-tau0.5-amax16-members8-corners", "results/harl-ac-seed2", (0.5, 16.0), "none", None, 8, "corners", 1.0),
+    ("harl-ac-gust-seed0-members8-corners", GUST, (0.5, 16.0), "none", None, 8, "corners", 1.0),
+    ("harl-ac-seed0-tau0.5-amax16-members8-corners-scale1.1", "results/harl-ac-seed0", (0.5, 16.0), "none", None, 8,
+     "corners", 1.1),
+    ("harl-ac-seed2-tau0.5-amax16-members8-corners-scale1.1", "results/harl-ac-seed2", (0.5, 16.0), "none", None, 8,
+     "corners", 1.1),
+    ("harl-ac-gust-seed0-members8-corners-scale1.1", GUST, (0.5, 16.0), "none", None, 8, "corners", 1.1),
 )
 RUNS = (GUST, "results/experiments/wind-search/harl-ac-gust-exploit-seed0",
         "results/experiments/wind-search/harl-ac-gust-exploit-margin0-seed0",
@@ -69,14 +75,18 @@ RUNS = (GUST, "results/experiments/wind-search/harl-ac-gust-exploit-seed0",
         "results/experiments/wind-search/harl-ac-gust-members8-exploit-margin0-seed1",
         "results/experiments/wind-search/harl-ac-gust-members8-exploit-margin0-every4-seed0",
         "results/experiments/wind-search/harl-ac-gust-members8-corners-seed0",
-        "results/experiments/wind-search/harl-ac-gust-members8-corners-seed1")
-KEYS = ("run", "tau_mean_s", "a_max_mps2", "search", "margin", "members", "init", "fresh", "hardest_member", "member", "worst_corner",
+        "results/experiments/wind-search/harl-ac-gust-members8-corners-seed1",
+        "results/experiments/wind-search/harl-ac-gust-members8-corners-scale1.1-seed0",
+        "results/experiments/wind-search/harl-ac-gust-members8-corners-scale1.1-seed1")
+KEYS = ("run", "tau_mean_s", "a_max_mps2", "search", "margin", "members", "init", "mean_scale", "fresh", "hardest_member", "member", "worst_corner",
         "corner", "holds")
 
 
 def start(row):
-    """`` (corners)`` for a population started on the corners, else nothing."""
-    return "" if row["init"] == "zero" else f" ({row['init']})"
+    """`` (corners)`` for a population started on the corners (`` (corners, mean x1.1)`` with its mean
+    scaled), else nothing."""
+    scale = "" if float(row["mean_scale"]) == 1.0 else f", mean x{float(row['mean_scale']):g}"
+    return "" if row["init"] == "zero" and not scale else f" ({row['init']}{scale})"
 
 
 def fresh_dir(name, run, model):
@@ -107,13 +117,14 @@ def fresh_members(k):
     return tuple(f"fresh-m{i}" for i in range(k))
 
 
-def test_row(name, run, model, search, margin, members, init):
+def test_row(name, run, model, search, margin, members, init, mean_scale):
     have = rows_of(run, fresh_dir(name, run, model), model)
     hardest = own_wind(have, fresh_members(members))[0]
     worst = worst_corner(run, model)
     pct = lambda r: f"{100 * float(r['success']):.1f}" if r else ""  # noqa: E731
     return {"run": os.path.basename(run), "tau_mean_s": f"{model[0]:g}", "a_max_mps2": f"{model[1]:g}",
             "search": search, "margin": "" if margin is None else f"{margin:g}", "members": members, "init": init,
+            "mean_scale": f"{mean_scale:g}",
             "fresh": pct(have.get("fresh")),
             "hardest_member": pct(hardest), "member": hardest["wind"] if hardest else "", "worst_corner": pct(worst),
             "corner": worst["corner"] if worst else "",
@@ -121,7 +132,7 @@ def test_row(name, run, model, search, margin, members, init):
             "yes" if float(hardest["success"]) <= float(worst["success"]) else "no"}
 
 
-def play_test(name, run, model, search, margin, members, init, progress):
+def play_test(name, run, model, search, margin, members, init, mean_scale, progress):
     """Train and play a test's fresh population, or the members, where its folder lacks them (the
     map's tests are played by ``python -m experiments.authority --play --fresh``); True if stopped."""
     have = rows_of(run, fresh_dir(name, run, model), model)
@@ -131,7 +142,7 @@ def play_test(name, run, model, search, margin, members, init, progress):
     import attack  # torch only when something is played
     return attack.attack(run, sigma=SIGMA, episodes=EPISODES, steps=STEPS, winds=todo, out=fresh_dir(name, run, model),
                          progress=progress, wind_model=model, wind_search=search, search_margin=margin,
-                         fresh_members=members, fresh_init=init)[1]
+                         fresh_members=members, fresh_init=init, fresh_mean_scale=mean_scale)[1]
 
 
 def main(argv=None):
