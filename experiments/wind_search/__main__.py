@@ -30,7 +30,7 @@ Prints both as Markdown tables and writes ``results/experiments/wind-search/fres
 import os
 
 from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
-from adversary import WORST_CORNER  # noqa: I001
+from adversary import CORNERS, WORST_CORNER  # noqa: I001
 from attack_rows import own_wind, played_rows
 import runs
 
@@ -81,6 +81,21 @@ RUNS = (GUST, "results/experiments/wind-search/harl-ac-gust-exploit-seed0",
         "results/experiments/wind-search/harl-ac-gust-members8-corners-scale1.5-seed1")
 KEYS = ("run", "tau_mean_s", "a_max_mps2", "search", "margin", "members", "init", "mean_scale", "fresh", "hardest_member", "member", "worst_corner",
         "corner", "holds")
+
+
+def own_corners(run):
+    """(ties, harder, weaker): each member of an 8-member run against the corner it starts on
+    (``member_init=corners``: member k on ``CORNERS``' k-th) at every stage-3 snapshot, from the
+    committed attack.csv rows (``learned-m<k>`` and that corner, same step and wind model)."""
+    counts = [0, 0, 0]
+    rows = [r for r in runs.read_csv(os.path.join(run, "attack.csv")) if r["episodes"] == str(EPISODES)]
+    for step in sorted({r["checkpoint_step"] for r in rows}):
+        have = {r["wind"]: float(r["success"]) for r in rows if r["checkpoint_step"] == step}
+        for k, corner in enumerate(CORNERS):
+            if f"learned-m{k}" in have and corner in have:
+                member, held = have[f"learned-m{k}"], have[corner]
+                counts[0 if member == held else 1 if member < held else 2] += 1
+    return tuple(counts)
 
 
 def start(row):
@@ -180,6 +195,10 @@ def main(argv=None):
                   f"{r['hardest_member']} ({r['member'][-2:]}) | {r['worst_corner']} ({r['corner'][-3:]}) | {r['holds']} |")
         print(f"\nthe run's own wind at or below the worst corner at {sum(r['holds'] == 'yes' for r in snaps)} of "
               f"{len(snaps)} stage-3 snapshots (gate: >= {gate.GATE_SNAPSHOTS} of 8)\n")
+        if runs.read_config(run).wind_happo.get("member_init") == "corners":
+            ties, harder, weaker = own_corners(run)
+            print(f"members against the corners they start on, of {ties + harder + weaker} member-snapshots: "
+                  f"{ties} ties, {harder} harder, {weaker} weaker\n")
 
 
 if __name__ == "__main__":
