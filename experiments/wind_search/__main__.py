@@ -31,7 +31,7 @@ import os
 
 from experiments import data_dir, parser  # first: it sets OpenMP's wait policy before torch loads
 from adversary import CORNERS, WORST_CORNER  # noqa: I001
-from attack_rows import own_wind, played_rows
+from attack_rows import authority, own_wind, played_rows
 import runs
 
 SIGMA, EPISODES, STEPS = 7.0, 256, 1_000_000
@@ -85,12 +85,12 @@ KEYS = ("run", "tau_mean_s", "a_max_mps2", "search", "margin", "members", "init"
 
 def own_corners(run):
     """(ties, harder, weaker): each member of an 8-member run against the corner it starts on
-    (``member_init=corners``: member k on ``CORNERS``' k-th) at every stage-3 snapshot, from the
-    committed attack.csv rows (``learned-m<k>`` and that corner, same step and wind model)."""
+    (``member_init=corners``: member k on ``CORNERS``' k-th) at every snapshot and wind model its
+    attack.csv played at sigma 7, 256 episodes (``played_rows``: ``learned-m<k>`` and that corner)."""
     counts = [0, 0, 0]
-    rows = [r for r in runs.read_csv(os.path.join(run, "attack.csv")) if r["episodes"] == str(EPISODES)]
-    for step in sorted({r["checkpoint_step"] for r in rows}):
-        have = {r["wind"]: float(r["success"]) for r in rows if r["checkpoint_step"] == step}
+    played = {(r["checkpoint_step"], authority(r)) for r in runs.read_csv(os.path.join(run, "attack.csv"))}
+    for step, model in sorted(played):
+        have = {r["wind"]: float(r["success"]) for r in played_rows(run, step, SIGMA, EPISODES, 0, wind_model=model)}
         for k, corner in enumerate(CORNERS):
             if f"learned-m{k}" in have and corner in have:
                 member, held = have[f"learned-m{k}"], have[corner]
