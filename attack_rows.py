@@ -15,11 +15,13 @@ import runs
 from adversary import ATTACK_EPISODES, FRESH_STEPS, SNAPSHOT_WINDS, WINDS, WORST_CORNER
 from wind import WIND
 
+KIT_MODEL = (WIND.tau_mean_s, WIND.a_max_mps2)  # the kit's adversarial wind model: 4 s, 4 m/s^2 (DESIGN 5)
+
 
 def authority(row):
     """The adversarial wind model a row was played under: (tau_mean_s, a_max_mps2); a row written
     before attack.csv had the columns was played under the defaults (``wind.WIND``)."""
-    return (float(row.get("tau_mean_s") or WIND.tau_mean_s), float(row.get("a_max_mps2") or WIND.a_max_mps2))
+    return (float(row.get("tau_mean_s") or KIT_MODEL[0]), float(row.get("a_max_mps2") or KIT_MODEL[1]))
 
 
 def run_authority(run_dir):
@@ -27,7 +29,7 @@ def run_authority(run_dir):
     baseline-ss4, runs older than the keys and a folder of attack rows alone, without a
     config.json): what its attack plays by default."""
     if not os.path.exists(os.path.join(run_dir, "config.json")):
-        return WIND.tau_mean_s, WIND.a_max_mps2
+        return KIT_MODEL
     cfg = runs.read_config(run_dir)
     return float(cfg.wind_tau_mean_s), float(cfg.wind_a_max_mps2)
 
@@ -108,11 +110,19 @@ def attack_covers(run_dir, steps, sigma, episodes, fresh_steps, out=None, method
     return not missing_winds(run_dir, steps, sigma, episodes, fresh_steps, out, method)
 
 
-def final_attack_rows(run_dir, sigma, episodes=ATTACK_EPISODES, fresh_steps=FRESH_STEPS):
-    """``played_rows`` of the run's final checkpoint (``runs.trained_steps``): what the summary
-    and the claim count, wind by wind (a run attacked, then trained further, keeps older rows;
-    a run attacked before a wind existed counts for the winds it played)."""
-    return played_rows(run_dir, runs.trained_steps(run_dir), sigma, episodes, fresh_steps)
+def final_attack_rows(run_dir, sigma, episodes=ATTACK_EPISODES, fresh_steps=FRESH_STEPS, wind_model=None):
+    """``played_rows`` of the run's final checkpoint (``runs.trained_steps``) under ``wind_model``
+    (default the run's own): what the summary and the claim count, wind by wind (a run attacked,
+    then trained further, keeps older rows; a run attacked before a wind existed counts for the
+    winds it played)."""
+    return played_rows(run_dir, runs.trained_steps(run_dir), sigma, episodes, fresh_steps, wind_model=wind_model)
+
+
+def wind_models(run_dir):
+    """The wind models (tau_mean_s, a_max_mps2) that the run's attack.csv holds rows of, in the
+    order first played."""
+    path = os.path.join(run_dir, "attack.csv")
+    return list(dict.fromkeys(authority(r) for r in runs.read_csv(path))) if os.path.exists(path) else []
 
 
 def own_wind(have, members):

@@ -26,7 +26,7 @@ import sys
 import numpy as np
 
 from adversary import REPORTED_WINDS
-from attack_rows import final_attack_rows
+from attack_rows import final_attack_rows, wind_models
 from runs import eval_covers, read_csv, run_dir, trained_steps, write_csv
 from sweep import SWEEP_KEYS
 
@@ -221,10 +221,10 @@ def complete_runs(out, method, seeds, sea_states, total_steps=None, episodes=1):
 
 def run_outcomes(run, attack_sigma):
     """Team A's success in one finished run folder, by what measured it:
-    ``{("sea state", k): s, ("sweep", sigma, v_max): s, ("attack", wind): s, ("heldout", wind,
-    sea state, v_max): s}`` from its eval.csv, its sweep.csv (if any), the attack rows of its
-    final checkpoint at ``attack_sigma`` (``attack_rows.final_attack_rows``; none where it was not
-    attacked) and its heldout.csv (if any: ``eval --wind``, ``heldout.py``). What the claim, the
+    ``{("sea state", k): s, ("sweep", sigma, v_max): s, ("attack", wind model, wind): s, ("heldout",
+    wind, sea state, v_max): s}`` from its eval.csv, its sweep.csv (if any), the attack rows of its
+    final checkpoint at ``attack_sigma`` under each wind model (tau_mean_s, a_max_mps2) they were
+    played under (``attack_rows.final_attack_rows``; none where it was not attacked) and its heldout.csv (if any: ``eval --wind``, ``heldout.py``). What the claim, the
     ablation and the held-out winds' experiment compare, run by run."""
     out = {("sea state", int(r["sea_state"])): float(r["success"]) for r in read_csv(os.path.join(run, "eval.csv"))}
     if os.path.exists(os.path.join(run, "sweep.csv")):
@@ -233,7 +233,8 @@ def run_outcomes(run, attack_sigma):
     if os.path.exists(os.path.join(run, "heldout.csv")):
         out.update({("heldout", r["wind"], int(r["sea_state"]), float(r["v_max"])): float(r["success"])
                     for r in read_csv(os.path.join(run, "heldout.csv"))})
-    out.update({("attack", r["wind"]): float(r["success"]) for r in final_attack_rows(run, attack_sigma)})
+    out.update({("attack", model, r["wind"]): float(r["success"]) for model in wind_models(run)
+                for r in final_attack_rows(run, attack_sigma, wind_model=model)})
     return out
 
 

@@ -26,6 +26,7 @@ import pytest
 
 import config
 import harlac
+import task
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TRAIN_BUDGET = ["--total-steps", "1", "--no-progress"]  # one iteration: the first row
@@ -239,7 +240,8 @@ def test_the_summary_tables_are_what_reproduce_prints(linked, capsys):
         row = next(l for l in lines if l.startswith(f"| {label} "))
         return [c.split()[0] for c in row.strip("|").split(" | ")[1:]]
 
-    for method, name in claim_labels().items():
+    shown = [m for m in claim_labels() if m in task.VARIANTS or any(l.startswith(f"| {m} (5) ") for l in out)]
+    for method, name in ((m, claim_labels()[m]) for m in shown):  # the reproduction's, and a kit variant's with 5 runs
         assert f"| {name} (5) | " + " | ".join(means(out, f"{method} (5)")) + " |" in glance, name
     assert "| HARL-AC, single wind agent (5) | " + " | ".join(means(single, "harl-ac (5)")) + " |" in glance
     paper = zip(means(out, "paper, harl-ac"), means(out, "paper, dr"))

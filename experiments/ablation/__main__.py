@@ -39,6 +39,7 @@ import numpy as np
 
 from experiments import data_dir, results_and_figures  # first: it sets OpenMP's wait policy before torch loads
 from adversary import WORST_CORNER  # noqa: I001
+from attack_rows import KIT_MODEL
 from reproduce import ATTACK_SIGMA
 from runs import read_csv, write_csv
 from summary import BOOTSTRAP_RESAMPLES, complete_runs, resample_counts, run_outcomes, split_differences
@@ -163,8 +164,8 @@ def outcome_name(key):
         return f"sea state {key[1]}"
     if key[0] == "sweep" and key[2] == SWEEP_V_MAX:
         return f"sigma {key[1]:g} x V_max {SWEEP_V_MAX:g}"
-    if key[0] == "attack" and key[1] in ATTACK_WINDS:
-        return f"attack: {key[1]}"
+    if key[0] == "attack" and key[1] == KIT_MODEL and key[2] in ATTACK_WINDS:
+        return f"attack: {key[2]}"
     return None
 
 
@@ -179,7 +180,7 @@ def keyed_outcome_values(runs):
                 if outcome_name(key):
                     out.setdefault(key, {c: [] for c in CELLS})[cell].append(success)
     kinds = ("sea state", "sweep", "attack")
-    order = lambda k: (kinds.index(k[0]), ATTACK_WINDS.index(k[1]) if k[0] == "attack" else k[1])  # noqa: E731
+    order = lambda k: (kinds.index(k[0]), ATTACK_WINDS.index(k[2]) if k[0] == "attack" else k[1])  # noqa: E731
     return {k: out[k] for k in sorted(out, key=order)}
 
 

@@ -16,7 +16,8 @@ seeds, A - B (HARL-AC - DR), with its 95% percentile-bootstrap interval over see
    ``reproduce`` merges into DIR/sweep.csv);
 3. the attack: Team A's success against each wind of the runs' ``attack.csv``, where it covers
    what ``reproduce`` asks of it (``attack_rows.final_attack_rows``: the final checkpoint at sigma 7,
-   every wind).
+   every wind), a table per wind model the winds were played under (the kit's first; the
+   gusting model's rows come from ``python -m experiments.gust_attacks --play``).
 
 Prints the three as Markdown tables (the robustness map as a sigma x V_max grid of the
 differences) and writes every row to ``DIR/experiments/claim/claim.csv`` (under
@@ -29,6 +30,7 @@ import math
 import os
 
 from adversary import REPORTED_WINDS
+from attack_rows import KIT_MODEL
 from constants import SEA_STATE_SIGMA
 from experiments import data_dir, parser
 from heldout_winds import FAMILIES, condition_label
@@ -38,7 +40,8 @@ from summary import PAPER_EVAL_SUCCESS, bootstrap_difference_ci, complete_runs, 
 
 A, B = "harl-ac", "dr"  # the default sides' methods
 METHOD_LABELS = {"harl-ac": "HARL-AC", "dr": "DR", "baseline-ss4": "Baseline SS4",
-                 "harl-ac-fixed-sigma": "learned wind, fixed sigma", "dr-bidirectional-sigma": "DR wind, bidirectional sigma"}
+                 "harl-ac-fixed-sigma": "learned wind, fixed sigma", "dr-bidirectional-sigma": "DR wind, bidirectional sigma",
+                 "harl-ac-gust": "HARL-AC gusting", "harl-ac-gust-corners": "HARL-AC gusting, 8 on corners"}
 SEA_STATES = tuple(SEA_STATE_SIGMA)  # 0, 4, 5, 7, 8, 10
 KEYS = ("comparison", "key", "n_a", "mean_a", "n_b", "mean_b", "difference", "ci_low", "ci_high", "p_permutation")
 
@@ -96,10 +99,19 @@ def heldout_rows(per):
     return [compare("held-out wind", condition_label(*k[1:]), *[values(p, k) for p in per]) for k in sorted(keys, key=order)]
 
 
+def model_label(model):
+    """A wind model's words in the claim: "" for the kit's, else its tau_mean and a_max."""
+    return "" if model == KIT_MODEL else f"tau_mean {model[0]:g} s, a_max {model[1]:g} m/s^2"
+
+
 def attack_rows(per):
-    """The attack: a row per wind either side played (but the run's own learned wind)."""
-    winds = [w for w in REPORTED_WINDS if w != "learned" and any(("attack", w) in o for p in per for o in p)]
-    return [compare("attack", w, *[values(p, ("attack", w)) for p in per]) for w in winds]
+    """The attack: a row per wind model and wind either side played (but the run's own learned
+    wind), the kit's wind model first; comparison "attack" under the kit's, "attack, <model>"
+    under another."""
+    keys = {k[1:] for p in per for o in p for k in o if k[0] == "attack"}
+    models = sorted({m for m, _ in keys}, key=lambda m: (m != KIT_MODEL, m))
+    return [compare(", ".join(filter(None, ("attack", model_label(m)))), w, *[values(p, ("attack", m, w)) for p in per])
+            for m in models for w in REPORTED_WINDS if w != "learned" and (m, w) in keys]
 
 
 def cell(r):
@@ -168,8 +180,10 @@ def main(results="results", a=None, b=None):
         p_low = sum(r["p_permutation"] < 0.05 for r in sw)
         print(f"\nOf {len(sw)} cells: {labels[0]} ahead (interval above 0) in {ahead}, behind in {behind}; "
               f"p < 0.05 in {p_low}.")
-    if at:
-        print("\n" + table(at, "wind (attack, sigma 7)", labels=labels))
+    for comparison in dict.fromkeys(r["comparison"] for r in at):
+        model = comparison.partition(", ")[2]
+        print("\n" + table([r for r in at if r["comparison"] == comparison],
+                           f"wind (attack, sigma 7{', ' + model if model else ''})", labels=labels))
     name = "claim.csv" if (a[:2], b[:2]) == ((results, A), (results, B)) else f"claim-{slug(a[2])}-vs-{slug(b[2])}.csv"
     path = os.path.join(data_dir("claim", results), name)
     write_csv(path, KEYS, ev + sw + at)
