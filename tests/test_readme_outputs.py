@@ -26,6 +26,7 @@ import pytest
 
 import config
 import harlac
+import runs
 import task
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -256,16 +257,18 @@ def claim_labels():
 def test_the_claim_tables_are_what_experiments_claim_prints(linked, capsys):
     claim = importlib.import_module("experiments.claim.__main__")
     res = str(linked / "results")
-    for a, b, shown, where in ((None, None, 3, "RESULTS.md"), (None, "baseline-ss4", (0, 2), "RESULTS.md"),
+    every = None  # each table the claim prints: eval, map, an attack table per wind model both sides played
+    for a, b, shown, where in ((None, None, every, "RESULTS.md"), (None, "baseline-ss4", (0, 2), "RESULTS.md"),
                                (None, f"{linked / 'single-wind'}:harl-ac", (0, 2),
                                 "results/experiments/single-wind/README.md"),
                                ("harl-ac-fixed-sigma", None, (0,), "RESULTS.md"),
-                               ("harl-ac-fixed-sigma", None, 3, "results/experiments/ablation/README.md"),
-                               ("dr-bidirectional-sigma", None, 3, "results/experiments/ablation/README.md")):
+                               ("harl-ac-fixed-sigma", None, every, "results/experiments/ablation/README.md"),
+                               ("dr-bidirectional-sigma", None, every, "results/experiments/ablation/README.md")):
         text = printed(capsys, claim.main, res, a, b)
         made = tables(text)
-        assert len(made) == 3
-        want = made if shown == 3 else [made[k] for k in shown]
+        models = {r["comparison"] for r in runs.read_csv(claim.csv_path(res, claim.side(a or claim.A, res), claim.side(b or claim.B, res))) if r["comparison"].startswith("attack")}
+        assert len(made) == 2 + len(models) and len(models) >= 1
+        want = made if shown is every else [made[k] for k in shown]
         assert [t for t in want if t not in doc(where)] == [], f"--a {a} --b {b or 'dr'}: a table not in {where}"
         cells = next(line for line in text.splitlines() if line.startswith("Of 25 cells"))
         assert cells in doc(where), cells

@@ -561,8 +561,9 @@ def test_the_claim_compares_the_methods_runs_and_lays_the_map_out_by_sigma_and_v
 
 def test_the_claims_attacks_compare_each_wind_model_apart_and_the_gust_attacks_play_what_a_model_lacks(tmp_path):
     """Rows of one attack.csv under two wind models are two tables of the claim (the kit's model
-    first, as "attack"), never mixed: a side attacked under one model only has n = 0 under the
-    other; ``experiments.gust_attacks`` plays, under each model, the winds the run lacks there."""
+    first, as "attack"), never mixed: a run attacked under one model only counts under that one,
+    and a model only one side was attacked under is no table; ``experiments.gust_attacks``
+    plays, under each model, the winds the run lacks there."""
     claim = importlib.import_module("experiments.claim.__main__")
     gusts = importlib.import_module("experiments.gust_attacks.__main__")
     for m, s, succ in (("harl-ac", 0, 0.9), ("harl-ac", 1, 0.8), ("dr", 0, 0.7), ("dr", 1, 0.6)):
@@ -572,7 +573,7 @@ def test_the_claims_attacks_compare_each_wind_model_apart_and_the_gust_attacks_p
         fake_finished_run(run, 512, [0, 4, 5, 7, 8, 10], 4)
         fake_attack_and_sweep(run, 512, m)  # the kit's model, success 0.9 against every wind
         rows = [{**r, "tau_mean_s": "", "a_max_mps2": ""} for r in runs.read_csv(run / "attack.csv")]  # as older rows
-        if m == "harl-ac":  # the corners again under the gusting model, weaker than the kit's
+        if (m, s) != ("dr", 1):  # the corners again under the gusting model, weaker than the kit's
             rows += [{**r, "success": succ, "tau_mean_s": 0.5, "a_max_mps2": 16.0} for r in rows if r["wind"] in adversary.CORNERS]
         write_rows(run / "attack.csv", attack_rows.with_worst_corner(rows))
     per = [claim.outcomes_of(claim.side(m, str(tmp_path))) for m in ("harl-ac", "dr")]
@@ -582,11 +583,13 @@ def test_the_claims_attacks_compare_each_wind_model_apart_and_the_gust_attacks_p
     assert len(at) == len(kit) + len(gust) and at[0]["comparison"] == "attack"
     assert kit["worst-corner"]["mean_a"] == pytest.approx(0.9) and kit["worst-corner"]["n_b"] == 2
     assert list(gust) == ["worst-corner"] and gust["worst-corner"]["mean_a"] == pytest.approx(0.85)
-    assert gust["worst-corner"]["n_b"] == 0  # DR's runs were not attacked under it
+    assert (gust["worst-corner"]["n_b"], gust["worst-corner"]["mean_b"]) == (1, pytest.approx(0.7))  # DR seed 1: not under it
+    per[1] = [{k: v for k, v in o.items() if k[:2] != ("attack", gusts.GUST_MODEL)} for o in per[1]]
+    assert [r["comparison"] for r in claim.attack_rows(per)] == ["attack"] * len(kit)  # a model one side lacks: no rows
     run = str(tmp_path / "harl-ac-seed0")
     assert gusts.to_play(run, attack_rows.KIT_MODEL) == ()
     assert gusts.to_play(run, gusts.GUST_MODEL) == ("zero", "push-away", "push-along-velocity", "learned")
-    assert gusts.to_play(str(tmp_path / "dr-seed0"), gusts.GUST_MODEL) == gusts.winds_of(str(tmp_path / "dr-seed0"))
+    assert gusts.to_play(str(tmp_path / "dr-seed1"), gusts.GUST_MODEL) == gusts.winds_of(str(tmp_path / "dr-seed1"))
     assert "learned" not in gusts.winds_of(str(tmp_path / "dr-seed0"))
 
 

@@ -105,10 +105,10 @@ def model_label(model):
 
 
 def attack_rows(per):
-    """The attack: a row per wind model and wind either side played (but the run's own learned
+    """The attack: a row per wind model and wind both sides played (but the run's own learned
     wind), the kit's wind model first; comparison "attack" under the kit's, "attack, <model>"
     under another."""
-    keys = {k[1:] for p in per for o in p for k in o if k[0] == "attack"}
+    keys = set.intersection(*({k[1:] for o in p for k in o if k[0] == "attack"} for p in per))
     models = sorted({m for m, _ in keys}, key=lambda m: (m != KIT_MODEL, m))
     return [compare(", ".join(filter(None, ("attack", model_label(m)))), w, *[values(p, ("attack", m, w)) for p in per])
             for m in models for w in REPORTED_WINDS if w != "learned" and (m, w) in keys]
@@ -159,6 +159,13 @@ def slug(label):
     return "".join(c if c.isalnum() else "-" for c in label.lower()).strip("-").replace("--", "-")
 
 
+def csv_path(results, a, b):
+    """Where the rows of sides ``a`` and ``b`` (``side``'s) go: claim.csv for the defaults,
+    else claim-<A>-vs-<B>.csv, under DIR/experiments/claim/."""
+    name = "claim.csv" if (a[:2], b[:2]) == ((results, A), (results, B)) else f"claim-{slug(a[2])}-vs-{slug(b[2])}.csv"
+    return os.path.join(data_dir("claim", results), name)
+
+
 def main(results="results", a=None, b=None):
     a, b = side(a or A, results), side(b or B, results)
     labels = (a[2], b[2])
@@ -184,8 +191,7 @@ def main(results="results", a=None, b=None):
         model = comparison.partition(", ")[2]
         print("\n" + table([r for r in at if r["comparison"] == comparison],
                            f"wind (attack, sigma 7{', ' + model if model else ''})", labels=labels))
-    name = "claim.csv" if (a[:2], b[:2]) == ((results, A), (results, B)) else f"claim-{slug(a[2])}-vs-{slug(b[2])}.csv"
-    path = os.path.join(data_dir("claim", results), name)
+    path = csv_path(results, a, b)
     write_csv(path, KEYS, ev + sw + at)
     print(f"\nwrote {os.path.relpath(path)}")
 
