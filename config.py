@@ -187,10 +187,11 @@ class TrainConfig:
     def variant(self):
         """The run's name in ``task.NAMED``: a kit variant whose fields it has (``task.VARIANT_KEYS``;
         the others at their defaults), else its method or the ablation cell it trains."""
-        defaults = TrainConfig.__dataclass_fields__
+        defaults = {k: f.default for k, f in TrainConfig.__dataclass_fields__.items()}
+        defaults["wind_happo"] = WIND_HAPPO if self.method == "harl-ac" else {}  # as __post_init__ fills it
         for name, fields in task.KIT_VARIANTS.items():
             if (self.method, self.sigma_rule) == (fields["method"], fields["sigma_rule"]) and all(
-                    getattr(self, k) == fields.get(k, defaults[k].default) for k in task.VARIANT_KEYS):
+                    getattr(self, k) == fields.get(k, defaults[k]) for k in task.VARIANT_KEYS):
                 return name
         return task.variant_name(self.method, self.sigma_rule)
 

@@ -37,9 +37,9 @@ from config import HAPPO_KEYS, TrainConfig, train_config_from_json
 from curriculum import get_stage
 from task import variant_fields, variant_parts
 from flags import rough_duration
-from runs import config_to_json, eval_covers, read_config_dict, run_dir, snapshots, trained_steps, write_csv
+from runs import config_to_json, eval_covers, read_config_dict, read_csv, run_dir, snapshots, trained_steps, write_csv
 from summary import SUMMARY_KEYS, format_summary, merge_sweeps, summarize
-from sweep import EPISODES_PER_S, SWEEP_EPISODES, SWEEP_SIGMAS, SWEEP_V_MAX, sweep_covers
+from sweep import EPISODES_PER_S, SWEEP_EPISODES, SWEEP_KEYS, SWEEP_SIGMAS, SWEEP_V_MAX, sweep_covers
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
 HARLAC = os.path.join(ROOT, "harlac.py")
@@ -60,43 +60,48 @@ def check_run_config(run, variant, seed, num_envs, critic_sees_clock=True, wind_
     path = os.path.join(run, "config.json")
     if not os.path.exists(path):
         return
-    method, sigma_rule = variant_parts(variant)
+    method = variant_parts(variant)[0]
     # resolved as train --resume reads it: an older file's missing keys get their old meaning
     configs = [train_config_from_json(read_config_dict(run), path),
-               TrainConfig(**variant_fields(variant), seed=seed, num_envs=num_envs, out=run,
-                           critic_sees_clock=critic_sees_clock, wind_happo=wind_flag_dict(method, wind_happo))]
+               TrainConfig(**{**variant_fields(variant), "wind_happo": wind_flag_dict(variant, wind_happo)}, seed=seed,
+                           num_envs=num_envs, out=run, critic_sees_clock=critic_sees_clock)]
     for cfg in configs:  # Team B's settings as far as they differ from Team A's: {} and members=1 are one agent
         cfg.wind_happo = {k: v for k, v in cfg.wind_happo.items() if getattr(cfg.team_a_happo, k, None) != v}
     saved, want = (json.loads(config_to_json(cfg)) for cfg in configs)
     differ = sorted(k for k in want if k not in ("out", "total_steps") and saved.get(k) != want[k])
     if differ:
         raise ValueError(f"{run} holds a run with another config ({', '.join(differ)} differ from a default "
-                         f"`train {' '.join(method_flags(variant))} --seed {seed} --num-envs {num_envs} "
-                         f"{clock_flag(critic_sees_clock)}"
-                         f"{' '.join(['', *wind_flags(method, wind_happo)])}`): move it away or give reproduce another "
+                         f"`train {' '.join(method_flags(variant, wind_happo))} --seed {seed} --num-envs {num_envs} "
+                         f"{clock_flag(critic_sees_clock)}`): move it away or give reproduce another "
                          "--out" + (" (a run of another wind learner: --wind-happo gives its settings, members=1 the "
                                     "paper's single wind agent)" if "wind_happo" in differ else "") + ".")
 
 
-def wind_flag_dict(method, wind_happo):
-    """TrainConfig.wind_happo for a job: the pairs given (harl-ac only), else the method's default."""
-    return dict(wind_happo) if wind_happo is not None and method == "harl-ac" else None
+def wind_flag_dict(variant, wind_happo):
+    """TrainConfig.wind_happo for a job of ``variant`` (a name of ``task.NAMED``): the pairs given
+    (harl-ac's variants only), else the variant's own (a kit variant's), else None (the method's default)."""
+    if wind_happo is not None and variant_parts(variant)[0] == "harl-ac":
+        return dict(wind_happo)
+    return variant_fields(variant).get("wind_happo")
 
 
-def wind_flags(method, wind_happo):
+def wind_flags(variant, wind_happo):
     """train's ``--wind-happo KEY=VALUE ...`` for a job, or nothing."""
-    pairs = wind_flag_dict(method, wind_happo)
+    pairs = wind_flag_dict(variant, wind_happo)
     return ["--wind-happo", *(f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in pairs.items())] \
         if pairs else []
 
 
-def method_flags(variant):
+def method_flags(variant, wind_happo=None):
     """train's ``--method M`` for a name of ``task.NAMED``, ``--sigma-rule R`` for an ablation cell,
-    and a kit variant's other fields as their flags."""
+    a kit variant's other fields as their flags, and Team B's settings (``wind_flags``: the pairs
+    ``wind_happo`` given, else the variant's own)."""
     fields = variant_fields(variant)
     method, sigma_rule = fields.pop("method"), fields.pop("sigma_rule")
+    fields.pop("wind_happo", None)
     return (["--method", method] + (["--sigma-rule", sigma_rule] if variant != method else [])
-            + [x for k, v in fields.items() for x in ("--" + k.replace("_", "-"), f"{v:g}" if isinstance(v, float) else str(v))])
+            + [x for k, v in fields.items() for x in ("--" + k.replace("_", "-"), f"{v:g}" if isinstance(v, float) else str(v))]
+            + wind_flags(variant, wind_happo))
 
 
 def clock_flag(critic_sees_clock):
@@ -136,8 +141,8 @@ def job_commands(out, variant, seed, total_steps, episodes, sea_states, num_envs
         if steps:
             cmds.append(["train", "--resume", run, "--total-steps", str(total_steps), "--no-progress"])
         else:  # nothing trained worth keeping (at most a few iterations before a first checkpoint)
-            cmds.append(["train", *method_flags(variant), "--seed", str(seed), "--total-steps", str(total_steps),
-                         "--num-envs", str(num_envs), clock_flag(critic_sees_clock), *wind_flags(method, job.wind_happo),
+            cmds.append(["train", *method_flags(variant, job.wind_happo), "--seed", str(seed), "--total-steps",
+                         str(total_steps), "--num-envs", str(num_envs), clock_flag(critic_sees_clock),
                          "--update-threads", "1",
                          "--out", run, "--overwrite", "--no-progress"])  # one core a worker
     trained = not cmds  # the parts below evaluate the checkpoint of total_steps, not today's
@@ -294,13 +299,23 @@ def reproduce(methods, seeds, workers, total_steps, episodes, sea_states, out, n
 def write_summary(out, methods, seeds, sea_states, total_steps, episodes, job=JobParts()):
     """OUT/summary.csv from the finished runs (``summary.summarize``, their attacks where
     ``job`` attacked them) and, where it swept them, OUT/sweep.csv (``summary.merge_sweeps``);
-    returns the summary rows."""
+    the rows of methods not asked for stay in both files (``reproduce --methods harl-ac-gust``
+    adds a method's rows beside the reproduction's). Returns the summary rows."""
     attack = (ATTACK_SIGMA, job.attack_episodes, job.attack_steps) if "attack" in job.parts else None
     rows = summarize(out, methods, seeds, sea_states, total_steps, episodes, attack)
-    write_csv(os.path.join(out, "summary.csv"), SUMMARY_KEYS, rows)
+    path = os.path.join(out, "summary.csv")
+    write_csv(path, SUMMARY_KEYS, others(path, methods) + rows)
     if "sweep" in job.parts:
-        merge_sweeps(out, methods, seeds, os.path.join(out, "sweep.csv"))
+        path = os.path.join(out, "sweep.csv")
+        kept = others(path, methods)
+        if merge_sweeps(out, methods, seeds, path) and kept:
+            write_csv(path, SWEEP_KEYS, kept + read_csv(path))
     return rows
+
+
+def others(path, methods):
+    """The rows of the CSV at ``path`` (none if there is no file) whose method is not in ``methods``."""
+    return [r for r in read_csv(path) if r["method"] not in methods] if os.path.exists(path) else []
 
 
 # ----------------------------------------------------------------- the command line

@@ -32,13 +32,18 @@ VARIANTS = (*METHODS, *ABLATION_CELLS)  # the reproduction: ``reproduce --method
 # the sigma rule, which ``reproduce --methods NAME`` trains as a method beside the others.
 # harl-ac-gust: the learned wind with the authority to gust (tau_mean 0.5 s, a_max 16 m/s^2),
 # Sec. 3.5's rule moving that authority while sigma holds Table 1's, the restart retreat rule
-# (results/experiments/authority-schedule).
-KIT_VARIANTS = {"harl-ac-gust": {"method": "harl-ac", "sigma_rule": "fixed", "authority_rule": "bidirectional",
-                                 "wind_tau_mean_s": 0.5, "wind_a_max_mps2": 16.0, "retreat_rule": "restart"}}
+# (results/experiments/authority-schedule). harl-ac-gust-corners: the same, its wind 8 members
+# kept apart, started on the 8 corners of the action box, their means able to pass its edge
+# (``HAPPOConfig.member_init``, ``mean_scale``; results/experiments/wind-search).
+GUST = {"method": "harl-ac", "sigma_rule": "fixed", "authority_rule": "bidirectional",
+        "wind_tau_mean_s": 0.5, "wind_a_max_mps2": 16.0, "retreat_rule": "restart"}
+KIT_VARIANTS = {"harl-ac-gust": GUST,
+                "harl-ac-gust-corners": {**GUST, "wind_happo": {"members": 8, "crowding_coef": 1.0,
+                                                                "member_init": "corners", "mean_scale": 1.5}}}
 # the fields that name a variant: a config that matches one of KIT_VARIANTS in all of them (the
-# unnamed at their defaults) is that variant
+# unnamed at their defaults; wind_happo at the method's, ``config.WIND_HAPPO``) is that variant
 VARIANT_KEYS = ("authority_rule", "wind_tau_mean_s", "wind_a_max_mps2", "retreat_rule", "wind_search",
-                "wind_search_every", "wind_search_margin")
+                "wind_search_every", "wind_search_margin", "wind_happo")
 NAMED = (*VARIANTS, *KIT_VARIANTS)  # what ``reproduce --methods`` takes
 CRASH_CAUSES = ("none", "bounds", "deck", "arm", "flip")
 

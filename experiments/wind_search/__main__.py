@@ -78,7 +78,7 @@ RUNS = (GUST, "results/experiments/wind-search/harl-ac-gust-exploit-seed0",
         "results/experiments/wind-search/harl-ac-gust-members8-corners-seed1",
         "results/experiments/wind-search/harl-ac-gust-members8-corners-scale1.1-seed0",
         "results/experiments/wind-search/harl-ac-gust-members8-corners-scale1.1-seed1",
-        "results/experiments/wind-search/harl-ac-gust-members8-corners-scale1.5-seed1")
+        "results/harl-ac-gust-corners-seed0", "results/harl-ac-gust-corners-seed1")
 KEYS = ("run", "tau_mean_s", "a_max_mps2", "search", "margin", "members", "init", "mean_scale", "fresh", "hardest_member", "member", "worst_corner",
         "corner", "holds")
 
