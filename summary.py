@@ -224,8 +224,9 @@ def run_outcomes(run, attack_sigma):
     ``{("sea state", k): s, ("sweep", sigma, v_max): s, ("attack", wind model, wind): s, ("heldout",
     wind, sea state, v_max): s}`` from its eval.csv, its sweep.csv (if any), the attack rows of its
     final checkpoint at ``attack_sigma`` under each wind model (tau_mean_s, a_max_mps2) they were
-    played under (``attack_rows.final_attack_rows``; none where it was not attacked) and its heldout.csv (if any: ``eval --wind``, ``heldout.py``). What the claim, the
-    ablation and the held-out winds' experiment compare, run by run."""
+    played under (``attack_rows.final_attack_rows``; none where it was not attacked) and its
+    heldout.csv (if any: ``eval --wind``, ``heldout.py``). What the claim, the ablation and the
+    held-out winds' experiment compare, run by run."""
     out = {("sea state", int(r["sea_state"])): float(r["success"]) for r in read_csv(os.path.join(run, "eval.csv"))}
     if os.path.exists(os.path.join(run, "sweep.csv")):
         out.update({("sweep", float(r["sigma"]), float(r["v_max"])): float(r["success"])
