@@ -15,6 +15,7 @@ import os
 import numpy as np
 
 from adversary import DIAGNOSTIC_KEYS
+from attack_rows import authority, run_authority
 from figures.common import COLORS, LABELS, MissingResults, plt, read_needed_csv, save
 
 PANELS = {"wind_saturated": "mean at the edge (share of axes, |a| > 0.95)",
@@ -69,11 +70,11 @@ def adversary_training(runs, out, name="adversary_training.png", labels=LABELS, 
 
 
 def snapshot_success(run, sigma=7.0):
-    """{line: (snapshot steps, Team A success %)} of a run's attack.csv at ``sigma``, over the
-    checkpoints that have a worst corner (the snapshots' attacks); ``best-scripted`` is the
-    lowest success of the scripted winds at each."""
+    """{line: (snapshot steps, Team A success %)} of a run's attack.csv at ``sigma`` under its
+    own wind model (``attack_rows.run_authority``), over the checkpoints that have a worst corner
+    (the snapshots' attacks); ``best-scripted`` is the lowest success of the scripted winds at each."""
     rows = [r for r in read_needed_csv(os.path.join(run, "attack.csv"), f"run `python harlac.py attack {run} "
-            "--snapshots`") if float(r["sigma"]) == sigma]
+            "--snapshots`") if float(r["sigma"]) == sigma and authority(r) == run_authority(run)]
     by_step = {}
     for r in rows:
         by_step.setdefault(int(r["checkpoint_step"]), {})[r["wind"]] = 100 * float(r["success"])

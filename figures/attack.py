@@ -9,6 +9,7 @@ import numpy as np
 from matplotlib.ticker import MultipleLocator
 
 from adversary import REPORTED_WINDS
+from attack_rows import authority, run_authority
 from figures.common import COLORS, LABELS, MissingResults, plt, read_needed_csv, save
 from runs import read_config
 
@@ -25,7 +26,8 @@ def attack_figure(run_dirs, out, name="attack.png"):
             raise MissingResults(f"{run}/attack.csv has no rows: run `python harlac.py attack {run}`.")
         method = rows[0].get("method") or read_config(run).method  # an older attack.csv has no method column
         final = max(int(r["checkpoint_step"]) for r in rows)
-        rows = [r for r in rows if int(r["checkpoint_step"]) == final]  # not the snapshots' attacks
+        own = run_authority(run)  # the run's own wind model (the kit's for the reproduction's runs)
+        rows = [r for r in rows if int(r["checkpoint_step"]) == final and authority(r) == own]  # not the snapshots' attacks
         per_method.setdefault(method, []).append({r["wind"]: 100 * float(r["success"]) for r in rows})
         sigmas |= {float(r["sigma"]) for r in rows}
         steps |= {int(r["checkpoint_step"]) for r in rows}
