@@ -14,7 +14,7 @@ the methods and each wind model of ``MODELS`` it has not been attacked under,
 
 into the run's own attack.csv (rows of the other model are kept: a row is keyed by its wind
 model). ``learned``: the run's own wind, where it has one; no fresh agent (``reproduce`` trains
-one under the run's own model; 2 M steps a run under the other would cost 15 min each) and no
+one under the run's own model; a second one, 2 M env steps a run, is left out) and no
 ``dr`` (its wind blows no adversarial mean, so it is the same under either model).
 ``python -m experiments.claim`` then prints an attack table per wind model. Without
 ``--play`` it prints, per run and model, Team A's success against the worst held corner.
