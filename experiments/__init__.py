@@ -27,10 +27,16 @@ def parser(module, doc):
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
 
 
-def results_and_figures(module, doc):
+def results_and_figures(module, doc, sides=None):
     """The parsed flags of an experiment that reads the run folders and draws a figure:
-    ``--results`` (default results) and ``--figures`` (default figures)."""
+    ``--results`` (default results) and ``--figures`` (default figures); with ``sides`` (the
+    default side A, the default sides B, the methods one may name) also ``--a`` and ``--b``."""
     cli = parser(module, doc)
     cli.add_argument("--results", default="results", help="folder of the run folders (default results)")
     cli.add_argument("--figures", default="figures", help="folder of the figure (default figures)")
+    if sides:
+        a, b, methods = sides
+        cli.add_argument("--a", default=a, choices=list(methods), metavar="METHOD", help=f"side A (default {a})")
+        cli.add_argument("--b", nargs="+", default=list(b), choices=list(methods), metavar="METHOD",
+                         help=f"the sides it is compared with, each in turn (default {' '.join(b)})")
     return cli.parse_args()

@@ -2,6 +2,8 @@
 negated at every state, the exploit / explore step replaces the weakest member only when due and
 only across the margin, and a run with it trains through the real loop and logs its checks."""
 
+import importlib
+
 import numpy as np
 import pytest
 import torch
@@ -135,6 +137,16 @@ def test_the_gate_takes_the_harder_of_the_population_and_its_hardest_member():
     assert own_wind({**have, "learned-m1": row("learned-m1", 0.99)}, members)[1] == have["learned"]
     assert own_wind({"learned": have["learned"], "learned-m0": have["learned-m0"]}, members) == (None, have["learned"])
     assert own_wind({"learned": have["learned"]}, []) == (None, have["learned"])
+
+
+def test_the_gate_table_passes_a_run_at_6_of_8_and_fails_it_once_3_snapshots_miss():
+    """``experiments.gate``'s summary of several runs: yes at >= 6 of 8 at or below the worst
+    corner, no once 3 played snapshots miss (6 can no longer be reached), open otherwise."""
+    table = importlib.import_module("experiments.gate.__main__").gate_table
+    text = table([("a", 6, 8, 8), ("b", 5, 8, 8), ("c", 4, 6, 8), ("d", 3, 6, 8), ("e", 5, 5, 8)], 512)
+    rows = {line.split(" | ")[0].strip("| "): line.split(" | ")[-1].strip(" |") for line in text.splitlines()[2:7]}
+    assert rows == {"a": "yes", "b": "no", "c": "open", "d": "no", "e": "open"}
+    assert "(2 not played)" in text and "(3 not played)" in text and text.endswith("the gate holds in 1 of 5 runs")
 
 
 def test_a_scaled_corner_holds_that_fraction_of_the_corner_in_every_env():

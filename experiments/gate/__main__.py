@@ -16,7 +16,8 @@ E episodes, are not played again); for a population of wind agents also ``learne
 member alone in every env. The gate: the run's own wind at its means, the population (each env
 its member) or its hardest member alone, leaves Team A no more success than the worst of the 8
 held corners (``min(learned, hardest member) <= worst-corner``) at >= 6 of the run's 8 snapshots. Prints a row per snapshot and the count, and writes
-``results/experiments/gate/<run>.csv``.
+``results/experiments/gate/<run>.csv``; for several runs, then a Markdown table of their counts
+and how many pass.
 """
 
 import os
@@ -29,6 +30,7 @@ from config import team_happo
 import runs
 
 SIGMA = 7.0
+EPISODES = 512  # a wind, attack's
 GATE_SNAPSHOTS = 6  # of a run's 8 stage-3 snapshots
 KEYS = ("run", "checkpoint_step", "authority", "tau_mean_s", "a_max_mps2", "learned", "hardest_member", "member",
         "worst_corner", "corner", "holds")
@@ -66,21 +68,22 @@ def snapshot_rows(run, episodes, play=False, progress=True):
                     "tau_mean_s": f"{model[0]:.3g}", "a_max_mps2": f"{model[1]:.3g}", "learned": pct(learned),
                     "hardest_member": pct(hardest), "member": hardest["wind"] if hardest else "",
                     "worst_corner": pct(worst), "corner": worst["corner"] if worst else "",
-                    "holds": "" if not (own and worst) else
+                    "holds": "" if not (worst and learned and (hardest or not members)) else  # all played
                     "yes" if float(own["success"]) <= float(worst["success"]) else "no"})
     return out, False
 
 
-def main():
-    cli = parser(__spec__.name, __doc__)
+def main(argv=None):
+    cli = parser("experiments.gate", __doc__)
     cli.add_argument("runs", nargs="+", metavar="RUN", help="run folders of `harlac.py train` with stage-3 snapshots")
     cli.add_argument("--play", action="store_true", help="play the snapshots' missing winds (else only read them)")
-    cli.add_argument("--episodes", type=int, default=512, help="episodes a wind (default 512, attack's)")
+    cli.add_argument("--episodes", type=int, default=EPISODES, help=f"episodes a wind (default {EPISODES}, attack's)")
     cli.add_argument("--no-progress", action="store_true", help="no progress bars")
-    args = cli.parse_args()
+    args = cli.parse_args(argv)
     for run in args.runs:
         if not os.path.exists(os.path.join(run, "config.json")):
             cli.error(f"RUN: {run} holds no run (no config.json)")
+    counts = []  # (run, snapshots at or below, snapshots)
     for run in args.runs:
         rows, stopped = snapshot_rows(run, args.episodes, args.play, not args.no_progress)
         runs.write_csv(os.path.join(data_dir("gate"), f"{os.path.basename(os.path.normpath(run))}.csv"), KEYS, rows)
@@ -94,6 +97,21 @@ def main():
               f"{len(rows)} snapshots (gate: >= {GATE_SNAPSHOTS} of 8)" + (" (stopped)" if stopped else ""))
         if stopped:
             return
+        counts.append((os.path.basename(os.path.normpath(run)), held, sum(r["holds"] != "" for r in rows), len(rows)))
+    if len(counts) > 1:
+        print(gate_table(counts, args.episodes))
+
+
+def gate_table(counts, episodes):
+    """Markdown: a row per run (name, snapshots at or below the worst corner, played, stage-3
+    snapshots) and how many runs pass the gate (>= 6 at or below, of 8 played)."""
+    lines = [f"| run | own wind at or below the worst corner (sigma 7, {episodes} episodes a wind) | gate |",
+             "|---|---|---|"]
+    for name, held, played, snaps in counts:
+        lines.append(f"| {name} | {held} of {played}" + (f" ({snaps - played} not played)" if played < snaps else "")
+                     + f" | {'yes' if held >= GATE_SNAPSHOTS else 'no' if played - held > 8 - GATE_SNAPSHOTS else 'open'} |")
+    passed = sum(held >= GATE_SNAPSHOTS for _, held, _, _ in counts)
+    return "\n".join(lines) + f"\n\nthe gate holds in {passed} of {len(counts)} runs"
 
 
 if __name__ == "__main__":

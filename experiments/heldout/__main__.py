@@ -7,17 +7,17 @@ stronger winds; ``heldout.py``, DESIGN 8): ``python -m experiments.heldout [--re
 heldout.csv of the whole battery. On each held-out condition, with the evaluation's DR wind at the battery's sea
 states (eval.csv) above them for reference, measured on the same runs:
 
-1. HARL-AC against DR and against Baseline SS4: the difference of the means over runs, its 95%
+1. HARL-AC (or ``--a METHOD``) against DR and against Baseline SS4 (or ``--b METHOD ...``): the difference of the means over runs, its 95%
    percentile-bootstrap interval and the exact permutation p-value (``experiments.claim``'s
    ``compare`` and ``table``, the rows of ``heldout_rows``);
-2. the 2 x 2 of wind (learned, random) x sigma rule (bidirectional, fixed): the adversary's
-   and the sigma rule's main effects and their interaction, with intervals and p-values
-   (``experiments.ablation``'s ``effect_rows`` and ``effects_table``).
+2. with side A HARL-AC, the 2 x 2 of wind (learned, random) x sigma rule (bidirectional, fixed):
+   the adversary's and the sigma rule's main effects and their interaction, with intervals and
+   p-values (``experiments.ablation``'s ``effect_rows`` and ``effects_table``).
 
 Each table ends with each family's mean over its conditions (a value per run). Prints the three
 tables as Markdown, each comparison's count of conditions ahead and behind,
-writes ``DIR/experiments/heldout/harl-ac-vs-dr.csv``, ``harl-ac-vs-baseline-ss4.csv`` and
-``effects.csv``, and draws ``figures/heldout.png`` (``figures/heldout.py``).
+writes ``DIR/experiments/heldout/<a>-vs-<b>.csv`` (``harl-ac-vs-dr.csv``, ...) and ``effects.csv``,
+and draws ``figures/heldout.png`` (``figures/heldout.py``: every method that played the battery).
 """
 
 import os
@@ -70,10 +70,10 @@ def outcomes(run):
                     for _, w in FAMILY_MEANS}}
 
 
-def comparison_rows(per, b):
-    """HARL-AC against method ``b``: the references, a row per held-out condition (``claim.heldout_rows``),
-    then each family's mean."""
-    pair = [per[A], per[b]]
+def comparison_rows(per, b, a=A):
+    """Method ``a`` against method ``b``: the references, a row per held-out condition
+    (``claim.heldout_rows``), then each family's mean."""
+    pair = [per[a], per[b]]
     rows = [compare("sea state", outcome_label(k), *[values(p, k) for p in pair]) for k in REFERENCES]
     return rows + heldout_rows(pair) + [compare("family", outcome_label(k), *[values(p, k) for p in pair])
                                         for k in FAMILY_MEANS]
@@ -89,11 +89,11 @@ def count_line(rows, labels):
             f"behind in {behind}; p < 0.05 in {p_ahead + p_behind} ({p_ahead} ahead, {p_behind} behind).")
 
 
-def main(results="results", figures="figures"):
+def main(results="results", figures="figures", a=A, against=AGAINST):
     folders = {m: played_runs(results, m) for m in METHOD_LABELS}
-    if not folders[A] or not any(folders[b] for b in AGAINST):
-        raise SystemExit(f"no heldout.csv of the whole battery in the finished runs of {A} and of "
-                         f"{' or '.join(AGAINST)} in {results} (`python harlac.py eval RUN_DIR --wind all` writes it)")
+    if not folders[a] or not any(folders[b] for b in against):
+        raise SystemExit(f"no heldout.csv of the whole battery in the finished runs of {a} and of "
+                         f"{' or '.join(against)} in {results} (`python harlac.py eval RUN_DIR --wind all` writes it)")
     per = {m: [outcomes(r) for r in f] for m, f in folders.items() if f}
     print("Success in %, mean over the runs that played the whole battery; the difference's 95% interval is a "
           "percentile bootstrap over runs, in bold where it excludes 0; p: the exact two-sided permutation p-value "
@@ -101,19 +101,19 @@ def main(results="results", figures="figures"):
           "wind (eval.csv) at the battery's sea states, the last each family's mean over its conditions, on the "
           "same runs.\n")
     folder = data_dir("heldout", results)
-    for b in (b for b in AGAINST if b in per):
-        rows, labels = comparison_rows(per, b), (METHOD_LABELS[A], METHOD_LABELS[b])
+    for b in (b for b in against if b in per):
+        rows, labels = comparison_rows(per, b, a), (METHOD_LABELS[a], METHOD_LABELS[b])
         print(table(rows, "wind", labels=labels) + "\n\n" + count_line(rows, labels) + "\n")
-        write_csv(os.path.join(folder, f"{A}-vs-{b}.csv"), KEYS, rows)
+        write_csv(os.path.join(folder, f"{a}-vs-{b}.csv"), KEYS, rows)
     keys = REFERENCES + [("heldout", *c) for c in BATTERY] + FAMILY_MEANS
-    if all(m in per for m in CELLS.values()):
+    if a == A and all(m in per for m in CELLS.values()):
         effects = effect_rows({outcome_label(k): {c: values(per[m], k) for c, m in CELLS.items()} for k in keys})
         print("Team A's success in points: each 2 x 2 cell's mean over its runs (n), then the effects (experiments/"
               "ablation docstring) with their 95% bootstrap interval and permutation p (exact for the main effects, "
               "Monte Carlo for the interaction).\n")
         print(effects_table(effects) + "\n")
         write_csv(os.path.join(folder, "effects.csv"), EFFECT_KEYS, effects)
-    else:
+    elif a == A:
         print("no 2 x 2: no run of " + ", ".join(m for m in CELLS.values() if m not in per) + " played the battery\n")
     panels = {title: {} for title in PANELS}
     for k in keys[:-len(FAMILY_MEANS)]:
@@ -123,5 +123,5 @@ def main(results="results", figures="figures"):
 
 
 if __name__ == "__main__":
-    args = results_and_figures(__spec__.name, __doc__)
-    main(args.results, args.figures)
+    args = results_and_figures(__spec__.name, __doc__, sides=(A, AGAINST, METHOD_LABELS))
+    main(args.results, args.figures, args.a, tuple(args.b))
