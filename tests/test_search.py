@@ -143,7 +143,8 @@ def test_the_gate_table_passes_a_run_at_6_of_8_and_fails_it_once_3_snapshots_mis
     """``experiments.gate``'s summary of several runs: yes at >= 6 of 8 at or below the worst
     corner, no once 3 played snapshots miss (6 can no longer be reached), open otherwise."""
     table = importlib.import_module("experiments.gate.__main__").gate_table
-    text = table([("a", 6, 8, 8), ("b", 5, 8, 8), ("c", 4, 6, 8), ("d", 3, 6, 8), ("e", 5, 5, 8)], 512)
+    rows = lambda yes, no, blank: [{"holds": h} for h in ["yes"] * yes + ["no"] * no + [""] * blank]  # noqa: E731
+    text = table({"a": rows(6, 2, 0), "b": rows(5, 3, 0), "c": rows(4, 2, 2), "d": rows(3, 3, 2), "e": rows(5, 0, 3)}, 512)
     rows = {line.split(" | ")[0].strip("| "): line.split(" | ")[-1].strip(" |") for line in text.splitlines()[2:7]}
     assert rows == {"a": "yes", "b": "no", "c": "open", "d": "no", "e": "open"}
     assert "(2 not played)" in text and "(3 not played)" in text and text.endswith("the gate holds in 1 of 5 runs")

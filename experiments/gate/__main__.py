@@ -83,7 +83,7 @@ def main(argv=None):
     for run in args.runs:
         if not os.path.exists(os.path.join(run, "config.json")):
             cli.error(f"RUN: {run} holds no run (no config.json)")
-    counts = []  # (run, snapshots at or below, snapshots)
+    counts = {}  # run name -> its snapshot rows
     for run in args.runs:
         rows, stopped = snapshot_rows(run, args.episodes, args.play, not args.no_progress)
         runs.write_csv(os.path.join(data_dir("gate"), f"{os.path.basename(os.path.normpath(run))}.csv"), KEYS, rows)
@@ -97,14 +97,16 @@ def main(argv=None):
               f"{len(rows)} snapshots (gate: >= {GATE_SNAPSHOTS} of 8)" + (" (stopped)" if stopped else ""))
         if stopped:
             return
-        counts.append((os.path.basename(os.path.normpath(run)), held, sum(r["holds"] != "" for r in rows), len(rows)))
+        counts[os.path.basename(os.path.normpath(run))] = rows
     if len(counts) > 1:
         print(gate_table(counts, args.episodes))
 
 
-def gate_table(counts, episodes):
-    """Markdown: a row per run (name, snapshots at or below the worst corner, played, stage-3
-    snapshots) and how many runs pass the gate (>= 6 at or below, of 8 played)."""
+def gate_table(per_run, episodes):
+    """Markdown of ``snapshot_rows`` of several runs ({name: rows}): a row per run (snapshots at or
+    below the worst corner, of those played) and how many runs pass the gate (>= 6, of 8)."""
+    counts = [(name, sum(r["holds"] == "yes" for r in rows), sum(r["holds"] != "" for r in rows), len(rows))
+              for name, rows in per_run.items()]
     lines = [f"| run | own wind at or below the worst corner (sigma 7, {episodes} episodes a wind) | gate |",
              "|---|---|---|"]
     for name, held, played, snaps in counts:

@@ -4,7 +4,7 @@ Run from the repo root: ``python -m experiments.wind_search [--play] [--no-progr
 A Ctrl-C while playing keeps what was played; the same command goes on from there.
 
 Two measurements, each against the worst of the 8 held corners of the action box under the same
-wind model, at sigma 7, 256 episodes a wind (``attack``):
+wind model, at sigma 7, 256 episodes a wind unless said (``attack``):
 
 1. **The cheap test** (``FRESH_TESTS``): a fresh wind population (K members, 3 or 8, Team B's
    HAPPO) trained 1 M env steps against a frozen final Team A, with the search off (``none``)
@@ -21,8 +21,9 @@ wind model, at sigma 7, 256 episodes a wind (``attack``):
    read from ``results/experiments/authority/`` (``python -m experiments.authority``), where
    the members were played with ``--fresh-wind``.
 2. **The gate** of each training run of ``RUNS`` (``python -m experiments.gate RUN --play
-   --episodes 256``, which ``--play`` runs): the run's own wind at its means, the population
-   or its hardest member, at or below the worst corner at each stage-3 snapshot.
+   --episodes 256``, which ``--play`` runs; the kit's variant's two runs, ``VARIANT_RUNS``, at
+   512, the reproduction's): the run's own wind at its means, the population or its hardest
+   member, at or below the worst corner at each stage-3 snapshot.
 
 Prints both as Markdown tables and writes ``results/experiments/wind-search/fresh.csv``.
 """
@@ -67,6 +68,7 @@ FRESH_TESTS = (
      "corners", 1.1),
     ("harl-ac-gust-seed0-members8-corners-scale1.1", GUST, (0.5, 16.0), "none", None, 8, "corners", 1.1),
 )
+VARIANT_RUNS = ("results/harl-ac-gust-corners-seed0", "results/harl-ac-gust-corners-seed1")  # the kit's variant's
 RUNS = (GUST, "results/experiments/wind-search/harl-ac-gust-exploit-seed0",
         "results/experiments/wind-search/harl-ac-gust-exploit-margin0-seed0",
         "results/experiments/wind-search/harl-ac-gust-members8-seed0",
@@ -78,19 +80,26 @@ RUNS = (GUST, "results/experiments/wind-search/harl-ac-gust-exploit-seed0",
         "results/experiments/wind-search/harl-ac-gust-members8-corners-seed1",
         "results/experiments/wind-search/harl-ac-gust-members8-corners-scale1.1-seed0",
         "results/experiments/wind-search/harl-ac-gust-members8-corners-scale1.1-seed1",
-        "results/harl-ac-gust-corners-seed0", "results/harl-ac-gust-corners-seed1")
+        *VARIANT_RUNS)
 KEYS = ("run", "tau_mean_s", "a_max_mps2", "search", "margin", "members", "init", "mean_scale", "fresh", "hardest_member", "member", "worst_corner",
         "corner", "holds")
+
+
+def gate_episodes(run):
+    """Episodes a wind of a run's gate: the kit's variant's runs at the gate's (and the
+    reproduction's attack's) 512, which replaced their 256-episode rows; the lever runs at 256."""
+    return __import__("experiments.gate.__main__", fromlist=["EPISODES"]).EPISODES if run in VARIANT_RUNS else EPISODES
 
 
 def own_corners(run):
     """(ties, harder, weaker): each member of an 8-member run against the corner it starts on
     (``member_init=corners``: member k on ``CORNERS``' k-th) at every snapshot and wind model its
-    attack.csv played at sigma 7, 256 episodes (``played_rows``: ``learned-m<k>`` and that corner)."""
+    attack.csv played at sigma 7, the gate's episodes (``played_rows``: ``learned-m<k>`` and that corner)."""
     counts = [0, 0, 0]
     played = {(r["checkpoint_step"], authority(r)) for r in runs.read_csv(os.path.join(run, "attack.csv"))}
     for step, model in sorted(played):
-        have = {r["wind"]: float(r["success"]) for r in played_rows(run, step, SIGMA, EPISODES, 0, wind_model=model)}
+        have = {r["wind"]: float(r["success"])
+                for r in played_rows(run, step, SIGMA, gate_episodes(run), 0, wind_model=model)}
         for k, corner in enumerate(CORNERS):
             if f"learned-m{k}" in have and corner in have:
                 member, held = have[f"learned-m{k}"], have[corner]
@@ -185,10 +194,10 @@ def main(argv=None):
         if not os.path.exists(os.path.join(run, "config.json")):
             print(f"{run}: not trained yet")
             continue
-        snaps, stopped = gate.snapshot_rows(run, EPISODES, args.play, not args.no_progress)
+        snaps, stopped = gate.snapshot_rows(run, gate_episodes(run), args.play, not args.no_progress)
         if stopped:
             return print("interrupted: run the same command to go on")
-        print(f"{os.path.basename(run)}:\n\n| snapshot (M) | level | learned | hardest member | worst corner | at or below |"
+        print(f"{os.path.basename(run)} ({gate_episodes(run)} episodes a wind):\n\n| snapshot (M) | level | learned | hardest member | worst corner | at or below |"
               "\n|---|---|---|---|---|---|")
         for r in snaps:
             print(f"| {int(r['checkpoint_step']) / 1e6:.1f} | {r['authority']} | {r['learned']} | "
