@@ -245,8 +245,17 @@ def test_the_summary_tables_are_what_reproduce_prints(linked, capsys):
     for method, name in ((m, claim_labels()[m]) for m in shown):  # the reproduction's, and a kit variant's with 5 runs
         assert f"| {name} (5) | " + " | ".join(means(out, f"{method} (5)")) + " |" in glance, name
     assert "| HARL-AC, single wind agent (5) | " + " | ".join(means(single, "harl-ac (5)")) + " |" in glance
+    code, variant, _ = run_main(argv + ["--methods", VARIANT, "--out", str(linked / "results")], capsys)
+    assert code == 0
+    assert [t for t in tables("\n".join(variant)) if t not in doc(VARIANT_DOC)] == [], f"a table not in {VARIANT_DOC}"
+    if any(line.startswith(f"| {VARIANT} (5) ") for line in variant):  # the glance shows it once its 5 runs are in
+        assert f"| {claim_labels()[VARIANT]} (5) | " + " | ".join(means(variant, f"{VARIANT} (5)")) + " |" in glance
     paper = zip(means(out, "paper, harl-ac"), means(out, "paper, dr"))
     assert "| paper: HARL-AC / DR | " + " | ".join(f"{a} / {b}" for a, b in paper) + " |" in glance
+
+
+VARIANT = "harl-ac-gust-corners"  # the kit's variant whose account is VARIANT_DOC
+VARIANT_DOC = "results/experiments/gusting-variant/README.md"
 
 
 def claim_labels():
@@ -263,7 +272,8 @@ def test_the_claim_tables_are_what_experiments_claim_prints(linked, capsys):
                                 "results/experiments/single-wind/README.md"),
                                ("harl-ac-fixed-sigma", None, (0,), "RESULTS.md"),
                                ("harl-ac-fixed-sigma", None, every, "results/experiments/ablation/README.md"),
-                               ("dr-bidirectional-sigma", None, every, "results/experiments/ablation/README.md")):
+                               ("dr-bidirectional-sigma", None, every, "results/experiments/ablation/README.md"),
+                               (VARIANT, None, every, VARIANT_DOC), (VARIANT, "harl-ac", every, VARIANT_DOC)):
         text = printed(capsys, claim.main, res, a, b)
         made = tables(text)
         models = {r["comparison"] for r in runs.read_csv(claim.csv_path(res, claim.side(a or claim.A, res), claim.side(b or claim.B, res))) if r["comparison"].startswith("attack")}
@@ -289,6 +299,19 @@ def test_the_heldout_tables_are_what_experiments_heldout_prints(linked, capsys, 
     made, counts = tables(text), [line for line in text.splitlines() if line.startswith("Of ")]
     assert len(made) >= 2 and [t for t in made if t not in doc(where)] == [], f"a table not in {where}"
     assert counts and [c for c in counts if c not in doc(where)] == [], f"a count not in {where}"
+
+
+def test_the_variants_heldout_tables_and_gate_are_what_their_commands_print(linked, capsys, tmp_path):
+    """The kit's variant's account holds ``experiments.heldout --a VARIANT --b dr harl-ac``'s
+    tables and counts, and the table of ``experiments.gate`` over its 5 runs (read, not played)."""
+    heldout = importlib.import_module("experiments.heldout.__main__")
+    text = printed(capsys, heldout.main, str(linked / "results"), str(tmp_path), VARIANT, ("dr", "harl-ac"))
+    made, counts = tables(text), [line for line in text.splitlines() if line.startswith("Of ")]
+    assert len(made) == 2 and [t for t in made + counts if t not in doc(VARIANT_DOC)] == []
+    gate = importlib.import_module("experiments.gate.__main__")
+    per_run = {f"{VARIANT}-seed{k}": gate.snapshot_rows(os.path.join(ROOT, "results", f"{VARIANT}-seed{k}"), gate.EPISODES)[0]
+               for k in range(5)}
+    assert gate.gate_table(per_run, gate.EPISODES) in doc(VARIANT_DOC)
 
 
 def test_the_wind_search_tables_are_what_experiments_wind_search_prints(capsys):
