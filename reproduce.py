@@ -35,7 +35,7 @@ from adversary import ATTACK_EPISODES, FRESH_STEPS, SNAPSHOT_WINDS
 from attack_rows import expected_winds, missing_snapshot_winds, missing_winds
 from config import HAPPO_KEYS, TrainConfig, train_config_from_json
 from curriculum import get_stage
-from task import variant_fields, variant_parts
+from task import NAMED, variant_fields, variant_parts
 from flags import rough_duration
 from runs import config_to_json, eval_covers, read_config_dict, read_csv, run_dir, snapshots, trained_steps, write_csv
 from summary import SUMMARY_KEYS, format_summary, merge_sweeps, summarize
@@ -304,18 +304,24 @@ def write_summary(out, methods, seeds, sea_states, total_steps, episodes, job=Jo
     attack = (ATTACK_SIGMA, job.attack_episodes, job.attack_steps) if "attack" in job.parts else None
     rows = summarize(out, methods, seeds, sea_states, total_steps, episodes, attack)
     path = os.path.join(out, "summary.csv")
-    write_csv(path, SUMMARY_KEYS, others(path, methods) + rows)
+    write_csv(path, SUMMARY_KEYS, merged(others(path, methods), rows))
     if "sweep" in job.parts:
         path = os.path.join(out, "sweep.csv")
         kept = others(path, methods)
         if merge_sweeps(out, methods, seeds, path) and kept:
-            write_csv(path, SWEEP_KEYS, kept + read_csv(path))
+            write_csv(path, SWEEP_KEYS, merged(kept, read_csv(path)))
     return rows
 
 
 def others(path, methods):
     """The rows of the CSV at ``path`` (none if there is no file) whose method is not in ``methods``."""
     return [r for r in read_csv(path) if r["method"] not in methods] if os.path.exists(path) else []
+
+
+def merged(kept, rows):
+    """``kept`` and ``rows`` in ``task.NAMED``'s order of methods (each method's rows in their own
+    order), so that the file is the same whichever methods were summarised last."""
+    return sorted(kept + rows, key=lambda r: NAMED.index(r["method"]) if r["method"] in NAMED else len(NAMED))
 
 
 # ----------------------------------------------------------------- the command line

@@ -510,7 +510,8 @@ def test_a_job_attacks_each_snapshot_once_and_the_final_one_only_with_a_fresh_wi
 
 def test_summarising_one_method_keeps_the_other_methods_rows(tmp_path):
     """summary.csv and sweep.csv of a folder hold every method summarised there: summarising one
-    method again replaces its rows and keeps the others' (a kit variant beside the reproduction)."""
+    method again replaces its rows and keeps the others' (a kit variant beside the reproduction),
+    in the methods' order, so the files do not change with the order they were summarised in."""
     for m in ("harl-ac", "dr"):
         run = tmp_path / f"{m}-seed0"
         run.mkdir()
@@ -519,13 +520,15 @@ def test_summarising_one_method_keeps_the_other_methods_rows(tmp_path):
     reproduce.write_summary(str(tmp_path), ["harl-ac", "dr"], 1, [0], 512, 4)
     both = runs.read_csv(tmp_path / "summary.csv")
     swept = runs.read_csv(tmp_path / "sweep.csv")
-    write_rows(tmp_path / "dr-seed0" / "eval.csv", [{**r, "success": 0.25} for r in runs.read_csv(tmp_path / "dr-seed0" / "eval.csv")])
-    reproduce.write_summary(str(tmp_path), ["dr"], 1, [0], 512, 4)
+    eval_csv = tmp_path / "harl-ac-seed0" / "eval.csv"
+    write_rows(eval_csv, [{**r, "success": 0.25} for r in runs.read_csv(eval_csv)])
+    reproduce.write_summary(str(tmp_path), ["harl-ac"], 1, [0], 512, 4)
     again = runs.read_csv(tmp_path / "summary.csv")
-    assert [r for r in again if r["method"] == "harl-ac"] == [r for r in both if r["method"] == "harl-ac"]
-    dr_success = {r["mean"] for r in again if (r["method"], r["kind"], r["metric"]) == ("dr", "eval", "success")}
-    assert dr_success == {"0.25"} and len(again) == len(both)
-    assert sorted(map(str, runs.read_csv(tmp_path / "sweep.csv"))) == sorted(map(str, swept))
+    assert [r for r in again if r["method"] == "dr"] == [r for r in both if r["method"] == "dr"]
+    success = {r["mean"] for r in again if (r["method"], r["kind"], r["metric"]) == ("harl-ac", "eval", "success")}
+    assert success == {"0.25"} and len(again) == len(both)
+    assert [r["method"] for r in again] == [r["method"] for r in both]  # the same order whichever was summarised last
+    assert runs.read_csv(tmp_path / "sweep.csv") == swept
 
 
 def test_parts_without_train_are_a_flag_error(tmp_path, capsys):
